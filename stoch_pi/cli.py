@@ -1,0 +1,253 @@
+"""``stoch-pi``: the command line. Thin: parse, call, print. Exit 0 ok, 1 runtime fault, 2 bad input."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from stoch_pi import __version__
+from stoch_pi.errors import FaultError, InputError
+
+Handler = Callable[[argparse.Namespace], int]
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that raises InputError instead of exiting, so usage errors look like every other bad input."""
+
+    def error(self, message: str):
+        raise InputError(f"{self.prog}: {message}")
+
+
+def _library_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--library", type=Path, help="gait library YAML (default: the shipped gaits/stoch.yaml)")
+
+
+def _load_library(path: Path | None):
+    from stoch_pi.data import default_gait_library
+    from stoch_pi.gait import load_library
+
+    return load_library(path or default_gait_library())
+
+
+def _gait_summary(gait, lib) -> dict:
+    return {
+        "name": gait.name,
+        "description": gait.description,
+        "frequency_hz": gait.frequency_hz,
+        "components": lib.kmps.components,
+        "samples": lib.kmps.samples,
+        "cumulative_variance": lib.kmps.cumulative_variance,
+        "phase_offsets": gait.phase_offsets,
+        "peak_joint_speed_deg_s": math.degrees(gait.peak_speed()),
+        "provenance": gait.provenance,
+        "library_provenance": lib.provenance,
+    }
+
+
+# ------------------------------------------------------------------------------------------------ gaits
+
+
+def cmd_gaits_list(args: argparse.Namespace) -> int:
+    lib = _load_library(args.library)
+    rows = [
+        {"name": g.name, "frequency_hz": g.frequency_hz, "description": g.description, "source": lib.source}
+        for g in lib
+    ]
+    if args.json:
+        print(json.dumps(rows))
+    else:
+        print(f"{lib.source}: {len(rows)} gaits over {lib.kmps.components} kMPs")
+        for r in rows:
+            print(f"  {r['name']:<10} {r['frequency_hz']:5.2f} Hz  {r['description']}")
+    return 0
+
+
+def cmd_gaits_show(args: argparse.Namespace) -> int:
+    lib = _load_library(args.library)
+    summary = _gait_summary(lib[args.name], lib)
+    if args.json:
+        print(json.dumps(summary))
+        return 0
+    cv = " / ".join(f"{100 * v:.1f}" for v in summary["cumulative_variance"])
+    print(f"{summary['name']}: {summary['description']}")
+    print(f"  frequency       {summary['frequency_hz']:.3f} Hz")
+    print(f"  kMPs            {summary['components']} x {summary['samples']} samples, cumulative variance {cv} %")
+    offsets = ", ".join(f"{leg} {v:.2f}" for leg, v in summary["phase_offsets"].items())
+    print(f"  phase offsets   {offsets} (cycles)")
+    print(f"  peak joint speed {summary['peak_joint_speed_deg_s']:.0f} deg/s")
+    print(f"  provenance      {json.dumps(summary['provenance'])}")
+    return 0
+
+
+# -------------------------------------------------------------------------------------------------- kmp
+
+
+def _parse_offsets(text: str) -> dict[str, float]:
+    from stoch_pi import robot
+
+    out = {}
+    for part in text.split(","):
+        leg, _, value = part.partition("=")
+        try:
+            out[leg.strip()] = float(value)
+        except ValueError:
+            raise InputError(f"--source-offsets: {part!r} is not LEG=CYCLES (e.g. LF=0,RF=0.5,LH=0.5,RH=0)") from None
+    if sorted(out) != sorted(robot.LEGS) or not all(0 <= v < 1 for v in out.values()):
+        raise InputError("--source-offsets: give LF, RF, LH, RH once each, values in [0, 1) cycles")
+    return out
+
+
+def cmd_kmp_extract(args: argparse.Namespace) -> int:
+    from stoch_pi.fileio import invoked_command, provenance
+    from stoch_pi.kmp.derive import DeriveSpec
+    from stoch_pi.kmp.extract import extract_library
+    from stoch_pi.kmp.log import load_log
+
+    log = load_log(args.log)
+    derive = [DeriveSpec.canonical(n.strip()) for n in args.derive.split(",") if n.strip()] if args.derive else []
+    ex = extract_library(
+        log,
+        components=args.components,
+        gait_name=args.gait_name,
+        source_offsets=_parse_offsets(args.source_offsets) if args.source_offsets else None,
+        derive=derive,
+        samples=args.samples,
+        reference_joint=args.reference_joint,
+        trim=args.trim,
+        provenance=provenance(invoked_command()),
+    )
+    ex.library.save(args.out)
+    cv = " / ".join(f"{100 * v:.1f}" for v in ex.library.kmps.cumulative_variance)
+    print(
+        f"{args.out}: {ex.cycles.cycles.shape[0]} cycles ({ex.cycles.rejected} rejected), "
+        f"{ex.library.kmps.components} kMPs explaining {cv} %, gaits: {', '.join(ex.library.names())}"
+    )
+    return 0
+
+
+def _kmps_of(spec: str):
+    """``LIB`` -> the library's kMPs; ``LIB:GAIT`` -> kMPs of that gait's own cycle (PCA of it)."""
+    import numpy as np
+
+    from stoch_pi.kmp.pca import principal_kmps
+
+    path, _, gait_name = spec.partition(":")
+    lib = _load_library(Path(path))
+    if not gait_name:
+        return lib.kmps.P
+    gait = lib[gait_name]
+    n = lib.kmps.samples
+    cycle = gait.reference_cycle if gait.reference_cycle is not None else gait.q_many(np.arange(n) / n)
+    return principal_kmps(cycle, lib.kmps.components).P
+
+
+def cmd_kmp_compare(args: argparse.Namespace) -> int:
+    from stoch_pi.kmp.compare import compare_kmps
+
+    sims = compare_kmps(_kmps_of(args.a), _kmps_of(args.b))
+    if args.json:
+        print(json.dumps([{"kmp": i + 1, **vars(s)} for i, s in enumerate(sims)]))
+        return 0
+    print(f"{args.a}  vs  {args.b}")
+    print("            " + "".join(f"{i + 1:>8}" for i in range(len(sims))))
+    print("cross-cov   " + "".join(f"{s.covariance:8.2f}" for s in sims))
+    print("delay       " + "".join(f"{s.delay:8.2f}" for s in sims))
+    print("sign        " + "".join(f"{s.sign:8d}" for s in sims))
+    return 0
+
+
+def cmd_kmp_report(args: argparse.Namespace) -> int:
+    from stoch_pi.kmp.report import write_report
+
+    lib = _load_library(args.library)
+    for path in write_report(lib, args.out):
+        print(path)
+    return 0
+
+
+# ------------------------------------------------------------------------------------------------ bench
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from stoch_pi.bench import run_bench
+
+    result = run_bench(library=args.library, repeats=args.repeats)
+    for key, value in result.items():
+        if not args.json:
+            print(f"{key:<28} {value}")
+    if args.json:
+        print(json.dumps(result))
+    return 0
+
+
+# ------------------------------------------------------------------------------------------------ parser
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="stoch-pi", description="On-robot runtime for Stoch-class quadrupeds (kMP gaits).")
+    p.add_argument("--version", action="version", version=f"stoch-pi {__version__}")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    gaits = sub.add_parser("gaits", help="list and inspect gait libraries")
+    gsub = gaits.add_subparsers(dest="gaits_command", required=True, parser_class=_Parser)
+    g = gsub.add_parser("list", help="the gaits of a library")
+    _library_arg(g)
+    g.add_argument("--json", action="store_true", help="print a JSON array")
+    g.set_defaults(func=cmd_gaits_list)
+    g = gsub.add_parser("show", help="one gait in detail")
+    g.add_argument("name")
+    _library_arg(g)
+    g.add_argument("--json", action="store_true", help="print one JSON object")
+    g.set_defaults(func=cmd_gaits_show)
+
+    kmp = sub.add_parser("kmp", help="offline kMP analysis (needs the analysis extra)")
+    ksub = kmp.add_subparsers(dest="kmp_command", required=True, parser_class=_Parser)
+    k = ksub.add_parser("extract", help="kMPs and synergies from a joint-angle log (.npz or .csv)")
+    k.add_argument("log", type=Path)
+    k.add_argument("--components", type=int, default=4, help="kMPs to keep (default 4, as the paper)")
+    k.add_argument("--out", type=Path, required=True, help="gait library YAML to write")
+    k.add_argument("--gait-name", default="trot", help="name of the logged gait (default trot)")
+    k.add_argument("--source-offsets", help="footfall phases of the logged gait, e.g. LF=0,RF=0.5,LH=0.5,RH=0")
+    k.add_argument("--derive", default="", help="comma-separated derived gaits: walk,pace,bound,gallop,pronk")
+    k.add_argument("--samples", type=int, default=128, help="samples per cycle (default 128)")
+    k.add_argument("--reference-joint", default="LF_hip", help="joint whose peaks start cycles")
+    k.add_argument("--trim", type=float, default=0.15, help="fraction dropped at each end (default 0.15)")
+    k.set_defaults(func=cmd_kmp_extract)
+    k = ksub.add_parser("compare", help="cross-covariance and delay between two kMP sets")
+    k.add_argument("a", help="LIB.yaml or LIB.yaml:GAIT")
+    k.add_argument("b", help="LIB.yaml or LIB.yaml:GAIT")
+    k.add_argument("--json", action="store_true")
+    k.set_defaults(func=cmd_kmp_compare)
+    k = ksub.add_parser("report", help="PNG figures of a library's kMPs, reconstructions and foot paths")
+    k.add_argument("library", type=Path)
+    k.add_argument("--out", type=Path, required=True, help="folder for the figures")
+    k.set_defaults(func=cmd_kmp_report)
+
+    b = sub.add_parser("bench", help="the runtime's own figures on this machine")
+    _library_arg(b)
+    b.add_argument("--repeats", type=int, default=5, help="runs per figure; the median is reported")
+    b.add_argument("--json", action="store_true", help="last line: one JSON object")
+    b.set_defaults(func=cmd_bench)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    try:
+        args = build_parser().parse_args(argv)
+        return args.func(args)
+    except InputError as exc:
+        print(f"stoch-pi: error: {exc}", file=sys.stderr)
+        return 2
+    except FaultError as exc:
+        print(f"stoch-pi: fault: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,94 @@
+"""Derived gaits: the paper's "modify Q_s, then S = pinv(P)·(Q_s - Z)" (Results, "Synergy Matrices").
+
+A leg's footfall phase offset phi_leg means its joints follow the reference leg delayed by phi_leg cycles:
+q_leg(phase) = q_ref(phase - phi_leg). Moving a gait from one set of offsets to another shifts each leg's
+columns circularly by (target - source); the shift is done in the Fourier domain, so fractional shifts are
+exact for the band-limited mean cycle. Reshaping (amplitude per joint kind, posture bias, frequency) is the
+paper's "reshaped the end point trajectories in small amounts". The result is always re-projected onto the
+same kMPs: a derived gait is a synergy over one shared kMP set.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from stoch_pi import robot
+from stoch_pi.errors import InputError
+
+# Footfall phases in cycles, LF = 0 (KMP.md §1; transverse gallop re-based from LH = 0 to LF = 0).
+CANONICAL_PHASE_OFFSETS: dict[str, dict[str, float]] = {
+    "trot": {"LF": 0.0, "RF": 0.5, "LH": 0.5, "RH": 0.0},
+    "pace": {"LF": 0.0, "RF": 0.5, "LH": 0.0, "RH": 0.5},
+    "bound": {"LF": 0.0, "RF": 0.0, "LH": 0.5, "RH": 0.5},
+    "pronk": {"LF": 0.0, "RF": 0.0, "LH": 0.0, "RH": 0.0},
+    "walk": {"LF": 0.0, "RF": 0.5, "LH": 0.75, "RH": 0.25},
+    "gallop": {"LF": 0.0, "RF": 0.1, "LH": 0.5, "RH": 0.6},
+}
+
+
+@dataclass
+class DeriveSpec:
+    """How to derive one gait from the source cycle."""
+
+    name: str
+    phase_offsets: dict[str, float]
+    frequency_scale: float = 1.0
+    hip_amplitude: float = 1.0
+    knee_amplitude: float = 1.0
+    hip_bias_rad: float = 0.0
+    knee_bias_rad: float = 0.0
+    description: str = ""
+    extra: dict = field(default_factory=dict)
+
+    @classmethod
+    def canonical(cls, name: str) -> DeriveSpec:
+        if name not in CANONICAL_PHASE_OFFSETS:
+            known = ", ".join(CANONICAL_PHASE_OFFSETS)
+            raise InputError(f"no canonical phase offsets for gait {name!r}; known: {known}")
+        return cls(name=name, phase_offsets=dict(CANONICAL_PHASE_OFFSETS[name]))
+
+    def as_record(self) -> dict:
+        """The parameters, for the derived gait's provenance."""
+        return {
+            "phase_offsets": dict(self.phase_offsets),
+            "frequency_scale": self.frequency_scale,
+            "hip_amplitude": self.hip_amplitude,
+            "knee_amplitude": self.knee_amplitude,
+            "hip_bias_rad": self.hip_bias_rad,
+            "knee_bias_rad": self.knee_bias_rad,
+            **self.extra,
+        }
+
+
+def shift_columns(cycle: np.ndarray, columns: list[int], shift: float) -> np.ndarray:
+    """Delay the given columns of a periodic (N, m) cycle by ``shift`` cycles (fractional allowed)."""
+    out = np.array(cycle, dtype=float, copy=True)
+    n = cycle.shape[0]
+    k = np.arange(n // 2 + 1)
+    spectrum = np.fft.rfft(out[:, columns], axis=0) * np.exp(-2j * np.pi * k * shift)[:, None]
+    if n % 2 == 0:  # the Nyquist term of a real signal cannot carry a fractional shift: keep its real part
+        spectrum[-1] = spectrum[-1].real
+    out[:, columns] = np.fft.irfft(spectrum, n=n, axis=0)
+    return out
+
+
+def rephase(cycle: np.ndarray, source: dict[str, float], target: dict[str, float]) -> np.ndarray:
+    """The cycle with each leg moved from its source footfall phase to its target phase."""
+    out = np.array(cycle, dtype=float, copy=True)
+    for leg in robot.LEGS:
+        d = (target[leg] - source[leg]) % 1.0
+        if d:
+            cols = list(robot.leg_columns(leg))
+            out[:, cols] = shift_columns(cycle, cols, d)[:, cols]
+    return out
+
+
+def derive_cycle(cycle: np.ndarray, source_offsets: dict[str, float], spec: DeriveSpec) -> np.ndarray:
+    """The target cycle Q_s of a derived gait, before it is projected onto the kMPs."""
+    shifted = rephase(cycle, source_offsets, spec.phase_offsets)
+    mean = shifted.mean(axis=0)
+    amp = np.where(robot.IS_HIP, spec.hip_amplitude, spec.knee_amplitude)
+    bias = np.where(robot.IS_HIP, spec.hip_bias_rad, spec.knee_bias_rad)
+    return mean + bias + amp * (shifted - mean)

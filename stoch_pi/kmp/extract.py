@@ -1,0 +1,95 @@
+"""The whole offline pipeline: a joint-angle log in, a gait library with derived gaits out."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from stoch_pi.errors import InputError
+from stoch_pi.gait import Gait, GaitLibrary, Kmps
+from stoch_pi.kmp.cycles import CycleSet, segment_cycles
+from stoch_pi.kmp.derive import CANONICAL_PHASE_OFFSETS, DeriveSpec, derive_cycle
+from stoch_pi.kmp.log import JointLog
+from stoch_pi.kmp.pca import KmpFit, principal_kmps, synergy
+
+
+@dataclass
+class Extraction:
+    library: GaitLibrary
+    fit: KmpFit
+    cycles: CycleSet
+
+
+def extract_library(
+    log: JointLog,
+    components: int = 4,
+    gait_name: str = "trot",
+    source_offsets: dict[str, float] | None = None,
+    derive: list[DeriveSpec] | None = None,
+    samples: int = 128,
+    reference_joint: str = "LF_hip",
+    trim: float = 0.15,
+    provenance: dict | None = None,
+) -> Extraction:
+    """kMPs from a log, the logged gait as a synergy over them, and the derived gaits."""
+    if source_offsets is None:
+        if gait_name not in CANONICAL_PHASE_OFFSETS:
+            raise InputError(f"gait {gait_name!r} has no canonical phase offsets; give them explicitly")
+        source_offsets = dict(CANONICAL_PHASE_OFFSETS[gait_name])
+    cycles = segment_cycles(log, samples=samples, reference_joint=reference_joint, trim=trim)
+    mean = cycles.mean
+    fit = principal_kmps(mean, components)
+    prov = dict(provenance or {})
+    kmps = Kmps(
+        P=fit.P,
+        cumulative_variance=[float(v) for v in fit.cumulative_variance[:components]],
+        provenance={
+            **prov,
+            "log": log.source,
+            "cycles_used": int(cycles.cycles.shape[0]),
+            "cycles_rejected": cycles.rejected,
+            "reference_joint": reference_joint,
+            "trim": trim,
+            "cumulative_variance_all": [float(v) for v in fit.cumulative_variance],
+        },
+    )
+    lib = GaitLibrary(kmps=kmps, gaits={}, provenance=prov, source="<extraction>")
+    lib.add(
+        Gait(
+            name=gait_name,
+            S=fit.S,
+            Z=fit.Z,
+            frequency_hz=cycles.frequency_hz,
+            phase_offsets=dict(source_offsets),
+            description=f"{gait_name} extracted from {log.source}",
+            reference_cycle=mean,
+            provenance={"source": "extracted", "log": log.source},
+        )
+    )
+    for spec in derive or []:
+        lib.add(derived_gait(fit.P, mean, source_offsets, cycles.frequency_hz, spec, gait_name))
+    return Extraction(library=lib, fit=fit, cycles=cycles)
+
+
+def derived_gait(
+    P: np.ndarray,
+    source_cycle: np.ndarray,
+    source_offsets: dict[str, float],
+    source_frequency_hz: float,
+    spec: DeriveSpec,
+    source_name: str,
+) -> Gait:
+    """One derived gait: the modified cycle projected onto the shared kMPs."""
+    target = derive_cycle(source_cycle, source_offsets, spec)
+    S, Z = synergy(P, target)
+    return Gait(
+        name=spec.name,
+        S=S,
+        Z=Z,
+        frequency_hz=source_frequency_hz * spec.frequency_scale,
+        phase_offsets=dict(spec.phase_offsets),
+        description=spec.description or f"{spec.name} derived from {source_name} by phase shifts",
+        reference_cycle=target,
+        provenance={"source": f"derived from {source_name}", **spec.as_record()},
+    )

@@ -1,0 +1,148 @@
+"""Figures of a gait library (PNG, matplotlib): what a person checks before trusting a set of kMPs."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from stoch_pi import robot
+from stoch_pi.gait import GaitLibrary
+from stoch_pi.kmp.compare import similarity
+from stoch_pi.kmp.pca import principal_kmps
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _cycle(gait, n: int) -> np.ndarray:
+    return gait.reference_cycle if gait.reference_cycle is not None else gait.q_many(np.arange(n) / n)
+
+
+def write_report(lib: GaitLibrary, out: str | os.PathLike) -> list[Path]:
+    """Write every figure into ``out``; returns the paths written."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    plt = _pyplot()
+    paths = [_kmp_figure(plt, lib, out / "kmps.png"), _variance_figure(plt, lib, out / "variance.png")]
+    for gait in lib:
+        paths.append(_reconstruction_figure(plt, lib, gait, out / f"reconstruction_{gait.name}.png"))
+        paths.append(_foot_path_figure(plt, lib, gait, out / f"foot_paths_{gait.name}.png"))
+    return paths
+
+
+def _kmp_figure(plt, lib: GaitLibrary, path: Path) -> Path:
+    n, nc = lib.kmps.P.shape
+    phase = np.arange(n) / n
+    fig, axes = plt.subplots(1, nc, figsize=(3.2 * nc, 3.0), sharey=True, squeeze=False)
+    for gait in lib:
+        own = principal_kmps(_cycle(gait, n), nc).P
+        for i, ax in enumerate(axes[0]):
+            sign = similarity(own[:, i], lib.kmps.P[:, i]).sign
+            ax.plot(phase, sign * own[:, i], lw=1.2, label=f"{gait.name}")
+    for i, ax in enumerate(axes[0]):
+        ax.plot(phase, lib.kmps.P[:, i], "k", lw=2.5, alpha=0.6, label="library kMP")
+        ax.set_title(f"kMP {i + 1}")
+        ax.set_xlabel("phase (cycles)")
+        ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel("normalised (inf-norm 1)")
+    axes[0][-1].legend(fontsize=7, loc="lower right")
+    fig.suptitle("Library kMPs, and each gait's own kMPs (PCA of its cycle; sign aligned)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _variance_figure(plt, lib: GaitLibrary, path: Path) -> Path:
+    cv = lib.kmps.provenance.get("cumulative_variance_all", lib.kmps.cumulative_variance)
+    cv = 100.0 * np.asarray(cv, dtype=float)
+    fig, (ax, tab) = plt.subplots(1, 2, figsize=(8, 3.2), gridspec_kw={"width_ratios": [3, 1.3]})
+    k = np.arange(1, cv.size + 1)
+    kept = k <= lib.kmps.components
+    ax.bar(k[kept], cv[kept], color="tab:blue", label="kept")
+    ax.bar(k[~kept], cv[~kept], color="lightgray", label="dropped")
+    ax.set_ylim(min(80.0, cv.min() - 2), 100.5)
+    ax.set_xlabel("number of kMPs")
+    ax.set_ylabel("cumulative variance (%)")
+    ax.legend(loc="lower right")
+    ax.grid(alpha=0.3, axis="y")
+    tab.axis("off")
+    rows = [[f"{i}", f"{v:.1f} %"] for i, v in zip(k, cv, strict=True)][: max(4, lib.kmps.components)]
+    table = tab.table(cellText=rows, colLabels=["kMPs", "cum. var."], loc="center")
+    table.scale(1, 1.4)
+    fig.suptitle("Cumulative variance explained (paper: 88.9 / 95.8 / 98.4 / 99.9 %)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _partial(lib: GaitLibrary, gait, k: int) -> np.ndarray:
+    return lib.kmps.P[:, :k] @ gait.S[:k] + gait.Z
+
+
+def _reconstruction_figure(plt, lib: GaitLibrary, gait, path: Path) -> Path:
+    n, nc = lib.kmps.P.shape
+    phase = np.arange(n) / n
+    ref = _cycle(gait, n)
+    fig, axes = plt.subplots(4, 2, figsize=(9, 9), sharex=True)
+    colors = plt.cm.viridis(np.linspace(0.15, 0.85, nc))
+    for j, ax in enumerate(axes.ravel()):
+        ax.plot(phase, np.degrees(ref[:, j]), "k", lw=2.2, label="original (mean cycle)")
+        for k in range(1, nc + 1):
+            ax.plot(phase, np.degrees(_partial(lib, gait, k)[:, j]), color=colors[k - 1], lw=1, label=f"{k} kMP")
+        ax.set_title(robot.JOINTS[j], fontsize=9)
+        ax.grid(alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("phase (cycles)")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("angle (deg)")
+    axes[0][1].legend(fontsize=7)
+    rms = np.degrees(np.sqrt(np.mean((_partial(lib, gait, nc) - ref) ** 2)))
+    fig.suptitle(f"{gait.name}: joint angles, original vs reconstructed from 1..{nc} kMPs (RMS {rms:.2f} deg)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def _foot_path_figure(plt, lib: GaitLibrary, gait, path: Path) -> Path:
+    n, nc = lib.kmps.P.shape
+    ref = _cycle(gait, n)
+    fig, axes = plt.subplots(2, 2, figsize=(8, 7), sharex=True, sharey=True)
+    colors = plt.cm.viridis(np.linspace(0.15, 0.85, nc))
+    for leg, ax in zip(robot.LEGS, axes.ravel(), strict=True):
+        h, kn = robot.leg_columns(leg)
+        x, z = robot.joints_to_foot_xz(ref[:, h], ref[:, kn])
+        ax.plot(100 * np.append(x, x[0]), 100 * np.append(z, z[0]), "k", lw=2.2, label="original")
+        for k in range(1, nc + 1):
+            q = _partial(lib, gait, k)
+            x, z = robot.joints_to_foot_xz(q[:, h], q[:, kn])
+            ax.plot(
+                100 * np.append(x, x[0]),
+                100 * np.append(z, z[0]),
+                color=colors[k - 1],
+                lw=1,
+                label=f"{k} kMP",
+            )
+        ax.set_title(leg)
+        ax.set_aspect("equal")
+        ax.grid(alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("x forward (cm)")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("z up (cm, hip at 0)")
+    axes[0][1].legend(fontsize=7)
+    fig.suptitle(f"{gait.name}: foot end-point paths in the sagittal plane")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path

@@ -1,0 +1,102 @@
+"""The ``stoch-pi`` command line as a user runs it: a subprocess, exit codes, one-line errors."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from stoch_pi import robot
+
+
+def run(*args, check=True):
+    proc = subprocess.run([sys.executable, "-m", "stoch_pi", *map(str, args)], capture_output=True, text=True)
+    if check and proc.returncode != 0:
+        raise AssertionError(f"exit {proc.returncode}: {proc.stderr}")
+    return proc
+
+
+@pytest.fixture(scope="module")
+def extracted(tmp_path_factory):
+    from stoch_pi.kmp.synthetic import synthetic_log
+
+    d = tmp_path_factory.mktemp("cli")
+    s = synthetic_log(seed=5)
+    np.savez(d / "log.npz", t=s.t, q=s.q, joints=np.array(robot.JOINTS))
+    out = d / "lib.yaml"
+    proc = run("kmp", "extract", d / "log.npz", "--components", "4", "--out", out, "--derive", "walk,pace")
+    return d, out, proc
+
+
+def test_extract_writes_a_library_with_provenance(extracted):
+    _, out, proc = extracted
+    assert "cycles" in proc.stdout and out.exists()
+    shown = json.loads(run("gaits", "show", "trot", "--library", out, "--json").stdout.splitlines()[-1])
+    assert shown["name"] == "trot" and shown["components"] == 4
+    assert len(shown["cumulative_variance"]) == 4 and shown["cumulative_variance"][-1] > 0.999
+    assert "kmp extract" in shown["library_provenance"]["command"]
+    assert "numpy" in shown["library_provenance"]["versions"]
+
+
+def test_gaits_list_json_is_an_array_of_named_objects(extracted):
+    _, out, _ = extracted
+    rows = json.loads(run("gaits", "list", "--library", out, "--json").stdout.splitlines()[-1])
+    assert [r["name"] for r in rows] == ["trot", "walk", "pace"]
+
+
+def test_csv_logs_extract_the_same_kmps(extracted):
+    d, out, _ = extracted
+    with np.load(d / "log.npz") as z:
+        t, q = z["t"], z["q"]
+    csv = d / "log.csv"
+    np.savetxt(csv, np.column_stack([t, q]), delimiter=",", header="t," + ",".join(robot.JOINTS), comments="")
+    run("kmp", "extract", csv, "--out", d / "csv.yaml")
+    table = json.loads(run("kmp", "compare", out, d / "csv.yaml", "--json").stdout.splitlines()[-1])
+    assert all(row["covariance"] > 0.9999 and abs(row["delay"]) < 1e-3 for row in table)
+
+
+def test_compare_prints_a_table_of_cross_covariance_and_delay(extracted):
+    _, out, _ = extracted
+    text = run("kmp", "compare", f"{out}:trot", f"{out}:walk").stdout
+    assert "cross-cov" in text and "delay" in text
+
+
+def test_report_writes_the_figures(extracted, tmp_path):
+    _, out, _ = extracted
+    paths = run("kmp", "report", out, "--out", tmp_path).stdout.split()
+    names = {p.rsplit("/", 1)[-1] for p in paths}
+    assert {"kmps.png", "variance.png", "reconstruction_trot.png", "foot_paths_walk.png"} <= names
+    for p in paths:
+        assert Path(p).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["gaits", "list", "--library", "/nonexistent/lib.yaml"],
+        ["kmp", "extract", "/nonexistent/log.npz", "--out", "x.yaml"],
+        ["kmp", "extract", "log.npz"],  # --out missing
+        ["gaits", "show"],
+        ["no-such-command"],
+    ],
+)
+def test_bad_input_is_one_line_on_stderr_and_exit_2(args):
+    proc = run(*args, check=False)
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_unknown_gait_and_a_log_of_the_wrong_shape_exit_2(extracted, tmp_path):
+    _, out, _ = extracted
+    proc = run("gaits", "show", "moonwalk", "--library", out, check=False)
+    assert proc.returncode == 2 and "known: trot, walk, pace" in proc.stderr
+    np.savez(tmp_path / "bad.npz", t=np.arange(5.0), q=np.zeros((5, 3)))
+    proc = run("kmp", "extract", tmp_path / "bad.npz", "--out", tmp_path / "o.yaml", check=False)
+    assert proc.returncode == 2 and "bad.npz" in proc.stderr and not (tmp_path / "o.yaml").exists()
+
+
+def test_every_subcommand_has_help():
+    for args in (["--help"], ["gaits", "list", "--help"], ["kmp", "extract", "--help"], ["bench", "--help"]):
+        assert run(*args).stdout.startswith("usage: stoch-pi")

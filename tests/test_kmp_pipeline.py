@@ -1,0 +1,125 @@
+import numpy as np
+import pytest
+
+from stoch_pi import robot
+from stoch_pi.errors import InputError
+from stoch_pi.kmp.compare import compare_kmps, similarity
+from stoch_pi.kmp.derive import CANONICAL_PHASE_OFFSETS, DeriveSpec, rephase, shift_columns
+from stoch_pi.kmp.extract import extract_library
+from stoch_pi.kmp.log import check_log
+from stoch_pi.kmp.synthetic import synthetic_log, true_kmps
+
+
+def _log(s):
+    return check_log(s.t, s.q, list(robot.JOINTS), "synthetic")
+
+
+def test_a_known_synergy_is_recovered_from_a_noisy_drifting_log_with_transients(synth):
+    ex = extract_library(_log(synth), components=4)
+    fit, lib = ex.fit, ex.library
+    assert fit.cumulative_variance[3] >= 0.999
+    # reconstruction error of the mean cycle is below the per-sample noise level
+    ref = lib["trot"].reference_cycle
+    rms = np.sqrt(np.mean((lib.kmps.P @ fit.S + fit.Z - ref) ** 2))
+    assert rms < synth.noise_rad
+    # S up to the sign of each component (the inf-norm scale of a sampled sine is within 0.1 % of 1)
+    assert np.allclose(np.abs(fit.S), np.abs(synth.S), atol=0.01 * np.abs(synth.S).max())
+    # and the kMPs are the true primitives (up to sign and the phase origin)
+    truth = true_kmps(np.arange(128) / 128)
+    for sim in compare_kmps(lib.kmps.P, truth):
+        assert sim.covariance > 0.999
+    # the gait frequency is the log's mean frequency (2 Hz, drifting +-3 %)
+    assert abs(lib["trot"].frequency_hz - 2.0) < 0.06
+
+
+def test_pca_orders_components_and_normalises_each_kmp_to_infinity_norm_one(synth):
+    fit = extract_library(_log(synth)).fit
+    assert np.all(np.diff(fit.eigenvalues) <= 1e-15)
+    assert np.allclose(np.abs(fit.P).max(axis=0), 1.0)
+    assert np.allclose(fit.P.max(axis=0), 1.0)  # the sign convention: the largest sample is +1
+
+
+def test_fewer_components_explain_less_and_reconstruct_worse(synth):
+    fit = extract_library(_log(synth), components=4).fit
+    assert 0.5 < fit.cumulative_variance[0] < fit.cumulative_variance[1] < fit.cumulative_variance[2] < 0.999
+
+
+@pytest.mark.parametrize("gait", ["walk", "pace", "bound", "gallop"])
+def test_derived_gaits_have_the_intended_phase_lags(synth, gait):
+    """Each leg of the derived gait (after projection onto the kMPs) lags the same leg of the source gait
+    by the change of its footfall phase."""
+    lib = extract_library(_log(synth), derive=[DeriveSpec.canonical(gait)]).library
+    n = lib.kmps.samples
+    grid = np.arange(n) / n
+    source, derived = lib["trot"].q_many(grid), lib[gait].q_many(grid)
+    for leg in robot.LEGS:
+        want = (CANONICAL_PHASE_OFFSETS[gait][leg] - CANONICAL_PHASE_OFFSETS["trot"][leg] + 0.5) % 1.0 - 0.5
+        for col in robot.leg_columns(leg):
+            s = similarity(derived[:, col], source[:, col])
+            assert s.covariance > 0.999 and s.sign == 1
+            assert abs(((s.delay - want + 0.5) % 1.0) - 0.5) < 0.005, (leg, s.delay, want)
+
+
+def test_fractional_shift_is_exact_for_a_band_limited_cycle():
+    x = np.arange(100) / 100
+    y = np.stack([np.sin(2 * np.pi * x), np.cos(4 * np.pi * x)], 1)
+    shifted = shift_columns(y, [0, 1], 0.123)
+    expect = np.stack([np.sin(2 * np.pi * (x - 0.123)), np.cos(4 * np.pi * (x - 0.123))], 1)
+    assert np.allclose(shifted, expect, atol=1e-12)
+
+
+def test_rephasing_to_the_same_offsets_changes_nothing(synth):
+    cyc = extract_library(_log(synth)).library["trot"].reference_cycle
+    off = CANONICAL_PHASE_OFFSETS["trot"]
+    assert np.array_equal(rephase(cyc, off, off), cyc)
+
+
+def test_similarity_reports_delay_and_sign():
+    x = np.arange(200) / 200
+    a = np.sin(2 * np.pi * x) + 0.2 * np.sin(6 * np.pi * x)
+    b = -(np.sin(2 * np.pi * (x - 0.1)) + 0.2 * np.sin(6 * np.pi * (x - 0.1)))
+    s = similarity(b, a)
+    assert s.covariance > 0.999 and s.sign == -1
+    # an inverted copy with this shape also matches half a cycle away from the true delay; the larger wins
+    s2 = similarity(-b, a)
+    assert s2.sign == 1 and abs(s2.delay - 0.1) < 1e-3
+
+
+def test_a_log_with_too_few_cycles_is_rejected_clearly():
+    s = synthetic_log(steps=300, rate_hz=100.0, frequency_hz=0.5, ramp_s=0)
+    with pytest.raises(InputError, match="usable gait cycles"):
+        extract_library(_log(s))
+
+
+def test_a_still_log_is_rejected_clearly():
+    t = np.arange(1000) / 100
+    with pytest.raises(InputError, match="do not move"):
+        extract_library(check_log(t, np.zeros((1000, 8)), list(robot.JOINTS)))
+
+
+@pytest.mark.parametrize(
+    ("t", "q", "joints", "match"),
+    [
+        (np.arange(10.0), np.zeros((10, 7)), list(robot.JOINTS)[:7], "joints must be the 8 joints"),
+        (np.arange(10.0), np.zeros((9, 8)), list(robot.JOINTS), "shape"),
+        (np.arange(10.0), np.full((10, 8), np.nan), list(robot.JOINTS), "NaN"),
+        (np.zeros(10), np.zeros((10, 8)), list(robot.JOINTS), "strictly increasing"),
+        (np.arange(10.0), np.zeros((10, 8)), [*robot.JOINTS[:7], "tail"], "joints must be"),
+    ],
+)
+def test_bad_logs_are_rejected_with_the_reason(t, q, joints, match):
+    with pytest.raises(InputError, match=match):
+        check_log(t, q, joints, "bad.npz")
+
+
+def test_columns_are_reordered_to_the_joint_order(synth):
+    perm = list(reversed(robot.JOINTS))
+    idx = [robot.JOINTS.index(j) for j in perm]
+    log = check_log(synth.t, synth.q[:, idx], perm)
+    assert np.array_equal(log.q, synth.q)
+
+
+def test_the_one_hour_log_extracts(benchmark=None):
+    s = synthetic_log(steps=720_000, rate_hz=200.0, seed=1)
+    ex = extract_library(_log(s))
+    assert ex.cycles.cycles.shape[0] > 4000 and ex.fit.cumulative_variance[3] > 0.999
