@@ -103,12 +103,15 @@ def _parse_offsets(text: str) -> dict[str, float]:
 
 def cmd_kmp_extract(args: argparse.Namespace) -> int:
     from stoch_pi.fileio import invoked_command, provenance
-    from stoch_pi.kmp.derive import DeriveSpec
+    from stoch_pi.kmp.derive import DeriveSpec, load_derive_specs
     from stoch_pi.kmp.extract import extract_library
     from stoch_pi.kmp.log import load_log
 
     log = load_log(args.log)
-    derive = [DeriveSpec.canonical(n.strip()) for n in args.derive.split(",") if n.strip()] if args.derive else []
+    specs = {n.strip(): DeriveSpec.canonical(n.strip()) for n in args.derive.split(",") if n.strip()}
+    for path in args.derive_spec:
+        specs.update({s.name: s for s in load_derive_specs(path)})
+    derive = list(specs.values())
     ex = extract_library(
         log,
         components=args.components,
@@ -169,6 +172,39 @@ def cmd_kmp_report(args: argparse.Namespace) -> int:
     return 0
 
 
+# -------------------------------------------------------------------------------------------------- run
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from stoch_pi.run import RunOptions, run
+
+    if args.seconds is not None and args.seconds <= 0:
+        raise InputError(f"--seconds must be positive, got {args.seconds}")
+    if not 1.0 <= args.rate <= 1000.0:
+        raise InputError(f"--rate must be in 1..1000 Hz, got {args.rate}")
+    summary = run(
+        RunOptions(
+            backend=args.backend,
+            gait=args.gait,
+            seconds=args.seconds,
+            realtime=args.realtime,
+            gui=args.gui,
+            rate_hz=args.rate,
+            library=args.library,
+            seed=args.seed,
+            record=args.record,
+            mode=args.mode,
+            telemetry=args.telemetry,
+        )
+    )
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        for key, value in summary.items():
+            print(f"{key:<16} {value}")
+    return 1 if summary.get("fell") else 0
+
+
 # ------------------------------------------------------------------------------------------------ bench
 
 
@@ -213,6 +249,13 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument("--gait-name", default="trot", help="name of the logged gait (default trot)")
     k.add_argument("--source-offsets", help="footfall phases of the logged gait, e.g. LF=0,RF=0.5,LH=0.5,RH=0")
     k.add_argument("--derive", default="", help="comma-separated derived gaits: walk,pace,bound,gallop,pronk")
+    k.add_argument(
+        "--derive-spec",
+        action="append",
+        default=[],
+        type=Path,
+        help="stoch-derive/1 YAML of reshaped derived gaits (repeatable; overrides --derive of the same name)",
+    )
     k.add_argument("--samples", type=int, default=128, help="samples per cycle (default 128)")
     k.add_argument("--reference-joint", default="LF_hip", help="joint whose peaks start cycles")
     k.add_argument("--trim", type=float, default=0.15, help="fraction dropped at each end (default 0.15)")
@@ -226,6 +269,21 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument("library", type=Path)
     k.add_argument("--out", type=Path, required=True, help="folder for the figures")
     k.set_defaults(func=cmd_kmp_report)
+
+    r = sub.add_parser("run", help="walk a gait on a backend (sim, null, ...)")
+    r.add_argument("--backend", default="sim", help="sim, null, emulated, hardware (default sim)")
+    r.add_argument("--gait", default="trot")
+    r.add_argument("--seconds", type=float, help="stop after this long (default: until SIGTERM or Ctrl-C)")
+    r.add_argument("--mode", default="walk", choices=["walk", "stand", "rest"], help="what to do after soft start")
+    r.add_argument("--realtime", action="store_true", help="pace the loop on the wall clock (sim: not lockstep)")
+    r.add_argument("--gui", action="store_true", help="open the PyBullet window (sim)")
+    r.add_argument("--rate", type=float, default=100.0, help="control rate, Hz (default 100)")
+    r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--record", type=Path, help="render the run headless to a .gif (sim)")
+    r.add_argument("--telemetry", type=Path, help="write every tick to this .npz (readable by kmp extract)")
+    _library_arg(r)
+    r.add_argument("--json", action="store_true", help="last line: one JSON summary object")
+    r.set_defaults(func=cmd_run)
 
     b = sub.add_parser("bench", help="the runtime's own figures on this machine")
     _library_arg(b)

@@ -109,7 +109,7 @@ class GaitLibrary:
 
     def __post_init__(self) -> None:
         for gait in self.gaits.values():
-            _build_table(gait, self.kmps)
+            build_table(gait, self.kmps.P)
 
     def __getitem__(self, name: str) -> Gait:
         try:
@@ -126,7 +126,7 @@ class GaitLibrary:
 
     def add(self, gait: Gait) -> Gait:
         """Add (or replace) a gait; its table is built and it is validated like a loaded one."""
-        _build_table(gait, self.kmps)
+        build_table(gait, self.kmps.P)
         _check_gait_motion(gait, self.source)
         self.gaits[gait.name] = gait
         return gait
@@ -175,8 +175,9 @@ def _gait_to_dict(g: Gait) -> dict[str, Any]:
     return d
 
 
-def _build_table(gait: Gait, kmps: Kmps) -> None:
-    gait.table = PeriodicTable(reconstruct(kmps.P, gait.S, gait.Z))
+def build_table(gait: Gait, P: np.ndarray) -> None:
+    """Precompute the gait's per-tick evaluator from the kMPs (done once, at load)."""
+    gait.table = PeriodicTable(reconstruct(P, gait.S, gait.Z))
 
 
 # ---------------------------------------------------------------------------------------------- loading

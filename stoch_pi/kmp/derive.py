@@ -51,15 +51,59 @@ class DeriveSpec:
 
     def as_record(self) -> dict:
         """The parameters, for the derived gait's provenance."""
-        return {
-            "phase_offsets": dict(self.phase_offsets),
-            "frequency_scale": self.frequency_scale,
-            "hip_amplitude": self.hip_amplitude,
-            "knee_amplitude": self.knee_amplitude,
-            "hip_bias_rad": self.hip_bias_rad,
-            "knee_bias_rad": self.knee_bias_rad,
-            **self.extra,
-        }
+        return {k: v for k, v in spec_to_dict(self).items() if k not in ("name", "description")}
+
+
+_SPEC_NUMBERS = ("frequency_scale", "hip_amplitude", "knee_amplitude", "hip_bias_rad", "knee_bias_rad")
+DERIVE_FORMAT = "stoch-derive/1"
+
+
+def spec_to_dict(spec: DeriveSpec) -> dict:
+    return {
+        "name": spec.name,
+        "description": spec.description,
+        "phase_offsets": {leg: float(spec.phase_offsets[leg]) for leg in robot.LEGS},
+        **{k: float(getattr(spec, k)) for k in _SPEC_NUMBERS},
+        **spec.extra,
+    }
+
+
+def load_derive_specs(path) -> list[DeriveSpec]:
+    """Derive specs from a ``stoch-derive/1`` YAML file (written by sim_backend.reshape, or by hand)."""
+    from stoch_pi.fileio import load_yaml
+
+    src = str(path)
+    data = load_yaml(path, "derive spec")
+    if data.get("format") != DERIVE_FORMAT:
+        raise InputError(f"{src}: format: expected {DERIVE_FORMAT!r}, got {data.get('format')!r}")
+    items = data.get("derive")
+    if not isinstance(items, list) or not items:
+        raise InputError(f"{src}: derive: expected a list of derived gaits")
+    specs = []
+    for i, item in enumerate(items):
+        where = f"{src}: derive[{i}]"
+        if not isinstance(item, dict) or not isinstance(item.get("name"), str):
+            raise InputError(f"{where}: expected a mapping with at least a name")
+        offsets = item.get("phase_offsets", CANONICAL_PHASE_OFFSETS.get(item["name"]))
+        if not isinstance(offsets, dict) or sorted(offsets) != sorted(robot.LEGS):
+            raise InputError(f"{where}.phase_offsets: expected one value per leg {', '.join(robot.LEGS)}")
+        numbers = {}
+        for key in _SPEC_NUMBERS:
+            value = item.get(key, getattr(DeriveSpec, key))
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise InputError(f"{where}.{key}: must be a number")
+            numbers[key] = float(value)
+        if not 0.1 <= numbers["frequency_scale"] <= 3.0:
+            raise InputError(f"{where}.frequency_scale: must be in 0.1..3")
+        specs.append(
+            DeriveSpec(
+                name=item["name"],
+                phase_offsets={leg: float(offsets[leg]) % 1.0 for leg in robot.LEGS},
+                description=str(item.get("description", "")),
+                **numbers,
+            )
+        )
+    return specs
 
 
 def shift_columns(cycle: np.ndarray, columns: list[int], shift: float) -> np.ndarray:

@@ -6,12 +6,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from stoch_pi import robot
 from stoch_pi.errors import InputError
-from stoch_pi.gait import Gait, GaitLibrary, Kmps
+from stoch_pi.gait import Gait, GaitLibrary, Kmps, build_table
 from stoch_pi.kmp.cycles import CycleSet, segment_cycles
 from stoch_pi.kmp.derive import CANONICAL_PHASE_OFFSETS, DeriveSpec, derive_cycle
 from stoch_pi.kmp.log import JointLog
 from stoch_pi.kmp.pca import KmpFit, principal_kmps, synergy
+
+SPEED_BUDGET = 0.98
+"""A derived gait may use 98 % of the servo speed at its nominal frequency (the loader allows 100 %)."""
 
 
 @dataclass
@@ -83,7 +87,7 @@ def derived_gait(
     """One derived gait: the modified cycle projected onto the shared kMPs."""
     target = derive_cycle(source_cycle, source_offsets, spec)
     S, Z = synergy(P, target)
-    return Gait(
+    gait = Gait(
         name=spec.name,
         S=S,
         Z=Z,
@@ -93,3 +97,10 @@ def derived_gait(
         reference_cycle=target,
         provenance={"source": f"derived from {source_name}", **spec.as_record()},
     )
+    # Re-projection changes the joint rates; a derived gait slows down rather than outrun the servos.
+    build_table(gait, P)
+    budget = SPEED_BUDGET * robot.MAX_JOINT_SPEED_RAD_S
+    if gait.peak_speed() > budget:
+        gait.frequency_hz *= budget / gait.peak_speed()
+        gait.provenance["frequency_lowered_to_fit_servo_speed"] = True
+    return gait

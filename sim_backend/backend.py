@@ -1,0 +1,206 @@
+"""The ``sim`` backend: the PyBullet Stoch behind the same interface as the robot.
+
+Each ``write`` holds the command for one control period and advances the physics by it (``physics_hz`` /
+``rate_hz`` substeps, the servo model applied at every substep): the simulated clock advances in lockstep
+with the loop. In real-time mode the loop paces itself on the wall clock and this backend does the same steps.
+Joint angles are reported as the encoders would (1024 counts per turn, optional noise); the IMU from the base
+state (orientation, body-frame gyro, body-frame specific force). Deterministic for a given seed.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pybullet as pb
+import pybullet_data
+
+from sim_backend.model import URDF_PATH, StochSpec
+from sim_backend.servo import ServoModel
+from stoch_pi import robot
+from stoch_pi.hal.base import Backend, Command, GroundTruth, ImuSample, State
+
+GRAVITY = 9.80665
+ENCODER_COUNTS = 1024
+
+
+def quat_xyzw_to_wxyz(q) -> np.ndarray:
+    return np.array([q[3], q[0], q[1], q[2]])
+
+
+class SimBackend(Backend):
+    name = "sim"
+    SOLVER_ITERATIONS = 20
+
+    def __init__(
+        self,
+        rate_hz: float = 100.0,
+        realtime: bool = False,
+        gui: bool = False,
+        seed: int = 0,
+        physics_hz: float = 500.0,
+        encoder_counts: int | None = ENCODER_COUNTS,
+        encoder_noise_rad: float = 0.0,
+        initial_q: np.ndarray | None = None,
+        servo: ServoModel | None = None,
+        spec: StochSpec | None = None,
+        record: str | Path | None = None,
+        **_,
+    ):
+        super().__init__(rate_hz)
+        self._client = None
+        self.simulated_clock = not realtime
+        self.substeps = max(1, round(physics_hz / self.rate_hz))
+        self.dt = self.period / self.substeps
+        self.servo = servo or ServoModel()
+        self.spec = spec or StochSpec()
+        self.encoder_counts = encoder_counts
+        self.encoder_noise_rad = encoder_noise_rad
+        self._rng = np.random.default_rng(seed)
+        self._client = pb.connect(pb.GUI if gui else pb.DIRECT)
+        c = self._client
+        pb.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=c)
+        pb.setGravity(0, 0, -GRAVITY, physicsClientId=c)
+        pb.setTimeStep(self.dt, physicsClientId=c)
+        pb.setPhysicsEngineParameter(
+            numSolverIterations=self.SOLVER_ITERATIONS, deterministicOverlappingPairs=1, physicsClientId=c
+        )
+        self.plane = pb.loadURDF("plane.urdf", physicsClientId=c)
+        pb.changeDynamics(self.plane, -1, lateralFriction=1.0, physicsClientId=c)
+        q0 = np.zeros(robot.N_JOINTS) if initial_q is None else np.asarray(initial_q, dtype=float)
+        foot_r, _ = robot.joints_to_polar(q0[0::2], q0[1::2])
+        z0 = float(np.max(foot_r)) + self.spec.foot_radius_m + 0.005
+        self.body = pb.loadURDF(str(URDF_PATH), [0, 0, z0], [0, 0, 0, 1], physicsClientId=c)
+        names = {
+            pb.getJointInfo(self.body, i, physicsClientId=c)[1].decode(): i
+            for i in range(pb.getNumJoints(self.body, physicsClientId=c))
+        }
+        self.joint_ids = [names[j] for j in robot.JOINTS]
+        self.foot_ids = [names[f"{leg}_foot_fixed"] for leg in robot.LEGS]
+        for j, qj in zip(self.joint_ids, q0, strict=True):
+            pb.resetJointState(self.body, j, float(qj), 0.0, physicsClientId=c)
+        # PyBullet's default velocity motors would fight the servo model: switch them off
+        pb.setJointMotorControlArray(
+            self.body, self.joint_ids, pb.VELOCITY_CONTROL, forces=[0.0] * robot.N_JOINTS, physicsClientId=c
+        )
+        self._target = q0.copy()
+        self._enabled = True
+        self._t = 0.0
+        self._steps = 0
+        self._v_prev = np.zeros(3)
+        self._accel_world = np.zeros(3)
+        self.last_torque = np.zeros(robot.N_JOINTS)
+        self.energy_j = 0.0
+        self._push: tuple[np.ndarray, int] | None = None
+        self._recorder = None
+        if record is not None:
+            from sim_backend.recorder import GifRecorder
+
+            self._recorder = GifRecorder(self, record)
+
+    # ------------------------------------------------------------------------------------------ physics
+
+    def _joint_states(self) -> tuple[np.ndarray, np.ndarray]:
+        states = pb.getJointStates(self.body, self.joint_ids, physicsClientId=self._client)
+        return np.array([s[0] for s in states]), np.array([s[1] for s in states])
+
+    def _apply_push(self) -> None:
+        force, steps = self._push
+        pos, _ = pb.getBasePositionAndOrientation(self.body, physicsClientId=self._client)
+        pb.applyExternalForce(self.body, -1, force.tolist(), pos, pb.WORLD_FRAME, physicsClientId=self._client)
+        self._push = (force, steps - 1) if steps > 1 else None
+
+    def write(self, command: Command) -> None:
+        self._target = np.asarray(command.q, dtype=float)
+        self._enabled = bool(command.enabled)
+        target = self._target.tolist()
+        c, body, ids, dt = self._client, self.body, self.joint_ids, self.dt
+        energy = 0.0
+        for _ in range(self.substeps):
+            states = pb.getJointStates(body, ids, physicsClientId=c)
+            q = [s[0] for s in states]
+            qd = [s[1] for s in states]
+            tau = self.servo.torque(target, q, qd) if self._enabled else [-0.02 * v for v in qd]  # limp: drag
+            pb.setJointMotorControlArray(body, ids, pb.TORQUE_CONTROL, forces=tau, physicsClientId=c)
+            if self._push is not None:
+                self._apply_push()
+            pb.stepSimulation(physicsClientId=c)
+            energy += sum(abs(t * v) for t, v in zip(tau, qd, strict=True))
+        self.energy_j += energy * dt
+        self.last_torque = np.array(tau)
+        self._steps += 1
+        self._t = self._steps * self.period
+        v = np.array(pb.getBaseVelocity(self.body, physicsClientId=c)[0])
+        self._accel_world = (v - self._v_prev) / self.period
+        self._v_prev = v
+        if self._recorder is not None:
+            self._recorder.tick()
+
+    # ------------------------------------------------------------------------------------------ sensors
+
+    def true_joint_angles(self) -> np.ndarray:
+        return self._joint_states()[0]
+
+    def read(self) -> State:
+        q = self.true_joint_angles()
+        if self.encoder_noise_rad:
+            q = q + self._rng.normal(0.0, self.encoder_noise_rad, q.shape)
+        if self.encoder_counts:
+            step = 2.0 * math.pi / self.encoder_counts
+            q = np.round(q / step) * step
+        return State(t=self._t, q=q, q_valid=np.ones(robot.N_JOINTS, bool), imu=self.imu())
+
+    def imu(self) -> ImuSample:
+        c = self._client
+        _, orn = pb.getBasePositionAndOrientation(self.body, physicsClientId=c)
+        _, omega = pb.getBaseVelocity(self.body, physicsClientId=c)
+        R = np.array(pb.getMatrixFromQuaternion(orn)).reshape(3, 3)  # body -> world
+        specific_force = self._accel_world + np.array([0.0, 0.0, GRAVITY])
+        return ImuSample(
+            quaternion=quat_xyzw_to_wxyz(orn),
+            gyro=R.T @ np.array(omega),
+            accel=R.T @ specific_force,
+        )
+
+    def ground_truth(self) -> GroundTruth:
+        c = self._client
+        pos, orn = pb.getBasePositionAndOrientation(self.body, physicsClientId=c)
+        vel, _ = pb.getBaseVelocity(self.body, physicsClientId=c)
+        R = np.array(pb.getMatrixFromQuaternion(orn)).reshape(3, 3)
+        yaw = math.atan2(R[1, 0], R[0, 0])
+        return GroundTruth(position=np.array(pos), yaw=yaw, up_z=float(R[2, 2]), velocity=np.array(vel))
+
+    def feet_in_contact(self) -> np.ndarray:
+        """Per leg: is its foot touching the ground now."""
+        c = self._client
+        return np.array(
+            [bool(pb.getContactPoints(self.body, self.plane, linkIndexA=f, physicsClientId=c)) for f in self.foot_ids]
+        )
+
+    def foot_slip_velocities(self) -> np.ndarray:
+        """(4, 3) world velocity of the lowest point of each foot sphere: zero when it rolls without slipping."""
+        states = pb.getLinkStates(self.body, self.foot_ids, computeLinkVelocity=1, physicsClientId=self._client)
+        lever = np.array([0.0, 0.0, -self.spec.foot_radius_m])
+        return np.array([np.add(s[6], np.cross(s[7], lever)) for s in states])
+
+    def reset_base(self, position, yaw: float = 0.0) -> None:
+        pb.resetBasePositionAndOrientation(
+            self.body, position, pb.getQuaternionFromEuler([0, 0, yaw]), physicsClientId=self._client
+        )
+
+    def push(self, force_world, duration_s: float) -> None:
+        """Shove the base: apply a world-frame force at its centre during the next ``duration_s`` of physics."""
+        self._push = (np.asarray(force_world, dtype=float), max(1, round(duration_s / self.dt)))
+
+    @property
+    def client(self) -> int | None:
+        return self._client
+
+    def close(self) -> None:
+        if self._recorder is not None:
+            recorder, self._recorder = self._recorder, None
+            recorder.save()
+        if self._client is not None:
+            client, self._client = self._client, None
+            pb.disconnect(physicsClientId=client)

@@ -1,0 +1,79 @@
+"""Build the shipped gait library from nothing but the simulated robot: every step a command of the project.
+
+    python -m sim_backend.build_gaits --seed 0
+
+1. ``sim_backend.search``   the trot's foot path, judged through 4 kMPs over 10 s -> gaits/sources/trot.yaml
+2. ``sim_backend.record``   4800 ticks of it in simulation -> gaits/sources/trot_log.npz
+3. ``stoch-pi kmp extract``  kMPs, the trot, plain phase-shifted derived gaits -> gaits/sources/phase_shifted.yaml
+4. ``sim_backend.reshape``  each derived gait reshaped until it walks -> gaits/sources/<gait>.yaml
+5. ``stoch-pi kmp extract``  again, with the reshaped derive specs -> gaits/stoch.yaml
+6. every gait walked 10 s in simulation; a gait that falls is left out of the library, and said so.
+
+``--skip-search`` starts from the committed foot path (step 2), for a rebuild that only re-derives.
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+from pathlib import Path
+
+from stoch_pi.gait import load_library
+
+DERIVED = ("walk", "pace", "bound", "gallop")
+
+
+def _run(*args: str) -> None:
+    print("$", " ".join(args), flush=True)
+    subprocess.run(args, check=True)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m sim_backend.build_gaits", description=__doc__.split("\n\n")[0])
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out-dir", type=Path, default=Path("gaits"))
+    p.add_argument("--skip-search", action="store_true", help="reuse the committed trot foot path")
+    args = p.parse_args(argv)
+    py = sys.executable
+    src = args.out_dir / "sources"
+    src.mkdir(parents=True, exist_ok=True)
+    seed = str(args.seed)
+    if not args.skip_search:
+        _run(py, "-m", "sim_backend.search", "--seed", seed, "--iterations", "14", "--population", "32",
+             "--elites", "8", "--out", str(src / "trot.yaml"))  # fmt: skip
+    _run(py, "-m", "sim_backend.record", str(src / "trot.yaml"), "--steps", "4800", "--seed", seed,
+         "--out", str(src / "trot_log.npz"))  # fmt: skip
+    extract = [py, "-m", "stoch_pi", "kmp", "extract", str(src / "trot_log.npz"), "--components", "4"]
+    first = str(src / "phase_shifted.yaml")
+    _run(*extract, "--out", first, "--derive", ",".join(DERIVED))
+    for gait in DERIVED:
+        _run(py, "-m", "sim_backend.reshape", first, "--gait", gait, "--seed", seed,
+             "--out", str(src / f"{gait}.yaml"))  # fmt: skip
+    out = args.out_dir / "stoch.yaml"
+    specs = [arg for g in DERIVED for arg in ("--derive-spec", str(src / f"{g}.yaml"))]
+    _run(*extract, "--out", str(out), *specs)
+    return verify(out)
+
+
+def verify(path: Path) -> int:
+    """Walk every gait 10 s; rewrite the library without the ones that fall."""
+    from sim_backend.search import walk_cycle
+
+    lib = load_library(path)
+    fell = []
+    for gait in list(lib):
+        s = walk_cycle(lib.kmps.P @ gait.S + gait.Z, gait.frequency_hz, 10.0)
+        print(f"{gait.name:8s} {gait.frequency_hz:.2f} Hz: {s.as_dict()}", flush=True)
+        if s.fell:
+            fell.append(gait.name)
+            del lib.gaits[gait.name]
+    if fell:
+        lib.provenance["left_out"] = {name: "fell within 10 s in simulation" for name in fell}
+        lib.save(path)
+        print(f"left out (fell): {', '.join(fell)}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

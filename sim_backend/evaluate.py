@@ -1,0 +1,107 @@
+"""How well a gait walks in simulation: distance, speed, yaw drift, falls, duty factor, foot slip, tracking.
+
+``GaitMetrics`` watches a SimBackend after every tick (it reads only the simulator's ground truth, never the
+controller), so the same numbers come out of the search, the tests and ``stoch-pi run --backend sim``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from stoch_pi.control.odometry import TruthTracker
+from stoch_pi.hal.base import Command
+
+
+@dataclass
+class WalkSummary:
+    seconds: float
+    distance_m: float  # displacement along the initial heading
+    speed_mps: float
+    yaw_drift_deg: float
+    fell: bool
+    fell_at_s: float | None
+    duty_factor: float  # mean fraction of the time a foot is on the ground
+    foot_slip_mps: float  # mean horizontal speed of the contact point of feet on the ground
+    max_tracking_error_deg: float
+    rms_tracking_error_deg: float
+    min_height_m: float
+    energy_j: float
+
+    def as_dict(self) -> dict:
+        return {k: (round(float(v), 4) if isinstance(v, (float, np.floating)) else v) for k, v in vars(self).items()}
+
+
+class GaitMetrics(TruthTracker):
+    """The ground-truth tracker plus what only a simulator can see: foot contacts, slip, true joint angles."""
+
+    def __init__(self, backend, settle_s: float = 0.0):
+        super().__init__(backend)
+        self.settle_s = settle_s
+        self._contact = 0.0
+        self._slip = 0.0
+        self._slip_n = 0
+        self._n = 0
+        self._err_max = 0.0
+        self._err_sq = 0.0
+        self._err_n = 0
+
+    def after_tick(self, commanded_q: np.ndarray | None = None) -> None:
+        super().after_tick()
+        if self.t < self.settle_s:
+            return
+        b = self.backend
+        contact = b.feet_in_contact()
+        self._contact += contact.mean()
+        self._n += 1
+        if contact.any():
+            v = b.foot_slip_velocities()[contact, :2]
+            self._slip += float(np.linalg.norm(v, axis=1).sum())
+            self._slip_n += int(contact.sum())
+        if commanded_q is not None:
+            err = np.abs(b.true_joint_angles() - commanded_q)
+            self._err_max = max(self._err_max, float(err.max()))
+            self._err_sq += float((err**2).sum())
+            self._err_n += err.size
+
+    def summary(self) -> WalkSummary:
+        distance = self.distance()
+        return WalkSummary(
+            seconds=self.t,
+            distance_m=distance,
+            speed_mps=distance / self.t if self.t > 0 else 0.0,
+            yaw_drift_deg=math.degrees(self.yaw_unwrapped),
+            fell=self.fell_at is not None,
+            fell_at_s=self.fell_at,
+            duty_factor=float(self._contact / self._n) if self._n else 0.0,
+            foot_slip_mps=self._slip / self._slip_n if self._slip_n else 0.0,
+            max_tracking_error_deg=math.degrees(self._err_max),
+            rms_tracking_error_deg=math.degrees(math.sqrt(self._err_sq / self._err_n)) if self._err_n else 0.0,
+            min_height_m=self.min_height,
+            energy_j=self.backend.energy_j,
+        )
+
+
+def play(
+    backend,
+    q_of_t: Callable[[float], np.ndarray],
+    seconds: float,
+    settle_s: float = 0.5,
+    stop_on_fall: bool = True,
+    on_tick: Callable[[float], None] | None = None,
+) -> WalkSummary:
+    """Command q_of_t(t) every tick for ``seconds`` of simulated time; the robot's own playback, no controller."""
+    metrics = GaitMetrics(backend, settle_s=settle_s)
+    for k in range(round(seconds * backend.rate_hz)):
+        t = k * backend.period
+        q = q_of_t(t)
+        backend.write(Command(q=q))
+        metrics.after_tick(q)
+        if on_tick is not None:
+            on_tick(t)
+        if stop_on_fall and metrics.fell_at is not None:
+            break
+    return metrics.summary()

@@ -1,0 +1,56 @@
+"""Headless video of a simulated run: PyBullet's TinyRenderer, a camera that follows the robot, a GIF file.
+
+For a person without a display: ``stoch-pi run --backend sim --gait trot --seconds 10 --record trot.gif``.
+Needs Pillow (it comes with matplotlib, the ``analysis`` extra).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pybullet as pb
+
+from stoch_pi.errors import InputError
+
+
+class GifRecorder:
+    def __init__(self, backend, path: str | Path, fps: float = 25.0, size: tuple[int, int] = (400, 300)):
+        try:
+            from PIL import Image
+        except ImportError:
+            raise InputError("--record needs Pillow: pip install 'stoch-pi[analysis]'") from None
+        self._image = Image
+        self.path = Path(path)
+        if self.path.suffix.lower() != ".gif":
+            raise InputError(f"--record: only .gif is supported, got {self.path.name}")
+        self.backend = backend
+        self.every = max(1, round(backend.rate_hz / fps))
+        self.size = size
+        self.frames: list = []
+        self._ticks = 0
+        self._projection = pb.computeProjectionMatrixFOV(fov=50, aspect=size[0] / size[1], nearVal=0.05, farVal=10)
+
+    def tick(self) -> None:
+        self._ticks += 1
+        if self._ticks % self.every:
+            return
+        c = self.backend.client
+        pos, _ = pb.getBasePositionAndOrientation(self.backend.body, physicsClientId=c)
+        view = pb.computeViewMatrixFromYawPitchRoll(
+            cameraTargetPosition=[pos[0], pos[1], 0.15], distance=1.0, yaw=40, pitch=-22, roll=0, upAxisIndex=2
+        )
+        w, h = self.size
+        _, _, rgba, _, _ = pb.getCameraImage(
+            w, h, view, self._projection, renderer=pb.ER_TINY_RENDERER, physicsClientId=c
+        )
+        self.frames.append(self._image.frombytes("RGBA", (w, h), bytes(rgba)).convert("RGB"))
+
+    def save(self) -> Path | None:
+        if not self.frames:
+            return None
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        duration_ms = round(1000 * self.every / self.backend.rate_hz)
+        self.frames[0].save(
+            self.path, save_all=True, append_images=self.frames[1:], duration=duration_ms, loop=0, optimize=True
+        )
+        return self.path

@@ -1,0 +1,156 @@
+"""Search a trot's foot-path parameters against the simulated Stoch (cross-entropy method).
+
+    python -m sim_backend.search --seed 0 --out gaits/sources/trot.yaml
+
+Every candidate is judged over the full horizon (10 s by default: short trials flatter gaits that fall or
+veer later). The score is the forward speed, minus penalties for yaw drift beyond 5 deg, for foot slip beyond
+0.1 m/s (a gait that skates is a simulator exploit, not a gait), and for falling (scaled by how early).
+Paths outside the action space, the joint limits or the servo speed limit are not simulated at all.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import multiprocessing as mp
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from sim_backend.scripted import FootPath
+from stoch_pi.fileio import dump_yaml, invoked_command, provenance, write_atomic
+from stoch_pi.kmp.derive import CANONICAL_PHASE_OFFSETS
+from stoch_pi.kmp.pca import principal_kmps
+from stoch_pi.periodic import PeriodicTable
+
+INFEASIBLE = -10.0
+
+
+@dataclass
+class Scored:
+    score: float
+    summary: dict | None
+    problems: list[str]
+
+
+def score_summary(s) -> float:
+    score = s.speed_mps - 0.02 * max(0.0, abs(s.yaw_drift_deg) - 5.0) - 0.5 * max(0.0, s.foot_slip_mps - 0.1)
+    if s.fell:
+        score -= 1.0 + (s.seconds - (s.fell_at_s or 0.0)) / max(s.seconds, 1e-9)
+    return score
+
+
+def walk_cycle(samples: np.ndarray, frequency_hz: float, seconds: float, **backend_options):
+    """Replay one joint cycle (N, 8) open loop from its first pose; returns the WalkSummary."""
+    from sim_backend.backend import SimBackend
+    from sim_backend.evaluate import play
+
+    cycle = PeriodicTable(samples)
+    with SimBackend(initial_q=cycle(0.0), **backend_options) as b:
+        return play(b, lambda t: cycle(frequency_hz * t), seconds)
+
+
+@dataclass
+class FootPathProblem:
+    """Tune a FootPath. With ``kmps`` the path is compressed to that many kMPs (PCA of its cycle) and the
+    reconstruction is what runs: the search then optimises the gait that will be shipped, not the raw path."""
+
+    offsets: dict[str, float]
+    seconds: float
+    kmps: int | None = 4
+    names = ("frequency_hz", "depth_m", "sweep_rad", "lift_m", "duty", "bias_rad")
+    lower = np.array([1.0, 0.16, 0.08, 0.0, 0.3, -0.25])
+    upper = np.array([4.0, 0.22, 0.50, 0.06, 0.8, 0.25])
+
+    def start(self) -> np.ndarray:
+        return np.array([getattr(FootPath(), n) for n in self.names])
+
+    def decode(self, x: np.ndarray) -> FootPath:
+        return FootPath(**dict(zip(self.names, map(float, x), strict=True)))
+
+    def evaluate(self, x: np.ndarray) -> Scored:
+        path = self.decode(x)
+        problems = path.problems(self.offsets)
+        if problems:
+            return Scored(INFEASIBLE, None, problems)
+        samples = path.joint_cycle(self.offsets, samples=128)
+        if self.kmps:
+            fit = principal_kmps(samples, self.kmps)
+            samples = fit.P @ fit.S + fit.Z
+        s = walk_cycle(samples, path.frequency_hz, self.seconds)
+        return Scored(score_summary(s), s.as_dict(), [])
+
+
+def _evaluate(job) -> Scored:
+    problem, x = job
+    return problem.evaluate(x)
+
+
+def cross_entropy(problem, iterations: int, population: int, elites: int, seed: int, workers: int, log=print):
+    """Maximise problem.evaluate(x).score over the box [problem.lower, problem.upper]."""
+    rng = np.random.default_rng(seed)
+    lower, upper = problem.lower, problem.upper
+    mean = np.clip(problem.start(), lower, upper)
+    std = (upper - lower) / 4.0
+    best: tuple[float, np.ndarray, Scored] | None = None
+    with mp.get_context("fork").Pool(workers) as pool:
+        for it in range(iterations):
+            xs = np.clip(mean + std * rng.standard_normal((population, lower.size)), lower, upper)
+            if it == 0:
+                xs[0] = mean
+            scored = pool.map(_evaluate, [(problem, x) for x in xs])
+            scores = np.array([s.score for s in scored])
+            order = np.argsort(scores)[::-1]
+            elite = xs[order[:elites]]
+            mean = elite.mean(axis=0)
+            std = np.maximum(elite.std(axis=0), (upper - lower) * 0.01)
+            if best is None or scores[order[0]] > best[0]:
+                best = (float(scores[order[0]]), xs[order[0]], scored[order[0]])
+            feasible = int((scores > INFEASIBLE).sum())
+            log(
+                f"iteration {it + 1}/{iterations}: best {scores[order[0]]:.3f}, overall {best[0]:.3f}, "
+                f"{feasible}/{population} feasible"
+            )
+    assert best is not None
+    return best[1], best[2]
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m sim_backend.search", description=__doc__.split("\n\n")[0])
+    p.add_argument("--gait", default="trot", choices=sorted(CANONICAL_PHASE_OFFSETS))
+    p.add_argument("--seconds", type=float, default=10.0, help="horizon of every evaluation (default 10 s)")
+    p.add_argument("--iterations", type=int, default=10)
+    p.add_argument("--population", type=int, default=24)
+    p.add_argument("--elites", type=int, default=6)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--workers", type=int, default=max(1, mp.cpu_count()))
+    p.add_argument("--kmps", type=int, default=4, help="judge each path through this many kMPs (0: raw path)")
+    p.add_argument("--out", required=True, help="YAML file for the best foot path")
+    args = p.parse_args(argv)
+    offsets = CANONICAL_PHASE_OFFSETS[args.gait]
+    t0 = time.monotonic()
+    problem = FootPathProblem(offsets, args.seconds, kmps=args.kmps or None)
+    x, scored = cross_entropy(problem, args.iterations, args.population, args.elites, args.seed, args.workers)
+    path = problem.decode(x)
+    record = {
+        "format": "stoch-foot-path/1",
+        "gait": args.gait,
+        "phase_offsets": offsets,
+        "foot_path": path.as_dict(),
+        "evaluation": {"score": scored.score, **(scored.summary or {}), "horizon_s": args.seconds},
+        "provenance": provenance(
+            invoked_command(),
+            args.seed,
+            search_wall_s=round(time.monotonic() - t0, 1),
+            method=f"cross-entropy, {args.iterations} iterations x {args.population}, {args.elites} elites",
+        ),
+    }
+    write_atomic(args.out, dump_yaml(record), header="# a scripted source gait found by sim_backend.search\n")
+    deg = {k: round(math.degrees(v), 1) for k, v in path.as_dict().items() if k.endswith("_rad")}
+    print(f"{args.out}: {path.as_dict()} ({deg} deg) -> {scored.summary}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

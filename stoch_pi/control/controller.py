@@ -1,0 +1,255 @@
+"""The gait controller: phase oscillator, gait blending, speed and turn, and the robot's modes.
+
+q(t) = Z_mix + a(t) · T(turn) · (Q_mix(phase) - Z_mix), with
+
+* phase: integrated frequency, so it is continuous under any change of gait or speed;
+* Q_mix, Z_mix: a weighted sum of gaits. Q = P·S + Z is linear in S and Z, so blending the gaits' outputs is
+  blending their synergies; a switch moves the weights along a smoothstep (zero slope at both ends), so the
+  commanded angles stay continuous in position *and* velocity; a switch during a switch starts from the
+  current mix;
+* a: the gait amplitude, 0 in ``stand`` (the gait's mean posture Z) and 1 in ``walk``, moved along a smoothstep,
+  so starting and stopping walking are smooth and ``stop`` finishes in the stand pose;
+* T(turn): turning by modulating the left/right synergy: the left legs' hip excursion is scaled by
+  (1 - g·turn) and the right legs' by (1 + g·turn), turn in [-1, 1] (+ = left, counter-clockwise).
+
+Modes: ``limp`` (outputs off), ``stand``, ``walk``, ``rest`` (crouched, powered), ``fault`` (the safety layer's
+action). Leaving ``limp`` (power-on included) is a *soft start*: from the measured pose the joints move to the
+stand pose along a smoothstep whose peak speed is ``soft_start_speed``: servos never jump.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import StrEnum
+
+import numpy as np
+
+from stoch_pi import robot
+from stoch_pi.errors import InputError
+from stoch_pi.gait import Gait, GaitLibrary
+from stoch_pi.hal.base import Command, State
+
+
+class Mode(StrEnum):
+    LIMP = "limp"
+    STAND = "stand"
+    WALK = "walk"
+    REST = "rest"
+    FAULT = "fault"
+
+
+@dataclass
+class ControllerConfig:
+    blend_s: float = 1.0  # gait switch duration
+    amplitude_s: float = 0.8  # stand <-> walk fade
+    soft_start_speed: float = math.radians(60.0)  # peak joint speed of soft start and rest moves
+    speed_range: tuple[float, float] = (0.3, 1.5)  # frequency scale accepted by `speed`
+    speed_rate: float = 0.5  # frequency scale change per second
+    turn_gain: float = 0.4
+    turn_rate: float = 1.0  # turn change per second
+    rest_r_m: float = 0.155  # crouched pose: feet under the hips at this radius
+
+
+def smoothstep(u: float) -> float:
+    u = min(max(u, 0.0), 1.0)
+    return u * u * (3.0 - 2.0 * u)
+
+
+class PoseMove:
+    """From one pose to another along a smoothstep, timed so the fastest joint peaks at ``speed`` rad/s."""
+
+    def __init__(self, start: np.ndarray, goal: np.ndarray, t0: float, speed: float):
+        self.start, self.goal, self.t0 = np.array(start, float), np.array(goal, float), t0
+        distance = float(np.abs(self.goal - self.start).max())
+        self.duration = 1.5 * distance / speed  # peak slope of smoothstep is 1.5
+        self._delta = self.goal - self.start
+
+    def at(self, t: float) -> np.ndarray:
+        if self.duration <= 0.0:
+            return self.goal.copy()
+        return self.start + smoothstep((t - self.t0) / self.duration) * self._delta
+
+    def done(self, t: float) -> bool:
+        return t - self.t0 >= self.duration
+
+
+def rest_pose(r: float) -> np.ndarray:
+    hip, knee = robot.polar_to_joints(r, 0.0)
+    return np.tile([float(hip), float(knee)], len(robot.LEGS))
+
+
+_LEFT_HIPS = np.array([j in ("LF_hip", "LH_hip") for j in robot.JOINTS])
+_RIGHT_HIPS = np.array([j in ("RF_hip", "RH_hip") for j in robot.JOINTS])
+
+
+class Controller:
+    def __init__(self, library: GaitLibrary, gait: str, config: ControllerConfig | None = None):
+        self.library = library
+        self.config = config or ControllerConfig()
+        self.mode = Mode.LIMP
+        self.phase = 0.0
+        self._mix: dict[str, float] = {library[gait].name: 1.0}
+        self._blend_from: dict[str, float] | None = None
+        self._blend_to = gait
+        self._blend_t0 = 0.0
+        self._amp_u = 0.0  # 0 = stand, 1 = walk (a = smoothstep(u))
+        self.speed = self.speed_target = 1.0
+        self.turn = self.turn_target = 0.0
+        self._move: PoseMove | None = None
+        self._pending: np.ndarray | None = None  # goal of a move that starts on the next tick
+        self._walk_after_move = False
+        self._fault_limp = False
+        self._enabled = False
+        self._t: float | None = None
+        self.last_q: np.ndarray | None = None
+        self.fault_reason = ""
+        self._rest = rest_pose(self.config.rest_r_m)
+
+    # ------------------------------------------------------------------------------------ requests
+
+    @property
+    def gait(self) -> str:
+        return self._blend_to
+
+    def request_gait(self, name: str) -> None:
+        gait = self.library[name]
+        if name == self._blend_to:
+            return
+        self._blend_from = dict(self._mix)
+        self._blend_to = gait.name
+        self._blend_t0 = self._t or 0.0
+
+    def request_speed(self, scale: float) -> None:
+        lo, hi = self.config.speed_range
+        if not (isinstance(scale, (int, float)) and lo <= scale <= hi):
+            raise InputError(f"speed must be a frequency scale in {lo}..{hi}, got {scale}")
+        self.speed_target = float(scale)
+
+    def request_turn(self, turn: float) -> None:
+        if not (isinstance(turn, (int, float)) and -1.0 <= turn <= 1.0):
+            raise InputError(f"turn must be in -1..1 (+ = left), got {turn}")
+        self.turn_target = float(turn)
+
+    def request_mode(self, mode: Mode | str) -> None:
+        mode = Mode(mode)
+        if mode is Mode.FAULT:
+            raise InputError("fault is entered by the safety layer, not by request")
+        self.fault_reason = ""
+        if mode is Mode.LIMP:
+            self.mode, self._move, self._pending = Mode.LIMP, None, None
+        elif mode is Mode.REST:
+            self._begin_move(self._rest, Mode.REST)
+        elif self.mode in (Mode.LIMP, Mode.REST, Mode.FAULT):  # stand or walk: soft start first
+            self._begin_move(self._stand_pose(), Mode.STAND, walk_after=mode is Mode.WALK)
+        elif self._move is not None or self._pending is not None:
+            self._walk_after_move = mode is Mode.WALK
+        else:
+            self.mode = mode  # stand <-> walk: the amplitude fades
+
+    def enter_fault(self, reason: str, limp: bool) -> None:
+        """The safety layer's call: crouch into the rest pose and hold it, or (``limp``) cut the outputs."""
+        self.fault_reason = reason
+        self._fault_limp = limp
+        if limp:
+            self.mode, self._move, self._pending = Mode.FAULT, None, None
+        else:
+            self._begin_move(self._rest, Mode.FAULT)
+
+    def _begin_move(self, goal: np.ndarray, then: Mode, walk_after: bool = False) -> None:
+        self.mode = then
+        self._pending = goal
+        self._move = None
+        self._walk_after_move = walk_after
+
+    # -------------------------------------------------------------------------------------- helpers
+
+    def _stand_pose(self) -> np.ndarray:
+        return sum(w * self.library[g].Z for g, w in self._mix.items())
+
+    def _weights(self, t: float) -> dict[str, float]:
+        if self._blend_from is None:
+            return self._mix
+        w = smoothstep((t - self._blend_t0) / self.config.blend_s)
+        mix = {g: (1.0 - w) * v for g, v in self._blend_from.items()}
+        mix[self._blend_to] = mix.get(self._blend_to, 0.0) + w
+        if w >= 1.0:
+            self._blend_from = None
+            mix = {self._blend_to: 1.0}
+        self._mix = mix
+        return mix
+
+    def max_speed_scale(self) -> float:
+        """The frequency scale at which the mixed gait reaches the servo speed limit (turn included)."""
+        peak = max(self.library[g].peak_speed() for g in self._mix)
+        return robot.MAX_JOINT_SPEED_RAD_S / (peak * (1.0 + self.config.turn_gain * abs(self.turn)))
+
+    @staticmethod
+    def _approach(value: float, target: float, step: float) -> float:
+        return target if abs(target - value) <= step else value + math.copysign(step, target - value)
+
+    # --------------------------------------------------------------------------------------- update
+
+    def update(self, state: State, t: float) -> Command:
+        dt = 0.0 if self._t is None else t - self._t
+        self._t = t
+        cfg = self.config
+        if self._pending is not None:  # a move starts where the joints are: last command, or measured if limp
+            start = self.last_q if self._enabled and self.last_q is not None else state.q
+            self._move = PoseMove(start, self._pending, t, cfg.soft_start_speed)
+            self._pending = None
+        mix = self._weights(t)
+        self.turn = self._approach(self.turn, self.turn_target, cfg.turn_rate * dt)
+        self.speed = self._approach(self.speed, min(self.speed_target, self.max_speed_scale()), cfg.speed_rate * dt)
+        frequency = sum(w * self.library[g].frequency_hz for g, w in mix.items()) * self.speed
+        self.phase = (self.phase + frequency * dt) % 1.0
+
+        if self._move is not None:
+            q = self._move.at(t)
+            if self._move.done(t):
+                self._move = None
+                if self.mode is Mode.STAND:
+                    self._amp_u = 0.0
+                    if self._walk_after_move:
+                        self.mode = Mode.WALK
+                self._walk_after_move = False
+            return self._out(q, True)
+        if self.mode is Mode.LIMP or (self.mode is Mode.FAULT and self._fault_limp):
+            return self._out(state.q, False)
+        if self.mode in (Mode.REST, Mode.FAULT):
+            return self._out(self._rest, True)
+
+        # stand and walk: the gait, faded by the amplitude
+        target_u = 1.0 if self.mode is Mode.WALK else 0.0
+        self._amp_u = self._approach(self._amp_u, target_u, dt / cfg.amplitude_s)
+        a = smoothstep(self._amp_u)
+        Z = np.zeros(robot.N_JOINTS)
+        Q = np.zeros(robot.N_JOINTS)
+        for g, w in mix.items():
+            gait: Gait = self.library[g]
+            Z += w * gait.Z
+            Q += w * gait.q(self.phase)
+        d = Q - Z
+        if self.turn:
+            g = cfg.turn_gain * self.turn
+            d[_LEFT_HIPS] *= 1.0 - g
+            d[_RIGHT_HIPS] *= 1.0 + g
+        return self._out(Z + a * d, True)
+
+    def _out(self, q: np.ndarray, enabled: bool) -> Command:
+        self.last_q = np.array(q, dtype=float)
+        self._enabled = enabled
+        return Command(q=self.last_q.copy(), enabled=enabled)
+
+    def status(self) -> dict:
+        return {
+            "mode": str(self.mode),
+            "gait": self._blend_to,
+            "blending": self._blend_from is not None,
+            "phase": round(self.phase, 4),
+            "speed": round(self.speed, 3),
+            "speed_target": self.speed_target,
+            "turn": round(self.turn, 3),
+            "fault": self.fault_reason or None,
+            "moving": self._move is not None or self._pending is not None,
+        }

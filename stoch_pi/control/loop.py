@@ -1,0 +1,149 @@
+"""The fixed-rate loop. One tick, in this order (the numbers mark the code below):
+
+1. clock.wait_next()            absolute deadline; overruns counted, never caught up in a burst
+2. state = backend.read()       joint angles, IMU, fault flags
+3. inbox                        console commands, applied here and only here (thread-safe queue)
+4. safety.check(state)          a new fault hands the controller its safe action
+5. command = controller.update  q = P·S + Z, blended, faded, turned; modes
+6. command = safety.limit       joint limits, rate limit, soft start from the measured pose
+7. backend.write(command)       one bus transaction for the 8 servos where the hardware allows
+8. observers (telemetry...)     preallocated; nothing here blocks
+
+Any exception inside a tick ends in ``stop_outputs`` (documented never to raise), then re-raises.
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from stoch_pi.control.clock import RealtimeClock, SimulatedClock
+from stoch_pi.control.controller import Controller, Mode
+from stoch_pi.control.safety import Safety
+from stoch_pi.hal.base import Backend, Command, State
+
+Observer = Callable[["Runtime", State, Command], None]
+
+
+@dataclass
+class Request:
+    """A console command for the loop: ``apply(runtime)`` runs inside a tick and returns the reply."""
+
+    apply: Callable[[Runtime], dict]
+    done: threading.Event = field(default_factory=threading.Event)
+    reply: dict | None = None
+    applied_tick: int | None = None
+
+
+class Runtime:
+    def __init__(
+        self,
+        backend: Backend,
+        controller: Controller,
+        safety: Safety | None = None,
+        clock: SimulatedClock | RealtimeClock | None = None,
+        observers: list[Observer] | None = None,
+    ):
+        self.backend = backend
+        self.controller = controller
+        self.safety = safety or Safety()
+        self.clock = clock or (
+            SimulatedClock(backend.rate_hz) if backend.simulated_clock else RealtimeClock(backend.rate_hz)
+        )
+        self.observers = list(observers or [])
+        self.inbox: queue.SimpleQueue[Request] = queue.SimpleQueue()
+        self.ticks = 0
+        self.t = 0.0
+        self._last_t: float | None = None
+        self._overruns_seen = 0
+        self.started = time.monotonic()
+        self.stop_requested = threading.Event()
+
+    # ------------------------------------------------------------------------------------------ tick
+
+    def tick(self) -> None:
+        self.t = self.clock.wait_next()  # 1
+        t0 = time.perf_counter()
+        state = self.backend.read()  # 2
+        self._drain_inbox()  # 3
+        overruns = self.clock.stats.overruns - self._overruns_seen
+        self._overruns_seen = self.clock.stats.overruns
+        fault = self.safety.check(state, self.t, overruns)  # 4
+        if fault is not None:
+            self.controller.enter_fault(f"{fault.kind}: {fault.detail}", limp=fault.limp)
+        command = self.controller.update(state, self.t)  # 5
+        dt = self.backend.period if self._last_t is None else self.t - self._last_t
+        self._last_t = self.t
+        command = self.safety.limit(command, state, dt)  # 6
+        self.backend.write(command)  # 7
+        self.clock.stats.add_compute(time.perf_counter() - t0)
+        self.ticks += 1
+        for observe in self.observers:  # 8
+            observe(self, state, command)
+
+    def _drain_inbox(self) -> None:
+        while True:
+            try:
+                request = self.inbox.get_nowait()
+            except queue.Empty:
+                return
+            try:
+                request.reply = request.apply(self)
+            except Exception as exc:  # a bad request must never stop the loop
+                request.reply = {"ok": False, "error": str(exc)}
+            request.applied_tick = self.ticks
+            request.done.set()
+
+    def submit(self, apply: Callable[[Runtime], dict], timeout: float = 1.0) -> dict:
+        """From another thread: run ``apply`` at the next tick and wait for its reply."""
+        request = Request(apply)
+        self.inbox.put(request)
+        if not request.done.wait(timeout):
+            return {"ok": False, "error": "the control loop did not answer in time"}
+        return {**(request.reply or {}), "applied_tick": request.applied_tick}
+
+    # ------------------------------------------------------------------------------------------- run
+
+    def run(self, seconds: float | None = None, until: Callable[[Runtime], bool] | None = None) -> None:
+        """Tick until ``seconds`` of loop time have passed, ``until`` says so, or a stop is requested."""
+        n = None if seconds is None else round(seconds * self.backend.rate_hz)
+        try:
+            while not self.stop_requested.is_set() and (n is None or self.ticks < n):
+                self.tick()
+                if until is not None and until(self):
+                    break
+        except BaseException:
+            self.stop_outputs()
+            raise
+
+    def settle_to_rest(self, timeout_s: float = 3.0) -> None:
+        """The orderly stop: crouch into the rest pose at soft-start speed, then cut the outputs."""
+        if self.controller.mode is not Mode.LIMP:
+            self.controller.request_mode(Mode.REST)
+            deadline = self.ticks + round(timeout_s * self.backend.rate_hz)
+            while self.ticks < deadline:
+                self.tick()
+                if not self.controller.status()["moving"]:
+                    break
+        self.controller.request_mode(Mode.LIMP)
+        self.tick()
+
+    def stop_outputs(self) -> None:
+        """Cut the servo outputs. Never raises: it is what runs when everything else has failed."""
+        try:
+            state = self.backend.read()
+            self.backend.write(Command(q=state.q, enabled=False))
+        except Exception:
+            pass
+
+    def status(self) -> dict:
+        return {
+            **self.controller.status(),
+            "t": round(self.t, 3),
+            "uptime_s": round(time.monotonic() - self.started, 1),
+            "loop": self.clock.stats.summary(),
+            "faults": self.safety.status(),
+        }

@@ -1,0 +1,132 @@
+"""The safety layer: the last word on every command, whatever the gait, the blend or the console asked for.
+
+Invariants (property-tested): every enabled command is inside the joint limits, and moves no joint more than
+``max_speed · dt`` from the previous one; the first enabled command after the outputs were off moves from the
+*measured* pose, so a servo never jumps at power-on.
+
+Faults and their actions (each recorded once with time, kind and detail):
+
+* ``tilt``: the body's up axis more than ``tilt_limit_deg`` from vertical -> limp (a robot on its side cannot
+  stand up; limp servos spare the gears and the fingers of whoever rights it);
+* ``tracking``: a joint more than ``tracking_limit_deg`` from its command for ``tracking_window_s`` -> limp
+  (a blocked or stalled joint);
+* ``sensor``: joint or IMU readings invalid for ``stale_ticks`` ticks in a row -> rest (crouch and hold);
+* ``overrun``: ``overrun_limit`` late ticks within one second -> rest (the loop cannot keep its rate).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from stoch_pi import robot
+from stoch_pi.hal.base import Command, State
+
+LIMP_FAULTS = ("tilt", "tracking")
+
+
+@dataclass
+class SafetyConfig:
+    max_speed: float = robot.MAX_JOINT_SPEED_RAD_S
+    tilt_limit_deg: float = 40.0
+    tracking_limit_deg: float = 30.0
+    tracking_window_s: float = 0.5
+    stale_ticks: int = 5
+    overrun_limit: int = 10
+
+
+@dataclass
+class Fault:
+    t: float
+    kind: str
+    detail: str
+
+    @property
+    def limp(self) -> bool:
+        return self.kind in LIMP_FAULTS
+
+
+def up_z(quaternion: np.ndarray) -> float:
+    """z of the body's up axis in the world, from a (w, x, y, z) quaternion: 1 level, 0 on its side."""
+    _, x, y, _ = quaternion
+    return 1.0 - 2.0 * (x * x + y * y)
+
+
+class Safety:
+    def __init__(self, config: SafetyConfig | None = None, enabled_checks: tuple[str, ...] | None = None):
+        self.config = config or SafetyConfig()
+        self.checks = set(enabled_checks if enabled_checks is not None else ("tilt", "tracking", "sensor", "overrun"))
+        self.faults: list[Fault] = []
+        self._prev: np.ndarray | None = None
+        self._prev_enabled = False
+        self._tracking_since: float | None = None
+        self._invalid_ticks = 0
+        self._overruns: deque[float] = deque()
+
+    # ---------------------------------------------------------------------------------------- checks
+
+    def check(self, state: State, t: float, overruns: int = 0) -> Fault | None:
+        """Look for a new fault in this tick's state; returns it (once) so the loop can act on it."""
+        cfg = self.config
+        fault = None
+        if "sensor" in self.checks:
+            valid = bool(state.q_valid.all()) and state.imu.valid
+            self._invalid_ticks = 0 if valid else self._invalid_ticks + 1
+            if self._invalid_ticks >= cfg.stale_ticks:
+                bad = [j for j, ok in zip(robot.JOINTS, state.q_valid, strict=True) if not ok]
+                what = ", ".join(bad) if bad else "IMU"
+                fault = Fault(t, "sensor", f"{what} invalid for {self._invalid_ticks} ticks")
+        if fault is None and "tilt" in self.checks and state.imu.valid:
+            tilt = math.degrees(math.acos(max(-1.0, min(1.0, up_z(state.imu.quaternion)))))
+            if tilt > cfg.tilt_limit_deg:
+                fault = Fault(t, "tilt", f"body tilted {tilt:.0f} deg (limit {cfg.tilt_limit_deg:.0f})")
+        if fault is None and "tracking" in self.checks and self._prev_enabled and self._prev is not None:
+            err = np.abs(state.q - self._prev)
+            err[~state.q_valid] = 0.0
+            worst = int(np.argmax(err))
+            if math.degrees(err[worst]) > cfg.tracking_limit_deg:
+                self._tracking_since = t if self._tracking_since is None else self._tracking_since
+                if t - self._tracking_since >= cfg.tracking_window_s:
+                    fault = Fault(
+                        t,
+                        "tracking",
+                        f"{robot.JOINTS[worst]} {math.degrees(err[worst]):.0f} deg from its command "
+                        f"for {t - self._tracking_since:.2f} s",
+                    )
+            else:
+                self._tracking_since = None
+        if fault is None and "overrun" in self.checks:
+            for _ in range(overruns):
+                self._overruns.append(t)
+            while self._overruns and t - self._overruns[0] > 1.0:
+                self._overruns.popleft()
+            if len(self._overruns) >= cfg.overrun_limit:
+                fault = Fault(t, "overrun", f"{len(self._overruns)} late ticks in 1 s")
+                self._overruns.clear()
+        if fault is not None:
+            self.faults.append(fault)
+            self._tracking_since = None
+            self._invalid_ticks = 0
+        return fault
+
+    # ---------------------------------------------------------------------------------------- filter
+
+    def limit(self, command: Command, state: State, dt: float) -> Command:
+        """Clamp into the joint limits and the rate limit; never raises."""
+        if not command.enabled:
+            self._prev_enabled = False
+            self._prev = state.q.copy()
+            return command
+        q = robot.clip_to_limits(np.nan_to_num(np.asarray(command.q, dtype=float), nan=0.0))
+        ref = self._prev if (self._prev_enabled and self._prev is not None) else robot.clip_to_limits(state.q)
+        step = self.config.max_speed * max(dt, 0.0)
+        q = np.clip(q, ref - step, ref + step)
+        self._prev = q
+        self._prev_enabled = True
+        return Command(q=q, enabled=True)
+
+    def status(self) -> list[dict]:
+        return [{"t": round(f.t, 3), "kind": f.kind, "detail": f.detail} for f in self.faults[-10:]]
