@@ -46,6 +46,8 @@ class SimBackend(Backend):
         servo: ServoModel | None = None,
         spec: StochSpec | None = None,
         record: str | Path | None = None,
+        payload_kg: float = 0.0,
+        on_stand: bool = False,
         **_,
     ):
         super().__init__(rate_hz)
@@ -71,7 +73,12 @@ class SimBackend(Backend):
         q0 = np.zeros(robot.N_JOINTS) if initial_q is None else np.asarray(initial_q, dtype=float)
         foot_r, _ = robot.joints_to_polar(q0[0::2], q0[1::2])
         z0 = float(np.max(foot_r)) + self.spec.foot_radius_m + 0.005
-        self.body = pb.loadURDF(str(URDF_PATH), [0, 0, z0], [0, 0, 0, 1], physicsClientId=c)
+        if on_stand:  # the body held 40 cm up, legs free: how a robot is calibrated
+            z0 = 0.4
+        self.body = pb.loadURDF(str(URDF_PATH), [0, 0, z0], [0, 0, 0, 1], useFixedBase=on_stand, physicsClientId=c)
+        if payload_kg:
+            mass = pb.getDynamicsInfo(self.body, -1, physicsClientId=c)[0]
+            pb.changeDynamics(self.body, -1, mass=mass + payload_kg, physicsClientId=c)
         names = {
             pb.getJointInfo(self.body, i, physicsClientId=c)[1].decode(): i
             for i in range(pb.getNumJoints(self.body, physicsClientId=c))
@@ -192,6 +199,11 @@ class SimBackend(Backend):
     def push(self, force_world, duration_s: float) -> None:
         """Shove the base: apply a world-frame force at its centre during the next ``duration_s`` of physics."""
         self._push = (np.asarray(force_world, dtype=float), max(1, round(duration_s / self.dt)))
+
+    @property
+    def time(self) -> float:
+        """Simulated time (s) since the start."""
+        return self._t
 
     @property
     def client(self) -> int | None:

@@ -58,12 +58,12 @@ def main(argv: list[str] | None = None) -> int:
 
 def verify(path: Path) -> int:
     """Walk every gait 10 s; rewrite the library without the ones that fall."""
-    from sim_backend.search import walk_cycle
+    from sim_backend.search import walk_gait
 
     lib = load_library(path)
     fell = []
     for gait in list(lib):
-        s = walk_cycle(lib.kmps.P @ gait.S + gait.Z, gait.frequency_hz, 10.0)
+        s = walk_gait(lib.kmps.P, gait.S, gait.Z, gait.frequency_hz, 10.5)
         print(f"{gait.name:8s} {gait.frequency_hz:.2f} Hz: {s.as_dict()}", flush=True)
         if s.fell:
             fell.append(gait.name)

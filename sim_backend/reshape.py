@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim_backend.search import INFEASIBLE, Scored, cross_entropy, score_summary, walk_cycle
+from sim_backend.search import INFEASIBLE, Scored, cross_entropy, judge
 from stoch_pi import robot
 from stoch_pi.fileio import dump_yaml, invoked_command, provenance, write_atomic
 from stoch_pi.gait import load_library
@@ -67,9 +67,9 @@ class ReshapeProblem:
         q = gait.table.knots()
         if not robot.within_limits(q).all():
             return Scored(INFEASIBLE, None, ["joint limits exceeded"])
-        s = walk_cycle(self.P @ gait.S + gait.Z, gait.frequency_hz, self.seconds)
-        summary = s.as_dict() | {"frequency_hz": round(gait.frequency_hz, 4)}
-        return Scored(score_summary(s), summary, [])
+        scored = judge(self.P, gait.S, gait.Z, gait.frequency_hz, self.seconds)
+        scored.summary["frequency_hz"] = round(gait.frequency_hz, 4)
+        return scored
 
 
 def main(argv: list[str] | None = None) -> int:

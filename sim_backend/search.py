@@ -2,9 +2,11 @@
 
     python -m sim_backend.search --seed 0 --out gaits/sources/trot.yaml
 
-Every candidate is judged over the full horizon (10 s by default: short trials flatter gaits that fall or
-veer later). The score is the forward speed, minus penalties for yaw drift beyond 5 deg, for foot slip beyond
-0.1 m/s (a gait that skates is a simulator exploit, not a gait), and for falling (scaled by how early).
+Every candidate is judged as it will be used: compressed to 4 kMPs and walked by the runtime (soft start,
+fade in, controller, safety) over the full horizon (10 s by default: short trials flatter gaits that fall or
+veer later), as shipped and with a 10 % payload. The score is the forward speed, minus penalties for yaw
+drift beyond 5 deg, for foot slip beyond 0.1 m/s (a gait that skates is a simulator exploit, not a gait), and
+for falling (scaled by how early).
 Paths outside the action space, the joint limits or the servo speed limit are not simulated at all.
 """
 
@@ -22,7 +24,6 @@ from sim_backend.scripted import FootPath
 from stoch_pi.fileio import dump_yaml, invoked_command, provenance, write_atomic
 from stoch_pi.kmp.derive import CANONICAL_PHASE_OFFSETS
 from stoch_pi.kmp.pca import principal_kmps
-from stoch_pi.periodic import PeriodicTable
 
 INFEASIBLE = -10.0
 
@@ -41,24 +42,45 @@ def score_summary(s) -> float:
     return score
 
 
-def walk_cycle(samples: np.ndarray, frequency_hz: float, seconds: float, **backend_options):
-    """Replay one joint cycle (N, 8) open loop from its first pose; returns the WalkSummary."""
-    from sim_backend.backend import SimBackend
-    from sim_backend.evaluate import play
+CONDITIONS = ({"payload_kg": 0.0}, {"payload_kg": 0.3})
+"""Every candidate walks twice: as shipped, and carrying 300 g (10 %) more. Its score is the mean. One
+deterministic run is a knife edge (a gait can be fast from one start and veer from a slightly different one);
+two conditions keep the search from tuning to it."""
 
-    cycle = PeriodicTable(samples)
-    with SimBackend(initial_q=cycle(0.0), **backend_options) as b:
-        return play(b, lambda t: cycle(frequency_hz * t), seconds)
+
+def walk_gait(P: np.ndarray, S: np.ndarray, Z: np.ndarray, frequency_hz: float, seconds: float, **backend_options):
+    """Walk a synergy over kMPs the way ``stoch-pi run`` does (soft start from the zero pose, fade in, walk,
+    through the controller and the safety layer); returns the simulator's WalkSummary."""
+    from sim_backend.backend import SimBackend
+    from sim_backend.evaluate import GaitMetrics
+    from stoch_pi.control.controller import Controller, Mode
+    from stoch_pi.control.loop import Runtime
+    from stoch_pi.gait import Gait, GaitLibrary, Kmps
+
+    gait = Gait("candidate", S, Z, frequency_hz, {"LF": 0.0, "RF": 0.0, "LH": 0.0, "RH": 0.0})
+    library = GaitLibrary(Kmps(P, [1.0] * P.shape[1]), {"candidate": gait})
+    with SimBackend(**backend_options) as b:
+        metrics = GaitMetrics(b, settle_s=1.0)
+        rt = Runtime(b, Controller(library, "candidate"), observers=[lambda r, st, c: metrics.after_tick(c.q)])
+        rt.controller.request_mode(Mode.WALK)
+        rt.run(seconds, until=lambda r: metrics.fell)
+        return metrics.summary()
+
+
+def judge(P: np.ndarray, S: np.ndarray, Z: np.ndarray, frequency_hz: float, seconds: float) -> Scored:
+    runs = [walk_gait(P, S, Z, frequency_hz, seconds, **c) for c in CONDITIONS]
+    summary = runs[0].as_dict() | {"payload_speed_mps": round(runs[1].speed_mps, 4), "payload_fell": runs[1].fell}
+    return Scored(float(np.mean([score_summary(r) for r in runs])), summary, [])
 
 
 @dataclass
 class FootPathProblem:
-    """Tune a FootPath. With ``kmps`` the path is compressed to that many kMPs (PCA of its cycle) and the
-    reconstruction is what runs: the search then optimises the gait that will be shipped, not the raw path."""
+    """Tune a FootPath. The path is compressed to ``kmps`` kMPs (PCA of its cycle) and the reconstruction is
+    what runs: the search optimises the gait that will be shipped, not the raw path."""
 
     offsets: dict[str, float]
     seconds: float
-    kmps: int | None = 4
+    kmps: int = 4
     names = ("frequency_hz", "depth_m", "sweep_rad", "lift_m", "duty", "bias_rad")
     lower = np.array([1.0, 0.16, 0.08, 0.0, 0.3, -0.25])
     upper = np.array([4.0, 0.22, 0.50, 0.06, 0.8, 0.25])
@@ -74,12 +96,8 @@ class FootPathProblem:
         problems = path.problems(self.offsets)
         if problems:
             return Scored(INFEASIBLE, None, problems)
-        samples = path.joint_cycle(self.offsets, samples=128)
-        if self.kmps:
-            fit = principal_kmps(samples, self.kmps)
-            samples = fit.P @ fit.S + fit.Z
-        s = walk_cycle(samples, path.frequency_hz, self.seconds)
-        return Scored(score_summary(s), s.as_dict(), [])
+        fit = principal_kmps(path.joint_cycle(self.offsets, samples=128), self.kmps)
+        return judge(fit.P, fit.S, fit.Z, path.frequency_hz, self.seconds)
 
 
 def _evaluate(job) -> Scored:
@@ -125,12 +143,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--elites", type=int, default=6)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=max(1, mp.cpu_count()))
-    p.add_argument("--kmps", type=int, default=4, help="judge each path through this many kMPs (0: raw path)")
+    p.add_argument("--kmps", type=int, default=4, help="judge each path through this many kMPs (default 4)")
     p.add_argument("--out", required=True, help="YAML file for the best foot path")
     args = p.parse_args(argv)
     offsets = CANONICAL_PHASE_OFFSETS[args.gait]
     t0 = time.monotonic()
-    problem = FootPathProblem(offsets, args.seconds, kmps=args.kmps or None)
+    problem = FootPathProblem(offsets, args.seconds, kmps=args.kmps)
     x, scored = cross_entropy(problem, args.iterations, args.population, args.elites, args.seed, args.workers)
     path = problem.decode(x)
     record = {

@@ -66,10 +66,196 @@ def bench_extraction(repeats: int) -> dict[str, Any]:
     return out
 
 
-def run_bench(library: Path | None = None, repeats: int = 5) -> dict[str, Any]:
-    result: dict[str, Any] = {"machine": f"{platform.machine()} {platform.processor() or ''}".strip()}
-    result["python"] = platform.python_version()
+def _walking_runtime(library: Path | None, rate_hz: float, realtime: bool, gait: str = "trot"):
+    from stoch_pi.control.controller import Controller, Mode
+    from stoch_pi.control.loop import Runtime
+    from stoch_pi.data import default_gait_library
+    from stoch_pi.gait import load_library
+    from stoch_pi.hal.null import NullBackend
+
+    lib = load_library(library or default_gait_library())
+    rt = Runtime(NullBackend(rate_hz=rate_hz, realtime=realtime), Controller(lib, gait))
+    rt.controller.request_mode(Mode.WALK)
+    return rt
+
+
+def bench_tick(library: Path | None, repeats: int, ticks: int = 10_000) -> dict[str, Any]:
+    """The tick's own work, no bus I/O: controller (gait eval, blend, turn) + safety + calibration to counts.
+
+    Measured while a gait switch is in progress half of the time, the costlier case (two gaits evaluated).
+    """
+    from stoch_pi.calibration import load_calibration
+    from stoch_pi.data import shipped_dir
+
+    calibration = load_calibration(shipped_dir("calibration") / "template.yaml")
+    rt = _walking_runtime(library, 200.0, realtime=False)
+    rt.run(3.0)  # soft start done, walking at full amplitude
+    c, safety, backend = rt.controller, rt.safety, rt.backend
+    names = c.library.names()
+    p50s, p99s = [], []
+    samples = np.empty(ticks)
+    for r in range(repeats):
+        state = backend.read()
+        for k in range(ticks):
+            if k % 400 == 0:
+                c.request_gait(names[(k // 400 + r) % len(names)])
+            t = rt.t = rt.t + backend.period
+            t0 = time.perf_counter()
+            cmd = safety.limit(c.update(state, t), state, backend.period)
+            calibration.counts(cmd.q)
+            samples[k] = time.perf_counter() - t0
+        p50s.append(np.percentile(samples, 50) * 1e6)
+        p99s.append(np.percentile(samples, 99) * 1e6)
+    return {"tick_us_p50": round(statistics.median(p50s), 2), "tick_us_p99": round(statistics.median(p99s), 2)}
+
+
+def bench_jitter(library: Path | None, rate_hz: float, seconds: float) -> dict[str, Any]:
+    """The real-time loop on the null backend: how far each period strays from 1/rate."""
+    rt = _walking_runtime(library, rate_hz, realtime=True)
+    periods = []
+    last = [None]
+
+    def observe(runtime, state, command):
+        now = time.monotonic()
+        if last[0] is not None:
+            periods.append(now - last[0])
+        last[0] = now
+
+    rt.observers.append(observe)
+    rt.run(seconds)
+    jitter = np.abs(np.array(periods) - 1.0 / rate_hz) * 1e6
+    return {
+        "rate_hz": rate_hz,
+        "jitter_seconds": seconds,
+        "period_jitter_us_p50": round(float(np.percentile(jitter, 50)), 1),
+        "period_jitter_us_p99": round(float(np.percentile(jitter, 99)), 1),
+        "period_jitter_us_max": round(float(jitter.max()), 1),
+        "loop_overruns": rt.clock.stats.overruns,
+    }
+
+
+def bench_startup(library: Path | None, repeats: int) -> dict[str, Any]:
+    """From launching ``stoch-pi run --backend null`` to its first tick (CLOCK_MONOTONIC is system-wide)."""
+    import json
+    import subprocess
+    import sys
+
+    cmd = [sys.executable, "-m", "stoch_pi", "run", "--backend", "null", "--seconds", "0.05", "--json"]
+    if library:
+        cmd += ["--library", str(library)]
+    times = []
+    for _ in range(repeats):
+        t0 = time.monotonic()
+        out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout.splitlines()[-1]
+        times.append(json.loads(out)["first_tick_monotonic"] - t0)
+    return {"startup_s": round(statistics.median(times), 3)}
+
+
+def wire_ms(transactions: float, nbytes: float, bus_hz: float) -> float:
+    """I2C time on the wire: 9 clocks per byte (address included) + about 2 for START/STOP per transaction.
+    Linux adds per-transaction overhead on top of this (not counted: measure it on the Pi)."""
+    return (9.0 * nbytes + 2.0 * transactions) / bus_hz * 1e3
+
+
+class _CountingI2C:
+    """A do-nothing busio.I2C stand-in that counts: isolates the Python cost of driving the PCA9685."""
+
+    def __init__(self):
+        self.transactions = self.bytes = 0
+
+    def try_lock(self):
+        return True
+
+    def unlock(self):
+        pass
+
+    def writeto(self, address, buffer, *, start=0, end=None):
+        self.transactions += 1
+        self.bytes += (len(buffer) if end is None else end) - start + 1
+
+    def readfrom_into(self, address, buffer, *, start=0, end=None):
+        self.transactions += 1
+
+    def writeto_then_readfrom(self, address, out, inp, *, out_start=0, out_end=None, in_start=0, in_end=None):
+        self.transactions += 1
+        inp[in_start : len(inp) if in_end is None else in_end] = bytes(len(inp) - in_start)
+
+
+def bench_servo_writes(repeats: int, ticks: int = 2000) -> dict[str, Any]:
+    """8 servos per tick: the adafruit per-channel API against our one block write, same fake bus."""
+    from stoch_pi.hal.pca9685 import ServoBank
+
+    counts = np.arange(300, 308)
+    out: dict[str, Any] = {}
+    bus = _CountingI2C()
+    bank = ServoBank(bus, np.arange(8), 100.0)
+
+    def per_channel():
+        for ch, c in enumerate(counts.tolist()):
+            bank.pca.channels[ch].duty_cycle = c << 4
+
+    for label, fn in (("per_channel", per_channel), ("block", lambda: bank.write_counts(counts))):
+        t0, b0 = bus.transactions, bus.bytes
+        fn()
+        tx, nb = bus.transactions - t0, bus.bytes - b0
+        out[f"servo_{label}_i2c_transactions"] = tx
+        out[f"servo_{label}_i2c_bytes"] = nb
+        out[f"servo_{label}_wire_ms_100khz"] = round(wire_ms(tx, nb, 100e3), 2)
+        out[f"servo_{label}_wire_ms_400khz"] = round(wire_ms(tx, nb, 400e3), 2)
+        out[f"servo_{label}_python_us"] = round(_per_call_us(fn, ticks, repeats), 2)
+    return out
+
+
+def bench_emulated(library: Path | None, repeats: int, ticks: int = 300) -> dict[str, Any]:
+    """Bus traffic per tick counted by the chip emulators, and the driver path's own time per tick."""
+    from sim_backend.emulated import EmulatedBackend
+    from stoch_pi.control.controller import Controller, Mode
+    from stoch_pi.control.loop import Runtime
+    from stoch_pi.data import default_gait_library
+    from stoch_pi.gait import load_library
+    from stoch_pi.hal.base import Command
+
+    with EmulatedBackend(rate_hz=100.0) as backend:
+        rt = Runtime(backend, Controller(load_library(library or default_gait_library()), "trot"))
+        rt.controller.request_mode(Mode.WALK)
+        rt.run(1.0)
+        before = backend.bus_counters()
+        rt.run(ticks / backend.rate_hz)
+        after = backend.bus_counters()
+        hw = backend.hardware
+        cmd = rt.controller.last_q
+        read_us = _per_call_us(hw.read, 200, repeats)
+        write_us = _per_call_us(lambda: hw.write(Command(q=cmd)), 200, repeats)
+    per_tick = {k: (after[k] - before[k]) / ticks for k in after}
+    return {
+        "i2c_transactions_per_tick": round(per_tick["i2c_transactions"], 2),
+        "i2c_bytes_per_tick": round(per_tick["i2c_bytes"], 1),
+        "spi_bytes_per_tick": round(per_tick["spi_bytes"], 1),
+        "i2c_wire_ms_per_tick_400khz": round(wire_ms(per_tick["i2c_transactions"], per_tick["i2c_bytes"], 400e3), 3),
+        "driver_read_us": round(read_us, 1),
+        "driver_write_us": round(write_us, 1),
+    }
+
+
+def run_bench(
+    library: Path | None = None,
+    repeats: int = 5,
+    rate_hz: float = 200.0,
+    jitter_seconds: float = 5.0,
+    offline: bool = True,
+    backend: str = "null",
+) -> dict[str, Any]:
+    result: dict[str, Any] = {"backend": backend, "machine": platform.machine(), "python": platform.python_version()}
     result["repeats"] = repeats
     result.update(bench_gait_eval(library, repeats))
-    result.update(bench_extraction(repeats))
+    result.update(bench_tick(library, repeats))
+    result.update(bench_startup(library, repeats))
+    result.update(bench_jitter(library, rate_hz, jitter_seconds))
+    result.update(bench_servo_writes(repeats))
+    if backend == "emulated":
+        result.update(bench_emulated(library, repeats))
+    elif backend != "null":
+        raise ValueError(f"bench runs on the null or the emulated backend, not {backend!r}")
+    if offline:
+        result.update(bench_extraction(repeats))
     return result

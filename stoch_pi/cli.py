@@ -175,28 +175,33 @@ def cmd_kmp_report(args: argparse.Namespace) -> int:
 # -------------------------------------------------------------------------------------------------- run
 
 
-def cmd_run(args: argparse.Namespace) -> int:
-    from stoch_pi.run import RunOptions, run
+_RUN_FLAGS = ("backend", "gait", "mode", "seconds", "rate_hz", "library", "calibration", "seed", "record",
+              "telemetry", "listen", "token_file", "deadman_s")  # fmt: skip
 
-    if args.seconds is not None and args.seconds <= 0:
-        raise InputError(f"--seconds must be positive, got {args.seconds}")
-    if not 1.0 <= args.rate <= 1000.0:
-        raise InputError(f"--rate must be in 1..1000 Hz, got {args.rate}")
-    summary = run(
-        RunOptions(
-            backend=args.backend,
-            gait=args.gait,
-            seconds=args.seconds,
-            realtime=args.realtime,
-            gui=args.gui,
-            rate_hz=args.rate,
-            library=args.library,
-            seed=args.seed,
-            record=args.record,
-            mode=args.mode,
-            telemetry=args.telemetry,
-        )
-    )
+
+def cmd_run(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    from stoch_pi.config import RunOptions, load_config
+    from stoch_pi.run import run
+    from stoch_pi.service import setup_logging
+
+    options = load_config(args.config) if args.config else RunOptions()
+    given = {k: getattr(args, k) for k in _RUN_FLAGS if getattr(args, k) is not None}
+    for flag in ("realtime", "gui", "keyboard"):
+        if getattr(args, flag):
+            given[flag] = True
+    options = dataclasses.replace(options, **given)
+    if options.seconds is not None and options.seconds <= 0:
+        raise InputError(f"--seconds must be positive, got {options.seconds}")
+    if not 1.0 <= options.rate_hz <= 1000.0:
+        raise InputError(f"--rate must be in 1..1000 Hz, got {options.rate_hz}")
+    if options.deadman_s is not None and options.deadman_s <= 0:
+        raise InputError(f"--deadman must be positive seconds, got {options.deadman_s}")
+    if options.listen and not options.realtime and options.backend in ("sim", "emulated"):
+        options = dataclasses.replace(options, realtime=True)  # a console on a lockstep sim would race past
+    setup_logging()
+    summary = run(options)
     if args.json:
         print(json.dumps(summary))
     else:
@@ -205,13 +210,63 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 1 if summary.get("fell") else 0
 
 
+def cmd_console(args: argparse.Namespace) -> int:
+    from stoch_pi.console.keyboard import run_tcp
+    from stoch_pi.console.tcp import parse_listen, read_token
+
+    host, port = parse_listen(args.address)
+    run_tcp(host, port, read_token(args.token_file) if args.token_file else None)
+    return 0
+
+
+def cmd_install_service(args: argparse.Namespace) -> int:
+    from stoch_pi.install import NEXT_STEPS, install_service
+
+    for action in install_service(root=args.root, dry_run=args.dry_run):
+        print(("would " if args.dry_run else "") + action)
+    print(NEXT_STEPS, end="")
+    return 0
+
+
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    from stoch_pi.calibrate.tool import calibrate, check_table
+    from stoch_pi.calibration import load_calibration
+
+    if args.check:
+        for line in check_table(load_calibration(args.check)):
+            print(line)
+        return 0
+    if args.out is None:
+        raise InputError("calibrate: give --out FILE (or --check FILE)")
+    for line in calibrate(args.backend, args.out, args.start, args.auto, args.emulated_mounting):
+        print(line)
+    return 0
+
+
+def cmd_telemetry_plot(args: argparse.Namespace) -> int:
+    from stoch_pi.telemetry_plot import plot_telemetry
+
+    for path in plot_telemetry(args.file, args.out):
+        print(path)
+    return 0
+
+
 # ------------------------------------------------------------------------------------------------ bench
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
     from stoch_pi.bench import run_bench
 
-    result = run_bench(library=args.library, repeats=args.repeats)
+    if not 1.0 <= args.rate <= 1000.0 or args.jitter_seconds <= 0 or args.repeats < 1:
+        raise InputError("bench: --rate 1..1000 Hz, --jitter-seconds > 0, --repeats >= 1")
+    result = run_bench(
+        library=args.library,
+        repeats=args.repeats,
+        rate_hz=args.rate,
+        jitter_seconds=args.jitter_seconds,
+        offline=not args.no_offline,
+        backend=args.backend,
+    )
     for key, value in result.items():
         if not args.json:
             print(f"{key:<28} {value}")
@@ -270,24 +325,60 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument("--out", type=Path, required=True, help="folder for the figures")
     k.set_defaults(func=cmd_kmp_report)
 
-    r = sub.add_parser("run", help="walk a gait on a backend (sim, null, ...)")
-    r.add_argument("--backend", default="sim", help="sim, null, emulated, hardware (default sim)")
-    r.add_argument("--gait", default="trot")
+    r = sub.add_parser("run", help="walk a gait on a backend (sim, emulated, hardware, null)")
+    r.add_argument("--config", type=Path, help="YAML run configuration (flags override it)")
+    r.add_argument("--backend", help="sim, emulated, hardware, null (default sim)")
+    r.add_argument("--gait", help="default trot")
     r.add_argument("--seconds", type=float, help="stop after this long (default: until SIGTERM or Ctrl-C)")
-    r.add_argument("--mode", default="walk", choices=["walk", "stand", "rest"], help="what to do after soft start")
+    r.add_argument("--mode", choices=["walk", "stand", "rest"], help="what to do after soft start (default walk)")
     r.add_argument("--realtime", action="store_true", help="pace the loop on the wall clock (sim: not lockstep)")
     r.add_argument("--gui", action="store_true", help="open the PyBullet window (sim)")
-    r.add_argument("--rate", type=float, default=100.0, help="control rate, Hz (default 100)")
-    r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--rate", dest="rate_hz", type=float, help="control rate, Hz (default 100)")
+    r.add_argument("--seed", type=int)
     r.add_argument("--record", type=Path, help="render the run headless to a .gif (sim)")
     r.add_argument("--telemetry", type=Path, help="write every tick to this .npz (readable by kmp extract)")
+    r.add_argument("--calibration", type=Path, help="calibration file (hardware, emulated)")
+    r.add_argument("--listen", help="serve the TCP console on HOST:PORT (127.0.0.1 unless --token-file)")
+    r.add_argument("--token-file", type=Path, help="console token (owner-only file); required off loopback")
+    r.add_argument("--deadman", dest="deadman_s", type=float, help="stop walking after S s without a command")
+    r.add_argument("--keyboard", action="store_true", help="drive the robot from this terminal")
     _library_arg(r)
     r.add_argument("--json", action="store_true", help="last line: one JSON summary object")
     r.set_defaults(func=cmd_run)
 
+    k = sub.add_parser("calibrate", help="calibrate the servos and encoders, or --check a calibration file")
+    k.add_argument("--check", type=Path, metavar="FILE", help="validate a calibration file and print it")
+    k.add_argument("--backend", default="hardware", choices=["hardware", "emulated"])
+    k.add_argument("--out", type=Path, help="calibration file to write (the previous one is kept as .bak)")
+    k.add_argument("--from", dest="start", type=Path, help="start from this file (channels, PWM; default the template)")
+    k.add_argument("--auto", action="store_true", help="encoder-assisted: sweep and fit, you confirm the direction")
+    k.add_argument("--emulated-mounting", type=Path, help="the emulated robot's hidden true calibration (tests)")
+    k.set_defaults(func=cmd_calibrate)
+
+    c = sub.add_parser("console", help="keyboard console for a running stoch-pi (TCP)")
+    c.add_argument("address", nargs="?", default="127.0.0.1:7600", help="HOST:PORT (default 127.0.0.1:7600)")
+    c.add_argument("--token-file", type=Path)
+    c.set_defaults(func=cmd_console)
+
+    i = sub.add_parser("install-service", help="write the systemd unit and a starting config")
+    i.add_argument("--dry-run", action="store_true", help="print what would be written")
+    i.add_argument("--root", type=Path, default=Path("/"), help="install under this root (default /)")
+    i.set_defaults(func=cmd_install_service)
+
+    tel = sub.add_parser("telemetry", help="look at a run's telemetry")
+    tsub = tel.add_subparsers(dest="telemetry_command", required=True, parser_class=_Parser)
+    t = tsub.add_parser("plot", help="PNG figures: joints, tracking, attitude, modes, timing")
+    t.add_argument("file", type=Path)
+    t.add_argument("--out", type=Path, required=True)
+    t.set_defaults(func=cmd_telemetry_plot)
+
     b = sub.add_parser("bench", help="the runtime's own figures on this machine")
     _library_arg(b)
     b.add_argument("--repeats", type=int, default=5, help="runs per figure; the median is reported")
+    b.add_argument("--rate", type=float, default=200.0, help="loop rate for the jitter figure (default 200 Hz)")
+    b.add_argument("--jitter-seconds", type=float, default=5.0, help="how long to run the real-time loop")
+    b.add_argument("--no-offline", action="store_true", help="skip the kMP extraction figures")
+    b.add_argument("--backend", default="null", choices=["null", "emulated"], help="emulated adds bus traffic figures")
     b.add_argument("--json", action="store_true", help="last line: one JSON object")
     b.set_defaults(func=cmd_bench)
     return p

@@ -71,6 +71,7 @@ def write_atomic(path: str | os.PathLike, text: str, header: str = "", backup: b
             f.write(header + text)
             f.flush()
             os.fsync(f.fileno())
+        os.chmod(tmp, 0o644)  # mkstemp makes it 0600; these are shared data files
         if backup and path.exists():
             os.replace(path, path.with_name(path.name + ".bak"))
         os.replace(tmp, path)

@@ -1,35 +1,33 @@
-"""``stoch-pi run``: put a gait library on a backend and walk, from soft start to an orderly rest."""
+"""``stoch-pi run``: put a gait library on a backend and walk, from soft start to an orderly rest.
+
+Order of events: load and check everything (library, calibration, config) before any output is enabled;
+open the backend; soft start from the measured pose; serve the console; tick until the time is up, SIGTERM
+or SIGINT; then crouch into the rest pose, cut the outputs, flush the telemetry, and report.
+"""
 
 from __future__ import annotations
 
+import logging
 import math
 import signal
-from dataclasses import dataclass
-from pathlib import Path
+import threading
+import time
 
+from stoch_pi.config import RunOptions
+from stoch_pi.console.tcp import LOOPBACK, TcpConsole, parse_listen, read_token
 from stoch_pi.control.controller import Controller, Mode
 from stoch_pi.control.loop import Runtime
 from stoch_pi.control.odometry import TruthTracker
 from stoch_pi.control.safety import Safety
 from stoch_pi.control.telemetry import Telemetry
 from stoch_pi.data import default_gait_library
+from stoch_pi.errors import InputError
 from stoch_pi.gait import load_library
 from stoch_pi.hal.registry import open_backend
+from stoch_pi.service import Notifier
 
-
-@dataclass
-class RunOptions:
-    backend: str = "sim"
-    gait: str = "trot"
-    seconds: float | None = None
-    realtime: bool = False
-    gui: bool = False
-    rate_hz: float = 100.0
-    library: Path | None = None
-    seed: int = 0
-    record: Path | None = None
-    mode: str = "walk"
-    telemetry: Path | None = None
+log = logging.getLogger("stoch_pi.run")
+STOP_BUDGET_S = 1.5  # SIGTERM -> rest -> limp within this much loop time
 
 
 class WalkTimer:
@@ -40,8 +38,11 @@ class WalkTimer:
         self.walk_s = 0.0
         self.walk_distance = 0.0
         self._d_prev = 0.0
+        self.first_tick: float | None = None
 
     def __call__(self, runtime: Runtime, state, command) -> None:
+        if self.first_tick is None:
+            self.first_tick = time.monotonic()
         if self.tracker is None:
             return
         self.tracker.after_tick()
@@ -52,36 +53,81 @@ class WalkTimer:
         self._d_prev = d
 
 
+class FaultLogger:
+    """Observer: one log line per new fault, and per mode change (never per tick)."""
+
+    def __init__(self):
+        self._faults = 0
+        self._mode = None
+
+    def __call__(self, runtime: Runtime, state, command) -> None:
+        faults = runtime.safety.faults
+        while self._faults < len(faults):
+            f = faults[self._faults]
+            log.warning("fault %s at t=%.2f s: %s", f.kind, f.t, f.detail)
+            self._faults += 1
+        mode = runtime.controller.mode
+        if mode is not self._mode:
+            log.info("mode %s (gait %s)", mode, runtime.controller.gait)
+            self._mode = mode
+
+
+def _backend_options(options: RunOptions) -> dict:
+    out = {"rate_hz": options.rate_hz, "realtime": options.realtime, "seed": options.seed}
+    if options.gui:
+        out["gui"] = True
+    if options.record is not None:
+        out["record"] = options.record
+    if options.calibration is not None:
+        out["calibration"] = options.calibration
+    return out
+
+
 def run(options: RunOptions) -> dict:
     library = load_library(options.library or default_gait_library())
-    controller = Controller(library, options.gait)
-    backend_options = {"rate_hz": options.rate_hz, "realtime": options.realtime, "seed": options.seed}
-    if options.gui:
-        backend_options["gui"] = True
-    if options.record is not None:
-        backend_options["record"] = options.record
-    backend = open_backend(options.backend, **backend_options)
-    with backend:
+    library[options.gait]  # an unknown gait is bad input, before anything moves
+    console = None
+    if options.listen:  # checked before the backend opens: a bad console setting moves nothing
+        host, port = parse_listen(options.listen)
+        token = read_token(options.token_file) if options.token_file else None
+        if host not in LOOPBACK and not token:
+            raise InputError(f"refusing to listen on {host}: a non-loopback console needs --token-file")
+    controller = Controller(library, options.gait, options.controller)
+    notifier = Notifier()
+    log.info("starting: %s", options.summary())
+    with open_backend(options.backend, **_backend_options(options)) as backend:
         truth = TruthTracker(backend) if backend.ground_truth() is not None else None
         timer = WalkTimer(truth)
-        observers = [timer]
         telemetry = Telemetry(options.telemetry, library.names()) if options.telemetry else None
-        if telemetry is not None:
-            observers.append(telemetry)
-        runtime = Runtime(backend, controller, Safety(), observers=observers)
-        previous = {
-            sig: signal.signal(sig, lambda *_: runtime.stop_requested.set()) for sig in (signal.SIGTERM, signal.SIGINT)
-        }
+        observers = [timer, FaultLogger(), notifier] + ([telemetry] if telemetry else [])
+        runtime = Runtime(backend, controller, Safety(options.safety), observers=observers)
+        stop = runtime.stop_requested
+        previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGTERM, signal.SIGINT)}
+        keyboard = None
         try:
+            if options.listen:
+                console = TcpConsole(runtime, host, port, token=token, deadman_s=options.deadman_s).start()
+                log.info("console on %s:%d", *console.address)
             controller.request_mode(options.mode)
+            notifier.ready(f"{backend.name}: {options.gait}")
+            if options.keyboard:
+                from stoch_pi.console.keyboard import run_in_process
+
+                keyboard = threading.Thread(target=run_in_process, args=(runtime,), name="keyboard", daemon=True)
+                keyboard.start()
             runtime.run(options.seconds)
             ran_s = runtime.t + backend.period
-            runtime.settle_to_rest()
+            notifier.stopping()
+            log.info("stopping: rest, then limp")
+            runtime.settle_to_rest(timeout_s=STOP_BUDGET_S)
         finally:
             for sig, handler in previous.items():
                 signal.signal(sig, handler)
+            if console is not None:
+                console.close()
             if telemetry is not None:
                 telemetry.close()
+            notifier.close()
         stats = runtime.clock.stats.summary()
         summary = {
             "gait": controller.gait,
@@ -92,6 +138,7 @@ def run(options: RunOptions) -> dict:
             "mode_at_end": str(controller.mode),
             "faults": runtime.safety.status(),
             "loop": stats,
+            "first_tick_monotonic": timer.first_tick,
         }
         if telemetry is not None:
             summary["telemetry"] = str(options.telemetry)

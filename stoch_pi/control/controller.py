@@ -6,11 +6,13 @@ q(t) = Z_mix + a(t) · T(turn) · (Q_mix(phase) - Z_mix), with
 * Q_mix, Z_mix: a weighted sum of gaits. Q = P·S + Z is linear in S and Z, so blending the gaits' outputs is
   blending their synergies; a switch moves the weights along a smoothstep (zero slope at both ends), so the
   commanded angles stay continuous in position *and* velocity; a switch during a switch starts from the
-  current mix;
+  current mix; a switch takes ``blend_cycles`` gait cycles;
 * a: the gait amplitude, 0 in ``stand`` (the gait's mean posture Z) and 1 in ``walk``, moved along a smoothstep,
   so starting and stopping walking are smooth and ``stop`` finishes in the stand pose;
-* T(turn): turning by modulating the left/right synergy: the left legs' hip excursion is scaled by
-  (1 - g·turn) and the right legs' by (1 + g·turn), turn in [-1, 1] (+ = left, counter-clockwise).
+* T(turn): turning by modulating the left/right synergy: the hip excursion of the legs on the inside of the
+  turn is scaled by (1 - g·|turn|), turn in [-1, 1] (+ = left, counter-clockwise). Only the inside shrinks:
+  in simulation, growing the outside strides made the loaded front foot on that side slip instead of turning,
+  and so did turning at full cadence: the gait slows by ``turn_slowdown``·|turn| while it turns.
 
 Modes: ``limp`` (outputs off), ``stand``, ``walk``, ``rest`` (crouched, powered), ``fault`` (the safety layer's
 action). Leaving ``limp`` (power-on included) is a *soft start*: from the measured pose the joints move to the
@@ -41,12 +43,14 @@ class Mode(StrEnum):
 
 @dataclass
 class ControllerConfig:
-    blend_s: float = 1.0  # gait switch duration
+    blend_cycles: float = 1.0  # gait switch duration, in gait cycles (a mixture of two gaits is rarely a good
+    # gait itself: in simulation a 1 s trot->bound blend fell where one cycle, ~0.35 s, did not)
     amplitude_s: float = 0.8  # stand <-> walk fade
     soft_start_speed: float = math.radians(60.0)  # peak joint speed of soft start and rest moves
     speed_range: tuple[float, float] = (0.3, 1.5)  # frequency scale accepted by `speed`
     speed_rate: float = 0.5  # frequency scale change per second
-    turn_gain: float = 0.4
+    turn_gain: float = 1.0  # at full turn the inside legs' hips stop swinging (they step in place)
+    turn_slowdown: float = 0.5  # and the gait cycles at half its frequency (faster, the feet slip instead)
     turn_rate: float = 1.0  # turn change per second
     rest_r_m: float = 0.155  # crouched pose: feet under the hips at this radius
 
@@ -92,7 +96,8 @@ class Controller:
         self._mix: dict[str, float] = {library[gait].name: 1.0}
         self._blend_from: dict[str, float] | None = None
         self._blend_to = gait
-        self._blend_t0 = 0.0
+        self._blend_c0 = 0.0
+        self.cycles = 0.0  # unwrapped phase: gait cycles since start
         self._amp_u = 0.0  # 0 = stand, 1 = walk (a = smoothstep(u))
         self.speed = self.speed_target = 1.0
         self.turn = self.turn_target = 0.0
@@ -118,7 +123,7 @@ class Controller:
             return
         self._blend_from = dict(self._mix)
         self._blend_to = gait.name
-        self._blend_t0 = self._t or 0.0
+        self._blend_c0 = self.cycles
 
     def request_speed(self, scale: float) -> None:
         lo, hi = self.config.speed_range
@@ -167,10 +172,10 @@ class Controller:
     def _stand_pose(self) -> np.ndarray:
         return sum(w * self.library[g].Z for g, w in self._mix.items())
 
-    def _weights(self, t: float) -> dict[str, float]:
+    def _weights(self) -> dict[str, float]:
         if self._blend_from is None:
             return self._mix
-        w = smoothstep((t - self._blend_t0) / self.config.blend_s)
+        w = smoothstep((self.cycles - self._blend_c0) / self.config.blend_cycles)
         mix = {g: (1.0 - w) * v for g, v in self._blend_from.items()}
         mix[self._blend_to] = mix.get(self._blend_to, 0.0) + w
         if w >= 1.0:
@@ -180,9 +185,9 @@ class Controller:
         return mix
 
     def max_speed_scale(self) -> float:
-        """The frequency scale at which the mixed gait reaches the servo speed limit (turn included)."""
+        """The frequency scale at which the mixed gait reaches the servo speed limit (turning only slows joints)."""
         peak = max(self.library[g].peak_speed() for g in self._mix)
-        return robot.MAX_JOINT_SPEED_RAD_S / (peak * (1.0 + self.config.turn_gain * abs(self.turn)))
+        return robot.MAX_JOINT_SPEED_RAD_S / peak
 
     @staticmethod
     def _approach(value: float, target: float, step: float) -> float:
@@ -198,11 +203,13 @@ class Controller:
             start = self.last_q if self._enabled and self.last_q is not None else state.q
             self._move = PoseMove(start, self._pending, t, cfg.soft_start_speed)
             self._pending = None
-        mix = self._weights(t)
+        mix = self._weights()
         self.turn = self._approach(self.turn, self.turn_target, cfg.turn_rate * dt)
         self.speed = self._approach(self.speed, min(self.speed_target, self.max_speed_scale()), cfg.speed_rate * dt)
-        frequency = sum(w * self.library[g].frequency_hz for g, w in mix.items()) * self.speed
-        self.phase = (self.phase + frequency * dt) % 1.0
+        slow = 1.0 - cfg.turn_slowdown * abs(self.turn)
+        frequency = sum(w * self.library[g].frequency_hz for g, w in mix.items()) * self.speed * slow
+        self.cycles += frequency * dt
+        self.phase = self.cycles % 1.0
 
         if self._move is not None:
             q = self._move.at(t)
@@ -230,10 +237,10 @@ class Controller:
             Z += w * gait.Z
             Q += w * gait.q(self.phase)
         d = Q - Z
-        if self.turn:
-            g = cfg.turn_gain * self.turn
-            d[_LEFT_HIPS] *= 1.0 - g
-            d[_RIGHT_HIPS] *= 1.0 + g
+        if self.turn > 0.0:  # shorten the strides on the inside of the turn only
+            d[_LEFT_HIPS] *= 1.0 - cfg.turn_gain * self.turn
+        elif self.turn < 0.0:
+            d[_RIGHT_HIPS] *= 1.0 + cfg.turn_gain * self.turn
         return self._out(Z + a * d, True)
 
     def _out(self, q: np.ndarray, enabled: bool) -> Command:

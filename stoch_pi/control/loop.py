@@ -65,6 +65,14 @@ class Runtime:
     # ------------------------------------------------------------------------------------------ tick
 
     def tick(self) -> None:
+        """One read -> update -> write cycle; any exception cuts the outputs first, then propagates."""
+        try:
+            self._tick()
+        except BaseException:
+            self.stop_outputs()
+            raise
+
+    def _tick(self) -> None:
         self.t = self.clock.wait_next()  # 1
         t0 = time.perf_counter()
         state = self.backend.read()  # 2
@@ -108,16 +116,12 @@ class Runtime:
     # ------------------------------------------------------------------------------------------- run
 
     def run(self, seconds: float | None = None, until: Callable[[Runtime], bool] | None = None) -> None:
-        """Tick until ``seconds`` of loop time have passed, ``until`` says so, or a stop is requested."""
-        n = None if seconds is None else round(seconds * self.backend.rate_hz)
-        try:
-            while not self.stop_requested.is_set() and (n is None or self.ticks < n):
-                self.tick()
-                if until is not None and until(self):
-                    break
-        except BaseException:
-            self.stop_outputs()
-            raise
+        """Tick for ``seconds`` more of loop time, or until ``until`` says so, or until a stop is requested."""
+        end = None if seconds is None else self.ticks + round(seconds * self.backend.rate_hz)
+        while not self.stop_requested.is_set() and (end is None or self.ticks < end):
+            self.tick()
+            if until is not None and until(self):
+                break
 
     def settle_to_rest(self, timeout_s: float = 3.0) -> None:
         """The orderly stop: crouch into the rest pose at soft-start speed, then cut the outputs."""

@@ -4,7 +4,8 @@ Invariants (property-tested): every enabled command is inside the joint limits, 
 ``max_speed · dt`` from the previous one; the first enabled command after the outputs were off moves from the
 *measured* pose, so a servo never jumps at power-on.
 
-Faults and their actions (each recorded once with time, kind and detail):
+Faults and their actions (each recorded with time, kind and detail; a fault fires once and again only after
+its condition has cleared):
 
 * ``tilt``: the body's up axis more than ``tilt_limit_deg`` from vertical -> limp (a robot on its side cannot
   stand up; limp servos spare the gears and the fingers of whoever rights it);
@@ -65,6 +66,7 @@ class Safety:
         self._tracking_since: float | None = None
         self._invalid_ticks = 0
         self._overruns: deque[float] = deque()
+        self._latched: set[str] = set()  # a fault fires once, then again only after its condition cleared
 
     # ---------------------------------------------------------------------------------------- checks
 
@@ -75,13 +77,17 @@ class Safety:
         if "sensor" in self.checks:
             valid = bool(state.q_valid.all()) and state.imu.valid
             self._invalid_ticks = 0 if valid else self._invalid_ticks + 1
-            if self._invalid_ticks >= cfg.stale_ticks:
+            if valid:
+                self._latched.discard("sensor")
+            if self._invalid_ticks >= cfg.stale_ticks and "sensor" not in self._latched:
                 bad = [j for j, ok in zip(robot.JOINTS, state.q_valid, strict=True) if not ok]
                 what = ", ".join(bad) if bad else "IMU"
                 fault = Fault(t, "sensor", f"{what} invalid for {self._invalid_ticks} ticks")
         if fault is None and "tilt" in self.checks and state.imu.valid:
             tilt = math.degrees(math.acos(max(-1.0, min(1.0, up_z(state.imu.quaternion)))))
-            if tilt > cfg.tilt_limit_deg:
+            if tilt < cfg.tilt_limit_deg - 5.0:
+                self._latched.discard("tilt")
+            if tilt > cfg.tilt_limit_deg and "tilt" not in self._latched:
                 fault = Fault(t, "tilt", f"body tilted {tilt:.0f} deg (limit {cfg.tilt_limit_deg:.0f})")
         if fault is None and "tracking" in self.checks and self._prev_enabled and self._prev is not None:
             err = np.abs(state.q - self._prev)
@@ -107,6 +113,7 @@ class Safety:
                 fault = Fault(t, "overrun", f"{len(self._overruns)} late ticks in 1 s")
                 self._overruns.clear()
         if fault is not None:
+            self._latched.add(fault.kind)
             self.faults.append(fault)
             self._tracking_since = None
             self._invalid_ticks = 0

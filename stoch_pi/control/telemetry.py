@@ -120,6 +120,7 @@ class Telemetry:
                     tmp, **arrays, joints=np.array(robot.JOINTS), gaits=np.array(self.gaits),
                     modes=np.array(MODES), fault_kinds=np.array(FAULT_KINDS), lapped=np.array(self.lapped),
                 )  # fmt: skip
+                os.chmod(tmp, 0o644)
                 os.replace(tmp, self.path)
             except BaseException:
                 Path(tmp).unlink(missing_ok=True)

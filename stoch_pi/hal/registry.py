@@ -9,7 +9,12 @@ from stoch_pi.errors import InputError
 from stoch_pi.hal.base import Backend
 
 # Also known without installed metadata (a plain checkout on sys.path).
-_BUILTIN = {"null": "stoch_pi.hal.null:NullBackend", "sim": "sim_backend.backend:SimBackend"}
+_BUILTIN = {
+    "null": "stoch_pi.hal.null:NullBackend",
+    "hardware": "stoch_pi.hal.hardware:HardwareBackend",
+    "sim": "sim_backend.backend:SimBackend",
+    "emulated": "sim_backend.emulated:EmulatedBackend",
+}
 
 
 def _entry_points() -> dict[str, str]:

@@ -1,0 +1,92 @@
+"""``stoch-pi calibrate``: the terminal around the session, and ``--check``."""
+
+from __future__ import annotations
+
+import curses
+import math
+import time
+from pathlib import Path
+
+from stoch_pi import robot
+from stoch_pi.calibrate.session import Session
+from stoch_pi.calibration import Calibration, load_calibration, save_calibration
+from stoch_pi.errors import InputError
+from stoch_pi.fileio import invoked_command, provenance
+
+
+def check_table(cal: Calibration) -> list[str]:
+    lines = [f"{cal.source}: OK  (PWM {cal.frequency_hz:g} Hz, prescale {cal.prescale}, "
+             f"tick {cal.tick_us:.3f} us, oscillator {cal.reference_clock_hz / 1e6:.3f} MHz)",
+             f"{'joint':<9}{'ch':>3}{'zero us':>9}{'us/rad':>9}{'dir':>5}{'range us':>13}{'deg span':>13}"
+             f"{'enc zero':>9}{'enc dir':>8}"]  # fmt: skip
+    for name in robot.JOINTS:
+        j = cal.joints[name]
+        lo = math.degrees((j.min_us - j.zero_us) / j.us_per_rad)
+        hi = math.degrees((j.max_us - j.zero_us) / j.us_per_rad)
+        lo, hi = sorted((lo, hi))
+        lines.append(
+            f"{name:<9}{j.channel:>3}{j.zero_us:>9.1f}{j.us_per_rad:>9.1f}{'+' if j.us_per_rad > 0 else '-':>5}"
+            f"{f'{j.min_us:.0f}-{j.max_us:.0f}':>13}{f'{lo:+.0f}..{hi:+.0f}':>13}{j.encoder_zero_count:>9}"
+            f"{j.encoder_direction:>+8d}"
+        )
+    return lines
+
+
+def open_rig(backend: str, start: Calibration, mounting: Path | None):
+    if backend == "emulated":
+        from sim_backend.emulated import EmulatedBackend, true_mounting
+
+        hidden = load_calibration(mounting) if mounting else true_mounting()
+        return EmulatedBackend(calibration=start, mounting=hidden, on_stand=True)
+    if backend == "hardware":
+        if mounting:
+            raise InputError("--emulated-mounting only applies to --backend emulated")
+        from stoch_pi.hal.hardware import HardwareBackend
+
+        return HardwareBackend(calibration=start)
+    raise InputError(f"calibrate runs on the hardware or the emulated backend, not {backend!r}")
+
+
+def _loop(stdscr, session: Session) -> None:
+    curses.curs_set(0)
+    stdscr.timeout(20)
+    last = time.monotonic()
+    while not session.quit:
+        now = time.monotonic()
+        session.tick(min(now - last, 0.1))
+        last = now
+        stdscr.erase()
+        for row, text in enumerate(session.lines()[: curses.LINES - 1]):
+            stdscr.addstr(row, 0, text[: curses.COLS - 1])
+        stdscr.refresh()
+        key = stdscr.getch()
+        if key == -1:
+            continue
+        session.handle_key("\n" if key in (10, 13, curses.KEY_ENTER) else chr(key) if 0 <= key < 256 else "")
+
+
+def calibrate(backend: str, out: Path, start_file: Path | None, auto: bool, mounting: Path | None) -> list[str]:
+    from stoch_pi.data import shipped_dir
+
+    start = load_calibration(start_file or shipped_dir("calibration") / "template.yaml")
+    rig = open_rig(backend, start, mounting)
+    try:
+        session = Session(
+            rig,
+            auto=auto,
+            start_us=[start.joints[j].zero_us for j in robot.JOINTS],
+            channels=start.channels,
+        )
+        curses.wrapper(_loop, session)
+    finally:
+        rig.close()
+    cal = session.calibration(start.frequency_hz, start.reference_clock_hz)  # raises if unfinished
+    residuals = {j: round(r, 3) for j, r in session.residuals().items() if r is not None}
+    mode = "encoder-assisted" if auto else "two poses"
+    prov = provenance(invoked_command(), None, tool="stoch-pi calibrate", mode=mode, backend=backend,
+                      fit_residual_counts=residuals or None)  # fmt: skip
+    save_calibration(cal, out, prov)
+    lines = check_table(load_calibration(out))
+    if residuals:
+        lines.append("encoder fit residual (counts RMS): " + ", ".join(f"{j} {r}" for j, r in residuals.items()))
+    return lines

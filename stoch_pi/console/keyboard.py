@@ -1,0 +1,117 @@
+"""The keyboard console: a small curses screen that speaks the console protocol.
+
+    w walk   s stop (stand)   r rest   l limp   1..9 gait   up/down speed   left/right turn   c centre   q quit
+
+``stoch-pi console HOST:PORT`` drives a running service over TCP; ``stoch-pi run ... --keyboard`` drives the
+loop in the same process. Either way every key becomes one protocol line, so the keyboard can do nothing the
+TCP console cannot, and the status line is the ``status`` reply.
+"""
+
+from __future__ import annotations
+
+import curses
+import json
+import socket
+from collections.abc import Callable
+
+from stoch_pi.errors import InputError
+
+SPEED_STEP = 0.1
+TURN_STEP = 0.25
+
+
+class TcpLink:
+    """A line-oriented client of the TCP console."""
+
+    def __init__(self, host: str, port: int, token: str | None = None, timeout: float = 2.0):
+        try:
+            self.sock = socket.create_connection((host, port), timeout=timeout)
+        except OSError as exc:
+            raise InputError(f"cannot connect to the console at {host}:{port}: {exc.strerror or exc}") from None
+        self.file = self.sock.makefile("rwb")
+        if token:
+            self.send(f"auth {token}")
+
+    def send(self, line: str) -> dict:
+        self.file.write(line.encode() + b"\n")
+        self.file.flush()
+        reply = self.file.readline()
+        if not reply:
+            raise ConnectionError("the console closed the connection")
+        return json.loads(reply)
+
+    def close(self) -> None:
+        self.sock.close()
+
+
+def _status_line(status: dict) -> str:
+    if not status.get("ok"):
+        return f"error: {status.get('error')}"
+    loop = status.get("loop", {})
+    fault = f"  FAULT {status['fault']}" if status.get("fault") else ""
+    return (
+        f"mode {status.get('mode'):<6} gait {status.get('gait'):<7} speed {status.get('speed'):.2f} "
+        f"turn {status.get('turn'):+.2f} phase {status.get('phase'):.2f}  ticks {loop.get('ticks')} "
+        f"overruns {loop.get('overruns')}{fault}"
+    )
+
+
+def key_to_line(key: int, gaits: list[str], speed: float, turn: float) -> str | None:
+    """The protocol line a key stands for (None: not a command key)."""
+    simple = {ord("w"): "walk", ord("s"): "stop", ord(" "): "stop", ord("r"): "rest", ord("l"): "limp"}
+    if key in simple:
+        return simple[key]
+    if ord("1") <= key <= ord("9") and key - ord("1") < len(gaits):
+        return f"gait {gaits[key - ord('1')]}"
+    if key == curses.KEY_UP:
+        return f"speed {speed + SPEED_STEP:.2f}"
+    if key == curses.KEY_DOWN:
+        return f"speed {speed - SPEED_STEP:.2f}"
+    if key == curses.KEY_LEFT:
+        return f"turn {min(1.0, turn + TURN_STEP):.2f}"
+    if key == curses.KEY_RIGHT:
+        return f"turn {max(-1.0, turn - TURN_STEP):.2f}"
+    if key == ord("c"):
+        return "turn 0"
+    return None
+
+
+def _screen(stdscr, send: Callable[[str], dict]) -> None:
+    curses.curs_set(0)
+    stdscr.timeout(200)  # refresh the status 5x a second
+    info = send("help")
+    gaits = info.get("gaits", [])
+    last = ""
+    while True:
+        status = send("status")
+        stdscr.erase()
+        stdscr.addstr(0, 0, "stoch-pi  w walk  s stop  r rest  l limp  arrows speed/turn  c centre  q quit")
+        stdscr.addstr(1, 0, "gaits: " + "  ".join(f"{i + 1} {g}" for i, g in enumerate(gaits)))
+        stdscr.addstr(3, 0, _status_line(status)[: curses.COLS - 1])
+        stdscr.addstr(4, 0, last[: curses.COLS - 1])
+        stdscr.refresh()
+        key = stdscr.getch()
+        if key in (ord("q"), 27):
+            return
+        line = key_to_line(key, gaits, status.get("speed_target", 1.0), status.get("turn", 0.0))
+        if line is not None:
+            reply = send(line)
+            last = f"> {line}: " + ("ok" if reply.get("ok") else reply.get("error", "?"))
+
+
+def run_tcp(host: str, port: int, token: str | None = None) -> None:
+    link = TcpLink(host, port, token)
+    try:
+        curses.wrapper(_screen, link.send)
+    finally:
+        link.close()
+
+
+def run_in_process(runtime) -> None:
+    """The keyboard for a loop in this process; quitting the screen stops the run."""
+    from stoch_pi.console.protocol import handle_line
+
+    try:
+        curses.wrapper(_screen, lambda line: handle_line(line, runtime))
+    finally:
+        runtime.stop_requested.set()

@@ -1,0 +1,133 @@
+"""The console protocol: one text command per line in, one JSON object per line out.
+
+Parsing is strict and total: every possible line (empty, huge, binary, unknown, wrong arguments, out of
+range) parses to either a Request or a one-line error, and an error changes nothing. Requests are applied by
+the control loop at its next tick (``Runtime.submit``); the reply carries the tick that applied them.
+
+    status            mode, gait, phase, speed, turn, faults, loop statistics, uptime
+    gait NAME         switch gait (blended over one cycle)
+    speed X           frequency scale (see `help` for the range)
+    turn X            -1..1, + = left
+    stand | stop      stop walking, finish in the stand pose
+    walk              walk (soft start first if the servos are off)
+    rest              crouch and hold
+    limp              servo outputs off
+    ping              keep the deadman alive
+    help              this list
+    quit              close this connection
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+
+from stoch_pi.errors import InputError
+
+MAX_LINE = 256
+COMMANDS = ("status", "gait", "speed", "turn", "stand", "stop", "walk", "rest", "limp", "ping", "help", "quit")
+_NO_ARGS = {"status", "stand", "stop", "walk", "rest", "limp", "ping", "help", "quit"}
+
+
+@dataclass(frozen=True)
+class Request:
+    command: str
+    argument: str | float | None = None
+
+
+def _number(text: str, name: str, lo: float, hi: float) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise InputError(f"{name} needs a number, got {text!r}") from None
+    if not math.isfinite(value) or not lo <= value <= hi:
+        raise InputError(f"{name} must be in {lo:g}..{hi:g}, got {text}")
+    return value
+
+
+def parse(line: bytes | str, speed_range: tuple[float, float] = (0.3, 1.5)) -> Request:
+    """One line (without its newline) -> Request; anything else raises InputError with a one-line reason."""
+    if isinstance(line, bytes):
+        if len(line) > MAX_LINE:
+            raise InputError(f"line longer than {MAX_LINE} bytes")
+        try:
+            line = line.decode("ascii")
+        except UnicodeDecodeError:
+            raise InputError("only printable ASCII is accepted") from None
+    if len(line) > MAX_LINE:
+        raise InputError(f"line longer than {MAX_LINE} bytes")
+    line = line.strip()
+    if not line.isprintable():
+        raise InputError("only printable ASCII is accepted")
+    words = line.split()
+    if not words:
+        raise InputError("empty line; try 'help'")
+    name, args = words[0].lower(), words[1:]
+    if name not in COMMANDS:
+        raise InputError(f"unknown command {words[0][:32]!r}; try 'help'")
+    if name in _NO_ARGS:
+        if args:
+            raise InputError(f"{name} takes no argument")
+        return Request(name)
+    if len(args) != 1:
+        raise InputError(f"{name} takes exactly one argument")
+    if name == "gait":
+        if not args[0].replace("_", "").replace("-", "").isalnum() or len(args[0]) > 32:
+            raise InputError(f"bad gait name {args[0][:32]!r}")
+        return Request("gait", args[0])
+    if name == "speed":
+        return Request("speed", _number(args[0], "speed", *speed_range))
+    return Request("turn", _number(args[0], "turn", -1.0, 1.0))
+
+
+def help_text() -> str:
+    return __doc__.split("\n\n")[2]
+
+
+def encode(reply: dict) -> bytes:
+    """One reply line."""
+    return (json.dumps(reply, separators=(",", ":"), default=str) + "\n").encode()
+
+
+def apply(request: Request, runtime) -> dict:
+    """Run a parsed request *inside a tick* (called through Runtime.submit): returns the reply."""
+    from stoch_pi.control.controller import Mode
+
+    c = runtime.controller
+    cmd = request.command
+    if cmd == "status":
+        return {"ok": True, **runtime.status()}
+    if cmd == "help":
+        return {"ok": True, "help": help_text(), "gaits": c.library.names(), "speed_range": c.config.speed_range}
+    if cmd == "ping":
+        return {"ok": True, "pong": True}
+    if cmd == "gait":
+        c.request_gait(request.argument)
+    elif cmd == "speed":
+        c.request_speed(request.argument)
+    elif cmd == "turn":
+        c.request_turn(request.argument)
+    elif cmd in ("stand", "stop"):
+        c.request_mode(Mode.STAND)
+    elif cmd in ("walk", "rest", "limp"):
+        c.request_mode(Mode(cmd))
+    return {"ok": True, "command": cmd, "mode": str(c.mode), "gait": c.gait}
+
+
+def handle_line(line: bytes | str, runtime) -> dict:
+    """Parse, then apply at the next tick; every failure is an {"ok": false} reply, never an exception."""
+    try:
+        request = parse(line, runtime.controller.config.speed_range)
+    except InputError as exc:
+        return {"ok": False, "error": str(exc)}
+    if request.command == "quit":
+        return {"ok": True, "bye": True}
+
+    def run_in_tick(rt) -> dict:
+        try:
+            return apply(request, rt)
+        except InputError as exc:  # e.g. an unknown gait: nothing changed
+            return {"ok": False, "error": str(exc)}
+
+    return runtime.submit(run_in_tick)

@@ -1,0 +1,133 @@
+"""The ``hardware`` backend: PCA9685 servos, an EMS22A encoder chain, an MPU-9150, through the real drivers.
+
+On a Pi the buses are Blinka's ``busio.I2C`` (PCA9685), ``spidev.SpiDev`` on SPI0 CE0, mode 2, 500 kHz
+(encoders, daisy-chained in joint order: the first device on the chain is LF_hip) and ``smbus2.SMBus(1)``
+(IMU). Tests and the ``emulated`` backend pass emulated buses instead; the code path is the same.
+
+read():  one SPI transfer (8 encoders) -> calibration -> joint angles; one 14-byte I2C burst -> Madgwick filter
+write(): calibration -> pulse (us, clamped to each servo's safe range) -> counts -> one I2C block write
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from stoch_pi import robot
+from stoch_pi.calibration import Calibration, load_calibration
+from stoch_pi.hal.base import Backend, Command, ImuSample, State
+from stoch_pi.hal.ems22a import EncoderChain
+from stoch_pi.hal.imu_filter import MadgwickIMU
+from stoch_pi.hal.mpu9150 import Mpu9150
+from stoch_pi.hal.pca9685 import ServoBank
+
+
+def _pi_buses():
+    """The Raspberry Pi's buses (imported here: a PC has none of these)."""
+    import board
+    import busio
+    import smbus2
+    import spidev
+
+    spi = spidev.SpiDev()
+    spi.open(0, 0)
+    spi.mode = 2
+    spi.max_speed_hz = 500_000
+    return busio.I2C(board.SCL, board.SDA), spi, smbus2.SMBus(1)
+
+
+class HardwareBackend(Backend):
+    name = "hardware"
+    simulated_clock = False
+
+    def __init__(
+        self,
+        rate_hz: float = 100.0,
+        calibration: str | os.PathLike | Calibration | None = None,
+        i2c=None,
+        spi=None,
+        smbus=None,
+        lead_bits: int | None = None,
+        output_enable: Callable[[bool], None] | None = None,
+        time_fn: Callable[[], float] = time.monotonic,
+        sleep: Callable[[float], None] = time.sleep,
+        **_,
+    ):
+        super().__init__(rate_hz)
+        self._closed = True
+        if isinstance(calibration, Calibration):
+            self.calibration = calibration
+        else:
+            from stoch_pi.data import default_calibration
+
+            self.calibration = load_calibration(calibration or default_calibration())
+        if i2c is None or spi is None or smbus is None:
+            i2c, spi, smbus = _pi_buses()
+        self.i2c, self.spi, self.smbus = i2c, spi, smbus
+        cal = self.calibration
+        self.servos = ServoBank(
+            i2c, cal.channels, cal.frequency_hz, cal.reference_clock_hz, output_enable=output_enable
+        )
+        self._closed = False
+        self.encoders = EncoderChain(spi, devices=robot.N_JOINTS, lead_bits=lead_bits)
+        self.imu = Mpu9150(smbus, sample_rate_hz=max(rate_hz, 100.0), sleep=sleep)
+        self.filter = MadgwickIMU()
+        self._time = time_fn
+        self._t0 = time_fn()
+        self._t_prev: float | None = None
+        self._q = np.zeros(robot.N_JOINTS)
+        self._imu_last = ImuSample(np.array([1.0, 0, 0, 0]), np.zeros(3), np.array([0, 0, 9.80665]), valid=False)
+        first = self.imu.read()
+        if first is not None:
+            self.filter.reset_from_accel(first[0])
+        self._read_encoders()
+
+    def _read_encoders(self) -> np.ndarray:
+        counts, valid = self.encoders.read()
+        angles = self.calibration.encoder_angles(counts)
+        self._q = np.where(valid, angles, self._q)
+        return valid
+
+    def read(self) -> State:
+        t = self._time() - self._t0
+        dt = self.period if self._t_prev is None else max(t - self._t_prev, 1e-4)
+        self._t_prev = t
+        valid = self._read_encoders()
+        sample = self.imu.read()
+        if sample is None:
+            imu = ImuSample(self._imu_last.quaternion, self._imu_last.gyro, self._imu_last.accel, valid=False)
+        else:
+            accel, gyro, _ = sample
+            imu = ImuSample(self.filter.update(gyro, accel, dt), gyro, accel, valid=True)
+            self._imu_last = imu
+        return State(t=t, q=self._q.copy(), q_valid=valid, imu=imu)
+
+    def write(self, command: Command) -> None:
+        if command.enabled:
+            self.servos.write_counts(self.calibration.counts(command.q))
+        else:
+            self.servos.limp()
+
+    # -------------------------------------------------------- raw access, for the calibration tool only
+
+    def write_pulses(self, pulses_us: np.ndarray, enabled: np.ndarray) -> None:
+        """Raw pulse widths per joint, bypassing the joint calibration (only the PWM timing is used)."""
+        counts = np.rint(np.asarray(pulses_us, dtype=float) / self.calibration.tick_us).astype(np.int64)
+        self.servos.write_counts(counts, np.asarray(enabled, dtype=bool))
+
+    def read_encoder_counts(self) -> tuple[np.ndarray, np.ndarray]:
+        """Raw EMS22A counts (0..1023) per joint and their validity."""
+        return self.encoders.read()
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        self.servos.cut()
+        for bus in (self.spi, self.smbus):
+            close = getattr(bus, "close", None)
+            if close is not None:
+                close()

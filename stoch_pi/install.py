@@ -1,0 +1,53 @@
+"""``stoch-pi install-service``: the systemd unit and a starting configuration, or (``--dry-run``) what it would do.
+
+Writes ``<root>/etc/systemd/system/stoch-pi.service`` (ExecStart pointing at this installation's stoch-pi)
+and ``<root>/etc/stoch-pi/config.yaml`` (kept if it exists). It does not create the ``stoch`` user, enable
+the unit or touch /boot/config.txt; it prints those commands instead, because they change the machine.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from stoch_pi.data import shipped_dir
+from stoch_pi.fileio import write_atomic
+
+CONFIG = """\
+# stoch-pi run configuration (see stoch_pi/config.py for every key)
+backend: hardware
+gait: trot
+mode: stand            # stand after the soft start; walk on a console command
+rate_hz: 100
+calibration: /etc/stoch-pi/calibration.yaml
+telemetry: /var/lib/stoch-pi/telemetry.npz
+listen: 127.0.0.1:7600
+deadman_s: 2.0
+"""
+
+NEXT_STEPS = """\
+Then, as root:
+  useradd --system --no-create-home --groups i2c,spi,gpio stoch
+  stoch-pi calibrate --backend hardware --out /etc/stoch-pi/calibration.yaml
+  echo 'dtparam=i2c_arm_baudrate=400000' >> /boot/config.txt   # 400 kHz I2C (Blinka ignores the argument)
+  systemctl daemon-reload && systemctl enable --now stoch-pi
+  journalctl -u stoch-pi -f
+"""
+
+
+def unit_text(executable: str) -> str:
+    text = (shipped_dir("systemd") / "stoch-pi.service").read_text(encoding="utf-8")
+    return text.replace("/opt/stoch-pi/bin/stoch-pi", executable)
+
+
+def install_service(root: Path = Path("/"), dry_run: bool = False, executable: str | None = None) -> list[str]:
+    exe = executable or str(Path(sys.executable).with_name("stoch-pi"))
+    unit = root / "etc/systemd/system/stoch-pi.service"
+    config = root / "etc/stoch-pi/config.yaml"
+    actions = [f"write {unit} (ExecStart={exe} run --config /etc/stoch-pi/config.yaml)"]
+    actions.append(f"keep {config} (exists)" if config.exists() else f"write {config}")
+    if not dry_run:
+        write_atomic(unit, unit_text(exe))
+        if not config.exists():
+            write_atomic(config, CONFIG)
+    return actions

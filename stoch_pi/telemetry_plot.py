@@ -1,0 +1,111 @@
+"""``stoch-pi telemetry plot``: what a person looks at after a run (PNG; matplotlib, the analysis extra)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from stoch_pi import robot
+from stoch_pi.errors import InputError
+
+
+def _load(path: Path) -> dict[str, np.ndarray]:
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            data = {k: z[k] for k in z.files}
+    except (OSError, ValueError) as exc:
+        raise InputError(f"{path}: not a readable telemetry file: {exc}") from None
+    missing = {"t", "q", "q_commanded", "mode", "imu_quaternion", "compute_us"} - set(data)
+    if missing:
+        raise InputError(f"{path}: not stoch-pi telemetry (missing {', '.join(sorted(missing))})")
+    if data["t"].size < 2:
+        raise InputError(f"{path}: fewer than 2 ticks recorded")
+    return data
+
+
+def _rpy(quat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    w, x, y, z = quat.T
+    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1, 1))
+    return np.degrees(roll), np.degrees(pitch)
+
+
+def plot_telemetry(path: str | os.PathLike, out: str | os.PathLike) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    path, out = Path(path), Path(out)
+    d = _load(path)
+    out.mkdir(parents=True, exist_ok=True)
+    t = d["t"]
+    written = []
+
+    fig, axes = plt.subplots(4, 2, figsize=(11, 9), sharex=True)
+    for j, ax in enumerate(axes.ravel()):
+        ax.plot(t, np.degrees(d["q_commanded"][:, j]), lw=1, label="commanded")
+        ax.plot(t, np.degrees(d["q"][:, j]), lw=1, alpha=0.8, label="measured")
+        ax.set_title(robot.JOINTS[j], fontsize=9)
+        ax.grid(alpha=0.3)
+    axes[0][1].legend(fontsize=7)
+    for ax in axes[-1]:
+        ax.set_xlabel("t (s)")
+    fig.suptitle(f"{path.name}: joint angles (deg)")
+    fig.tight_layout()
+    written.append(out / "joints.png")
+    fig.savefig(written[-1], dpi=90)
+    plt.close(fig)
+
+    enabled = d.get("enabled", np.ones_like(t)).astype(bool)
+    err = np.degrees(np.abs(d["q"] - d["q_commanded"]))
+    err[~enabled] = np.nan
+    roll, pitch = _rpy(d["imu_quaternion"])
+    modes = [str(m) for m in d.get("modes", [])]
+    gaits = [str(g) for g in d.get("gaits", [])]
+    fig, axes = plt.subplots(3, 1, figsize=(11, 8), sharex=True)
+    for j in range(robot.N_JOINTS):
+        axes[0].plot(t, err[:, j], lw=0.8, label=robot.JOINTS[j])
+    axes[0].set_ylabel("|measured - commanded| (deg)")
+    axes[0].legend(fontsize=6, ncol=4)
+    axes[1].plot(t, roll, label="roll")
+    axes[1].plot(t, pitch, label="pitch")
+    axes[1].set_ylabel("attitude (deg)")
+    axes[1].legend(fontsize=7)
+    axes[2].step(t, d["mode"], where="post", label="mode")
+    if "gait" in d:
+        axes[2].step(t, d["gait"] + len(modes) + 0.5, where="post", label="gait")
+    ticks = list(range(len(modes))) + [len(modes) + 0.5 + i for i in range(len(gaits))]
+    axes[2].set_yticks(ticks, modes + gaits, fontsize=7)
+    if "fault" in d:
+        for tf in t[d["fault"] > 0]:
+            for ax in axes:
+                ax.axvline(tf, color="red", lw=1.5, alpha=0.7)
+    axes[2].set_xlabel("t (s)")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"{path.name}: tracking, attitude, mode/gait timeline (red: faults)")
+    fig.tight_layout()
+    written.append(out / "timeline.png")
+    fig.savefig(written[-1], dpi=90)
+    plt.close(fig)
+
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 3.5))
+    a.hist(d["compute_us"], bins=60)
+    a.set_xlabel("tick compute time (us)")
+    a.set_yscale("log")
+    periods = np.diff(t) * 1e3
+    b.hist(periods, bins=60)
+    b.set_xlabel("loop period (ms)")
+    b.set_yscale("log")
+    for ax in (a, b):
+        ax.grid(alpha=0.3)
+    p50, p99 = np.percentile(d["compute_us"], [50, 99])
+    fig.suptitle(f"compute p50 {p50:.0f} us, p99 {p99:.0f} us; period p99 {np.percentile(periods, 99):.2f} ms")
+    fig.tight_layout()
+    written.append(out / "timing.png")
+    fig.savefig(written[-1], dpi=90)
+    plt.close(fig)
+    return written

@@ -1,0 +1,243 @@
+"""The console protocol, the TCP server, the watchdog and the unit file (no robot needed: null backend)."""
+
+import contextlib
+import itertools
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from stoch_pi.console.protocol import MAX_LINE, handle_line, parse
+from stoch_pi.errors import InputError
+
+
+@settings(max_examples=500)
+@given(st.binary(max_size=400))
+def test_parsing_is_total_any_bytes_give_a_request_or_one_input_error(data):
+    try:
+        parse(data)
+    except InputError as exc:
+        assert "\n" not in str(exc)
+
+
+@pytest.mark.parametrize(
+    ("line", "match"),
+    [
+        ("", "empty"),
+        ("jump", "unknown command"),
+        ("speed", "exactly one"),
+        ("speed fast", "needs a number"),
+        ("speed 9", "must be in"),
+        ("speed nan", "must be in"),
+        ("turn -1.5", "must be in"),
+        ("walk now", "takes no argument"),
+        ("gait ../../etc", "bad gait name"),
+        (b"\xff\xfe", "ASCII"),
+        ("x" * (MAX_LINE + 1), "longer"),
+    ],
+)
+def test_bad_lines_are_refused_with_a_reason(line, match):
+    with pytest.raises(InputError, match=match):
+        parse(line)
+
+
+def test_good_lines_parse():
+    assert parse("  Speed 1.2 ").argument == 1.2
+    assert parse("gait bound").argument == "bound"
+    assert parse("turn -0.5").argument == -0.5
+
+
+@pytest.fixture
+def loop(synthetic_library):
+    """A real-time loop on the null backend, ticking in a thread as the service's would."""
+    from stoch_pi.control.controller import Controller
+    from stoch_pi.control.loop import Runtime
+    from stoch_pi.hal.null import NullBackend
+
+    rt = Runtime(NullBackend(rate_hz=200.0, realtime=True), Controller(synthetic_library, "trot"))
+    thread = threading.Thread(target=rt.run, daemon=True)
+    thread.start()
+    yield rt
+    rt.stop_requested.set()
+    thread.join(2)
+
+
+def test_commands_take_effect_at_the_next_tick_and_bad_ones_change_nothing(loop):
+    before = handle_line("status", loop)
+    reply = handle_line("walk", loop)
+    assert reply["ok"] and reply["applied_tick"] >= before["loop"]["ticks"]
+    bad = handle_line("gait moonwalk", loop)
+    assert not bad["ok"] and "no gait named" in bad["error"]
+    assert handle_line("status", loop)["gait"] == "trot"
+    handle_line("gait walk", loop)
+    assert handle_line("status", loop)["gait"] == "walk"
+
+
+def _client(port):
+    s = socket.create_connection(("127.0.0.1", port), timeout=3)
+    return s, s.makefile("rwb")
+
+
+def _ask(f, line: bytes):
+    import json
+
+    f.write(line + b"\n")
+    f.flush()
+    return json.loads(f.readline())
+
+
+def test_the_tcp_console_survives_garbage_and_keeps_the_loop_ticking(loop):
+    import random
+
+    from stoch_pi.console.tcp import TcpConsole
+
+    console = TcpConsole(loop, "127.0.0.1", 0, max_clients=2).start()
+    port = console.address[1]
+    try:
+        s, f = _client(port)
+        ticks0 = _ask(f, b"status")["loop"]["ticks"]
+        rng = random.Random(1)
+        alphabet = b"abcdefghijklmnopqrstuvwxyz0123456789 .-+\t\x00\xff\x7f"
+        words = [b"gait", b"speed", b"turn", b"walk", b"status", b"rest", b"nan", b"1e9", b"-0.5"]
+        errors = 0
+        for i in range(10_000):
+            if i % 3:
+                line = bytes(rng.choice(alphabet) for _ in range(rng.randint(0, 40)))
+            else:
+                line = b" ".join(rng.choice(words) for _ in range(rng.randint(1, 3)))
+            line = line.replace(b"\n", b"").replace(b"\r", b"")
+            if line.strip() == b"quit":
+                continue
+            reply = _ask(f, line)
+            errors += not reply["ok"]
+        status = _ask(f, b"status")
+        assert status["ok"] and status["loop"]["ticks"] > ticks0 and errors > 5000
+        # oversize lines are refused and the connection still works
+        assert not _ask(f, b"x" * 5000)["ok"]
+        assert _ask(f, b"ping")["ok"]
+        # a third client is refused cleanly
+        s2, _f2 = _client(port)
+        s3, f3 = _client(port)
+        assert "too many clients" in f3.readline().decode()
+        for sock in (s, s2, s3):
+            sock.close()
+    finally:
+        console.close()
+
+
+def test_a_non_loopback_console_needs_a_token_and_checks_it(loop, tmp_path):
+    from stoch_pi.console.tcp import TcpConsole, read_token
+
+    with pytest.raises(InputError, match="needs --token-file"):
+        TcpConsole(loop, "0.0.0.0", 0)
+    token_file = tmp_path / "token"
+    token_file.write_text("s3cret-token-0123456789")
+    token_file.chmod(0o644)
+    with pytest.raises(InputError, match="owner only"):
+        read_token(token_file)
+    token_file.chmod(0o600)
+    console = TcpConsole(loop, "127.0.0.1", 0, token=read_token(token_file)).start()
+    try:
+        s, f = _client(console.address[1])
+        assert not _ask(f, b"status")["ok"]  # not authenticated: refused and closed
+        s, f = _client(console.address[1])
+        assert _ask(f, b"auth s3cret-token-0123456789")["ok"] and _ask(f, b"status")["ok"]
+        s.close()
+    finally:
+        console.close()
+
+
+def test_the_deadman_stops_a_walk_without_commands(loop):
+    from stoch_pi.console.tcp import TcpConsole
+    from stoch_pi.control.controller import Mode
+
+    console = TcpConsole(loop, "127.0.0.1", 0, deadman_s=0.3).start()
+    try:
+        s, f = _client(console.address[1])
+        _ask(f, b"walk")
+        deadline = time.monotonic() + 3
+        while loop.controller.mode is not Mode.WALK and time.monotonic() < deadline:
+            time.sleep(0.05)
+        time.sleep(0.8)
+        assert loop.controller.mode is Mode.STAND and console.deadman_trips >= 1
+        s.close()
+    finally:
+        console.close()
+
+
+def test_the_watchdog_pings_while_ticking_and_stops_when_the_loop_stalls(synthetic_library):
+    from stoch_pi.control.controller import Controller
+    from stoch_pi.control.loop import Runtime
+    from stoch_pi.hal.null import NullBackend
+    from stoch_pi.service import Notifier
+
+    path = os.path.join(tempfile.mkdtemp(), "notify")
+    server = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+    server.bind(path)
+    server.settimeout(0.05)
+    notifier = Notifier({"NOTIFY_SOCKET": path, "WATCHDOG_USEC": "200000"})  # ping every 0.1 s
+    stall = threading.Event()
+
+    def staller(rt, state, command):
+        while stall.is_set() and not rt.stop_requested.is_set():
+            time.sleep(0.01)
+
+    rt = Runtime(NullBackend(rate_hz=200.0, realtime=True), Controller(synthetic_library, "trot"))
+    rt.observers += [notifier, staller]
+    notifier.ready()
+    thread = threading.Thread(target=rt.run, daemon=True)
+    thread.start()
+
+    def collect(seconds):
+        got, end = [], time.monotonic() + seconds
+        while time.monotonic() < end:
+            with contextlib.suppress(TimeoutError):
+                got.append((time.monotonic(), server.recv(64).decode()))
+        return got
+
+    try:
+        first = collect(1.0)
+        assert first[0][1].startswith("READY=1")
+        pings = [t for t, m in first if m == "WATCHDOG=1"]
+        assert 7 <= len(pings) <= 12
+        gaps = [b - a for a, b in itertools.pairwise(pings)]
+        assert all(0.05 < g < 0.2 for g in gaps)
+        stall.set()
+        collect(0.2)
+        assert [m for _, m in collect(0.6) if m == "WATCHDOG=1"] == []
+    finally:
+        rt.stop_requested.set()
+        stall.clear()
+        thread.join(2)
+        server.close()
+
+
+@pytest.mark.skipif(shutil.which("systemd-analyze") is None, reason="systemd-analyze not installed")
+def test_the_unit_file_passes_systemd_analyze_verify(tmp_path):
+    from stoch_pi.install import unit_text
+
+    unit = tmp_path / "stoch-pi.service"
+    unit.write_text(unit_text(sys.executable))  # an executable that exists here
+    proc = subprocess.run(["systemd-analyze", "verify", str(unit)], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    text = unit.read_text()
+    for needed in ("Type=notify", "WatchdogSec=", "Restart=on-failure", "NoNewPrivileges=yes", "ProtectSystem="):
+        assert needed in text
+
+
+def test_install_service_writes_the_unit_and_config_under_a_root(tmp_path):
+    from stoch_pi.install import install_service
+
+    actions = install_service(root=tmp_path, dry_run=True)
+    assert not (tmp_path / "etc").exists() and len(actions) == 2
+    install_service(root=tmp_path, executable="/usr/bin/true")
+    assert "ExecStart=/usr/bin/true run" in (tmp_path / "etc/systemd/system/stoch-pi.service").read_text()
+    assert "backend: hardware" in (tmp_path / "etc/stoch-pi/config.yaml").read_text()

@@ -1,0 +1,138 @@
+"""The controller and the loop on the null backend: continuity, phase, soft start, modes, bad requests."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from stoch_pi import robot
+from stoch_pi.control.controller import Controller, ControllerConfig, Mode, rest_pose
+from stoch_pi.control.loop import Runtime
+from stoch_pi.errors import InputError
+from stoch_pi.hal.null import NullBackend
+
+RATE = 200.0
+
+
+def _runtime(lib, initial_q=None, gait="trot", config=None):
+    backend = NullBackend(rate_hz=RATE, initial_q=initial_q)
+    commands = []
+    rt = Runtime(backend, Controller(lib, gait, config), observers=[lambda r, s, c: commands.append(c.q.copy())])
+    return rt, commands
+
+
+def _walking(lib, **kw):
+    rt, cmds = _runtime(lib, **kw)
+    rt.controller.request_mode(Mode.WALK)
+    rt.run(until=lambda r: r.controller.mode is Mode.WALK)
+    rt.run(2.0)  # amplitude fully up
+    cmds.clear()
+    return rt, cmds
+
+
+def _max_rates(cmds):
+    q = np.array(cmds)
+    v = np.diff(q, axis=0) * RATE
+    a = np.diff(v, axis=0) * RATE
+    return np.abs(v).max(), np.abs(a).max()
+
+
+def test_gait_switching_is_continuous_in_position_and_velocity(synthetic_library):
+    rt, cmds = _walking(synthetic_library)
+    rt.run(1.0)
+    _, a_steady = _max_rates(cmds)
+    for gait in ("bound", "walk", "trot"):
+        rt.controller.request_gait(gait)
+        rt.run(1.5)
+    v_all, a_all = _max_rates(cmds)
+    assert v_all < robot.MAX_JOINT_SPEED_RAD_S
+    # a smoothstep blend keeps the acceleration of the same order as the gaits' own (no velocity step)
+    assert a_all < 3.0 * max(a_steady, 1.0)
+    assert rt.controller.gait == "trot" and not rt.controller.status()["blending"]
+
+
+def test_speed_changes_keep_the_phase_continuous(synthetic_library):
+    rt, _ = _walking(synthetic_library)
+    f0 = synthetic_library["trot"].frequency_hz
+    phases = []
+    rt.observers.append(lambda r, s, c: phases.append(r.controller.phase))
+    for speed in (1.3, 0.5, 1.0):
+        rt.controller.request_speed(speed)
+        rt.run(1.5)
+    steps = (np.diff(phases) + 0.5) % 1.0 - 0.5
+    assert np.all(steps > 0)  # never backwards
+    assert steps.max() <= 1.3 * f0 / RATE + 1e-9  # never a jump beyond the fastest frequency
+
+
+def test_the_speed_scale_is_capped_by_the_servo_speed(synthetic_library):
+    rt, _ = _walking(synthetic_library)
+    rt.controller.request_speed(1.5)
+    rt.run(3.0)
+    cap = rt.controller.max_speed_scale()
+    assert rt.controller.speed <= cap + 1e-9
+
+
+@settings(max_examples=25, deadline=None)
+@given(arrays(np.float64, 8, elements=st.floats(-0.7, 0.7)))
+def test_soft_start_from_any_pose_never_exceeds_its_speed(synthetic_library, initial):
+    initial = robot.clip_to_limits(initial)
+    config = ControllerConfig(soft_start_speed=math.radians(60))
+    rt, cmds = _runtime(synthetic_library, initial_q=initial, config=config)
+    rt.controller.request_mode(Mode.STAND)
+    rt.run(until=lambda r: not r.controller.status()["moving"] and r.ticks > 2)
+    q = np.array([initial, *cmds])
+    speed = np.abs(np.diff(q, axis=0)).max() * RATE
+    assert speed <= math.radians(60) * 1.0001
+    assert np.allclose(cmds[-1], synthetic_library["trot"].Z, atol=1e-9)
+
+
+def test_stop_finishes_in_the_stand_pose_and_rest_crouches(synthetic_library):
+    rt, cmds = _walking(synthetic_library)
+    rt.controller.request_mode(Mode.STAND)
+    rt.run(2.0)
+    assert np.allclose(cmds[-1], synthetic_library["trot"].Z, atol=1e-9)
+    rt.controller.request_mode(Mode.REST)
+    rt.run(3.0)
+    assert rt.controller.mode is Mode.REST
+    assert np.allclose(cmds[-1], rest_pose(0.155), atol=1e-9)
+
+
+def test_limp_turns_the_outputs_off(synthetic_library):
+    rt, _ = _walking(synthetic_library)
+    rt.controller.request_mode(Mode.LIMP)
+    rt.tick()
+    assert rt.backend.enabled is False
+
+
+def test_turning_scales_left_and_right_hip_excursions(synthetic_library):
+    rt, _ = _walking(synthetic_library)
+    lib = synthetic_library["trot"]
+    rt.controller.request_turn(1.0)
+    rt.run(2.0)
+    state = rt.backend.read()
+    q = rt.controller.update(state, rt.t + 1.0 / RATE).q
+    plain = lib.q(rt.controller.phase)
+    g = rt.controller.config.turn_gain
+    for j, name in enumerate(robot.JOINTS):
+        expect = {"LF_hip": 1 - g, "LH_hip": 1 - g}.get(name, 1.0)  # left turn: the left (inside) hips shrink
+        assert q[j] - lib.Z[j] == pytest.approx(expect * (plain[j] - lib.Z[j]), abs=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("call", "match"),
+    [
+        (lambda c: c.request_speed(9.0), "speed must be"),
+        (lambda c: c.request_turn(-2.0), "turn must be"),
+        (lambda c: c.request_gait("moonwalk"), "no gait named"),
+        (lambda c: c.request_mode("fault"), "safety layer"),
+    ],
+)
+def test_bad_requests_are_refused_and_change_nothing(synthetic_library, call, match):
+    c = Controller(synthetic_library, "trot")
+    before = c.status()
+    with pytest.raises(InputError, match=match):
+        call(c)
+    assert c.status() == before

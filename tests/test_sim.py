@@ -1,0 +1,169 @@
+"""The simulated Stoch (PyBullet DIRECT, lockstep): model, sensors, standing, walking, determinism."""
+
+import math
+
+import numpy as np
+import pytest
+
+from tests.conftest import needs_pybullet
+
+pytestmark = [needs_pybullet, pytest.mark.sim]
+
+
+@pytest.fixture
+def sim():
+    from sim_backend.backend import SimBackend
+
+    with SimBackend(rate_hz=100.0) as b:
+        yield b
+
+
+def _hold(b, q, seconds):
+    from stoch_pi.hal.base import Command
+
+    for _ in range(round(seconds * b.rate_hz)):
+        b.write(Command(q=q))
+
+
+def test_the_model_matches_the_paper_table():
+    import pybullet as pb
+
+    from sim_backend.backend import SimBackend
+    from stoch_pi import robot
+
+    with SimBackend() as b:
+        c, body = b.client, b.body
+        mass = sum(
+            pb.getDynamicsInfo(body, i, physicsClientId=c)[0]
+            for i in range(-1, pb.getNumJoints(body, physicsClientId=c))
+        )
+        assert mass == pytest.approx(3.0, abs=1e-9)
+        for name, j in zip(robot.JOINTS, b.joint_ids, strict=True):
+            info = pb.getJointInfo(body, j, physicsClientId=c)
+            assert info[1].decode() == name
+            limit = robot.HIP_LIMIT_RAD if name.endswith("hip") else robot.KNEE_LIMIT_RAD
+            assert (info[8], info[9]) == pytest.approx((-limit, limit))
+            assert info[10] == pytest.approx(robot.MAX_JOINT_TORQUE_NM, abs=1e-3)
+            assert info[11] == pytest.approx(robot.MAX_JOINT_SPEED_RAD_S, abs=1e-3)
+
+
+def test_the_committed_urdf_is_the_generated_one():
+    from sim_backend.model import URDF_PATH, urdf
+
+    assert URDF_PATH.read_text() == urdf(), "regenerate with: python -m sim_backend.model"
+
+
+def test_urdf_joint_angles_follow_robot_py_kinematics(sim):
+    """Put the joints somewhere, ask PyBullet where the foot is, compare with robot.joints_to_foot_xz."""
+    import pybullet as pb
+
+    from stoch_pi import robot
+
+    q = np.array([0.3, -0.5, -0.2, 0.4, 0.1, 0.2, -0.35, -0.1])
+    pb.resetBasePositionAndOrientation(sim.body, [0, 0, 1.0], [0, 0, 0, 1], physicsClientId=sim.client)
+    for j, qj in zip(sim.joint_ids, q, strict=True):
+        pb.resetJointState(sim.body, j, qj, physicsClientId=sim.client)
+    hips = sim.spec.hip_positions()
+    for leg, foot in zip(robot.LEGS, sim.foot_ids, strict=True):
+        world = pb.getLinkState(sim.body, foot, computeForwardKinematics=1, physicsClientId=sim.client)[4]
+        h, k = robot.leg_columns(leg)
+        x, z = robot.joints_to_foot_xz(q[h], q[k])
+        hx, hy, hz = hips[leg]
+        assert world == pytest.approx((hx + x, hy, 1.0 + hz + z), abs=1e-6)
+
+
+def test_it_stands_from_the_calibrated_zero(sim):
+    _hold(sim, np.zeros(8), 3.0)
+    gt = sim.ground_truth()
+    assert gt.up_z > math.cos(math.radians(3)) and gt.position[2] > 0.18
+    assert sim.feet_in_contact().all()
+    assert np.degrees(np.abs(sim.true_joint_angles())).max() < 3.0  # sag under 3 deg at 3 kg
+
+
+def test_sensors_report_like_the_real_parts(sim):
+    _hold(sim, np.zeros(8), 1.0)
+    state = sim.read()
+    step = 2 * math.pi / 1024
+    assert np.allclose(state.q / step, np.round(state.q / step))  # 10-bit encoder counts
+    assert np.abs(state.q - sim.true_joint_angles()).max() <= step / 2 + 1e-12
+    imu = state.imu
+    assert imu.accel == pytest.approx([0, 0, 9.80665], abs=0.05)
+    assert np.abs(imu.gyro).max() < 1e-3
+    assert abs(imu.quaternion[0]) == pytest.approx(1.0, abs=1e-4)
+
+
+def test_the_servo_never_drives_past_its_no_load_speed():
+    from hypothesis import given
+    from hypothesis import strategies as st
+
+    from sim_backend.servo import ServoModel
+
+    servo = ServoModel()
+
+    @given(st.floats(-2, 2), st.floats(-2, 2), st.floats(-20, 20))
+    def check(target, q, qd):
+        (tau,) = servo.torque([target], [q], [qd])
+        assert abs(tau) <= servo.stall_torque + 1e-12
+        if qd >= servo.no_load_speed:
+            assert tau <= 1e-12  # no torque left to push faster forward
+        if qd <= -servo.no_load_speed:
+            assert tau >= -1e-12
+
+    check()
+
+
+def _walk(gait, seconds=10.0, **kw):
+    from stoch_pi.run import RunOptions, run
+
+    return run(RunOptions(backend="sim", gait=gait, seconds=seconds, **kw))
+
+
+def test_the_shipped_trot_walks_forward_for_10_s():
+    s = _walk("trot", seconds=10.5)
+    assert not s["fell"]
+    assert s["walk_seconds"] >= 10.0
+    assert s["walk_speed_mps"] >= 0.5, s
+    assert abs(s["yaw_drift_deg"]) < 15.0, s
+    assert s["faults"] == []
+
+
+@pytest.mark.parametrize("gait", ["walk", "pace", "bound", "gallop"])
+def test_every_shipped_gait_walks_10_s_without_falling(gait):
+    from stoch_pi.data import default_gait_library
+    from stoch_pi.gait import load_library
+
+    if gait not in load_library(default_gait_library()).names():
+        pytest.skip(f"{gait} is not shipped (see the library's provenance)")
+    s = _walk(gait, seconds=10.5)
+    assert not s["fell"] and s["distance_m"] > 1.0, s
+
+
+def test_joint_tracking_stays_within_its_bound():
+    """Open-loop replay of the shipped trot: RMS tracking error under 3 deg, worst under 20 deg (touch-down)."""
+    from sim_backend.backend import SimBackend
+    from sim_backend.evaluate import play
+    from stoch_pi.data import default_gait_library
+    from stoch_pi.gait import load_library
+
+    g = load_library(default_gait_library())["trot"]
+    with SimBackend(initial_q=g.q(0.0)) as b:
+        s = play(b, lambda t: g.q(g.frequency_hz * t), 5.0)
+    assert s.rms_tracking_error_deg < 3.0 and s.max_tracking_error_deg < 20.0, s
+
+
+def test_the_same_seed_gives_the_same_trajectory_twice():
+    from sim_backend.backend import SimBackend
+    from stoch_pi.hal.base import Command
+
+    def trajectory(seed):
+        out = []
+        with SimBackend(seed=seed, encoder_noise_rad=0.002) as b:
+            for k in range(150):
+                s = b.read()
+                b.write(Command(q=0.2 * np.sin(2 * np.pi * 2 * k / 100) * np.ones(8)))
+                out.append(np.concatenate([b.ground_truth().position, s.q]))
+        return np.array(out)
+
+    a, b = trajectory(7), trajectory(7)
+    assert np.array_equal(a, b)
+    assert not np.array_equal(a, trajectory(8))  # the seed drives the encoder noise
