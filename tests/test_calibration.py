@@ -80,7 +80,7 @@ def test_the_sweep_fit_recovers_scale_and_direction_across_the_encoder_wrap():
     pulses = np.linspace(1380, 1620, 9)
     truth_gain, truth_dir = -650.0, 1  # a mirrored servo
     q = (pulses - 1500) / truth_gain
-    counts = np.rint((1010 + truth_dir * q * 1024 / (2 * math.pi))) % 1024  # crosses 1023 -> 0
+    counts = np.rint(1010 + truth_dir * q * 1024 / (2 * math.pi)) % 1024  # crosses 1023 -> 0
     fit = fit_sweep(pulses, counts)
     fit.check("X")
     cal = from_sweep(3, 1500, 1010, fit, servo_positive=False, min_us=700, max_us=2300)
