@@ -77,9 +77,9 @@ class EmulatedBackend(Backend):
         self.spi = FakeSpiDev(chain=self.chain, mode=2)
         self._bridge_sensors()
         if calibration is None:
-            from stoch_pi.data import shipped_dir
+            from stoch_pi.data import emulated_calibration
 
-            calibration = shipped_dir("calibration") / "emulated.yaml"
+            calibration = emulated_calibration()
         if not isinstance(calibration, Calibration):
             calibration = load_calibration(calibration)
         self.hardware = HardwareBackend(

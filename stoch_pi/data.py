@@ -21,5 +21,6 @@ def default_gait_library() -> Path:
     return shipped_dir("gaits") / "stoch.yaml"
 
 
-def default_calibration() -> Path:
-    return shipped_dir("calibration") / "sim.yaml"
+def emulated_calibration() -> Path:
+    """The emulated robot's own calibration (a real robot needs its own: ``stoch-pi calibrate``)."""
+    return shipped_dir("calibration") / "emulated.yaml"

@@ -18,6 +18,7 @@ import numpy as np
 
 from stoch_pi import robot
 from stoch_pi.calibration import Calibration, load_calibration
+from stoch_pi.errors import InputError
 from stoch_pi.hal.base import Backend, Command, ImuSample, State
 from stoch_pi.hal.ems22a import EncoderChain
 from stoch_pi.hal.imu_filter import MadgwickIMU
@@ -58,12 +59,9 @@ class HardwareBackend(Backend):
     ):
         super().__init__(rate_hz)
         self._closed = True
-        if isinstance(calibration, Calibration):
-            self.calibration = calibration
-        else:
-            from stoch_pi.data import default_calibration
-
-            self.calibration = load_calibration(calibration or default_calibration())
+        if calibration is None:
+            raise InputError("the hardware backend needs --calibration FILE (make one with: stoch-pi calibrate)")
+        self.calibration = calibration if isinstance(calibration, Calibration) else load_calibration(calibration)
         if i2c is None or spi is None or smbus is None:
             i2c, spi, smbus = _pi_buses()
         self.i2c, self.spi, self.smbus = i2c, spi, smbus
