@@ -70,16 +70,17 @@ class Calibration:
         self._enc_dir = np.array([c.encoder_direction for c in order], dtype=float)
         self.prescale = prescale_for(self.frequency_hz, self.reference_clock_hz)
         self.tick_us = (self.prescale + 1) * 1e6 / self.reference_clock_hz
+        self._per_tick = 1.0 / self.tick_us
 
     # ---------------------------------------------------------------------------- the per-tick maths
 
     def pulses_us(self, q: np.ndarray) -> np.ndarray:
         """Joint angles -> pulse widths, clamped into each servo's safe range."""
-        return np.clip(self._zero + self._gain * q, self._lo, self._hi)
+        return np.minimum(np.maximum(self._zero + self._gain * q, self._lo), self._hi)
 
     def counts(self, q: np.ndarray) -> np.ndarray:
         """Joint angles -> 12-bit PCA9685 OFF counts (ON at 0), in joint order."""
-        return np.rint(self.pulses_us(q) / self.tick_us).astype(np.int64)
+        return np.rint(self.pulses_us(q) * self._per_tick).astype(np.int64)
 
     def angles_from_pulses(self, pulses_us: np.ndarray) -> np.ndarray:
         """The inverse map (used by the emulated robot, and to check a calibration)."""

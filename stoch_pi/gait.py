@@ -75,6 +75,7 @@ class Gait:
     reference_cycle: np.ndarray | None = None
     provenance: dict[str, Any] = field(default_factory=dict)
     table: PeriodicTable | None = field(default=None, repr=False, compare=False)
+    peak_rate_per_cycle: float = field(default=0.0, repr=False, compare=False)  # max |dq/dphase|, set with table
 
     def q(self, phase: float) -> np.ndarray:
         """Joint angles (rad, joint order) at one phase (cycles)."""
@@ -90,7 +91,7 @@ class Gait:
 
     def peak_speed(self) -> float:
         """The largest joint speed (rad/s) this gait commands at its own frequency."""
-        return float(np.abs(self.table.knot_slopes()).max() * self.frequency_hz)
+        return self.peak_rate_per_cycle * self.frequency_hz
 
 
 def reconstruct(P: np.ndarray, S: np.ndarray, Z: np.ndarray) -> np.ndarray:
@@ -178,6 +179,7 @@ def _gait_to_dict(g: Gait) -> dict[str, Any]:
 def build_table(gait: Gait, P: np.ndarray) -> None:
     """Precompute the gait's per-tick evaluator from the kMPs (done once, at load)."""
     gait.table = PeriodicTable(reconstruct(P, gait.S, gait.Z))
+    gait.peak_rate_per_cycle = float(np.abs(gait.table.knot_slopes()).max())
 
 
 # ---------------------------------------------------------------------------------------------- loading

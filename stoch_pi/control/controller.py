@@ -100,6 +100,7 @@ class Controller:
         self.cycles = 0.0  # unwrapped phase: gait cycles since start
         self._amp_u = 0.0  # 0 = stand, 1 = walk (a = smoothstep(u))
         self.speed = self.speed_target = 1.0
+        self._speed_cap = math.inf
         self.turn = self.turn_target = 0.0
         self._move: PoseMove | None = None
         self._pending: np.ndarray | None = None  # goal of a move that starts on the next tick
@@ -181,12 +182,13 @@ class Controller:
         if w >= 1.0:
             self._blend_from = None
             mix = {self._blend_to: 1.0}
+            self._speed_cap = -math.inf  # recompute the cap for the new gait on this tick
         self._mix = mix
         return mix
 
     def max_speed_scale(self) -> float:
         """The frequency scale at which the mixed gait reaches the servo speed limit (turning only slows joints)."""
-        peak = max(self.library[g].peak_speed() for g in self._mix)
+        peak = max(self.library.gaits[g].peak_speed() for g in self._mix)
         return robot.MAX_JOINT_SPEED_RAD_S / peak
 
     @staticmethod
@@ -205,9 +207,17 @@ class Controller:
             self._pending = None
         mix = self._weights()
         self.turn = self._approach(self.turn, self.turn_target, cfg.turn_rate * dt)
-        self.speed = self._approach(self.speed, min(self.speed_target, self.max_speed_scale()), cfg.speed_rate * dt)
+        if self._blend_from is not None or self.speed != self.speed_target or self.speed > self._speed_cap:
+            self._speed_cap = self.max_speed_scale()
+            self.speed = self._approach(self.speed, min(self.speed_target, self._speed_cap), cfg.speed_rate * dt)
         slow = 1.0 - cfg.turn_slowdown * abs(self.turn)
-        frequency = sum(w * self.library[g].frequency_hz for g, w in mix.items()) * self.speed * slow
+        gaits = self.library.gaits
+        base = (
+            sum(w * gaits[g].frequency_hz for g, w in mix.items())
+            if len(mix) > 1
+            else gaits[self._blend_to].frequency_hz
+        )
+        frequency = base * self.speed * slow
         self.cycles += frequency * dt
         self.phase = self.cycles % 1.0
 
@@ -230,13 +240,18 @@ class Controller:
         target_u = 1.0 if self.mode is Mode.WALK else 0.0
         self._amp_u = self._approach(self._amp_u, target_u, dt / cfg.amplitude_s)
         a = smoothstep(self._amp_u)
-        Z = np.zeros(robot.N_JOINTS)
-        Q = np.zeros(robot.N_JOINTS)
-        for g, w in mix.items():
-            gait: Gait = self.library[g]
-            Z += w * gait.Z
-            Q += w * gait.q(self.phase)
-        d = Q - Z
+        if len(mix) == 1:  # the usual tick: one gait, no blend
+            gait: Gait = self.library.gaits[next(iter(mix))]
+            Z = gait.Z
+            d = gait.q(self.phase) - Z
+        else:
+            Z = np.zeros(robot.N_JOINTS)
+            Q = np.zeros(robot.N_JOINTS)
+            for g, w in mix.items():
+                gait = self.library.gaits[g]
+                Z = Z + w * gait.Z
+                Q += w * gait.q(self.phase)
+            d = Q - Z
         if self.turn > 0.0:  # shorten the strides on the inside of the turn only
             d[_LEFT_HIPS] *= 1.0 - cfg.turn_gain * self.turn
         elif self.turn < 0.0:
@@ -244,9 +259,9 @@ class Controller:
         return self._out(Z + a * d, True)
 
     def _out(self, q: np.ndarray, enabled: bool) -> Command:
-        self.last_q = np.array(q, dtype=float)
+        self.last_q = np.array(q, dtype=float)  # a copy: the command may be changed downstream, this may not
         self._enabled = enabled
-        return Command(q=self.last_q.copy(), enabled=enabled)
+        return Command(q=self.last_q, enabled=enabled)
 
     def status(self) -> dict:
         return {

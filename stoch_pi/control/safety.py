@@ -127,10 +127,14 @@ class Safety:
             self._prev_enabled = False
             self._prev = state.q.copy()
             return command
-        q = robot.clip_to_limits(np.nan_to_num(np.asarray(command.q, dtype=float), nan=0.0))
         ref = self._prev if (self._prev_enabled and self._prev is not None) else robot.clip_to_limits(state.q)
         step = self.config.max_speed * max(dt, 0.0)
-        q = np.clip(q, ref - step, ref + step)
+        lo = np.maximum(robot.LOWER_LIMITS, ref - step)
+        hi = np.minimum(robot.UPPER_LIMITS, ref + step)
+        q = np.minimum(np.maximum(command.q, lo), hi)  # np.clip costs ~4x more for 8 values
+        total = q.sum()
+        if total != total:  # a NaN somewhere (cheaper than isnan().any()): hold those joints
+            q = np.where(np.isnan(q), ref, q)
         self._prev = q
         self._prev_enabled = True
         return Command(q=q, enabled=True)
