@@ -68,21 +68,22 @@ class PeriodicTable:
         t = x - i
         return np.dot((0.0, 1.0, 2.0 * t, 3.0 * t * t), self._coef[i]) * self._segments
 
-    def many(self, phases: np.ndarray) -> np.ndarray:
-        """y at an array of phases, shape (len(phases), m)."""
+    def _locate(self, phases: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Segment index and position inside it, for an array of phases."""
         x = (np.asarray(phases, dtype=float) % 1.0) * self._segments
         x[x >= self._segments] = 0.0
         i = x.astype(np.int64)
-        t = (x - i)[:, None]
+        return i, (x - i)[:, None]
+
+    def many(self, phases: np.ndarray) -> np.ndarray:
+        """y at an array of phases, shape (len(phases), m)."""
+        i, t = self._locate(phases)
         c = self._coef[i]
         return c[:, 0] + t * (c[:, 1] + t * (c[:, 2] + t * c[:, 3]))
 
     def derivative_many(self, phases: np.ndarray) -> np.ndarray:
         """dy/dphase at an array of phases, shape (len(phases), m)."""
-        x = (np.asarray(phases, dtype=float) % 1.0) * self._segments
-        x[x >= self._segments] = 0.0
-        i = x.astype(np.int64)
-        t = (x - i)[:, None]
+        i, t = self._locate(phases)
         c = self._coef[i]
         return (c[:, 1] + t * (2.0 * c[:, 2] + 3.0 * t * c[:, 3])) * self._segments
 

@@ -147,16 +147,13 @@ def test_every_shipped_gait_walks_10_s_without_falling(gait):
 def test_joint_tracking_stays_within_its_bound(gait):
     """Walking through the runtime: RMS tracking error under 5 deg, the worst tick under 25 deg (a touch-down).
     (Measured: trot 1.3 / 6.6 deg, walk 1.2 / 5.7, pace 2.1 / 24.1, bound 3.2 / 15.1, gallop 4.5 / 21.6.)"""
-    from stoch_pi.data import default_gait_library as _lib
-    from stoch_pi.gait import load_library as _load
-
-    if gait not in _load(_lib()).names():
-        pytest.skip(f"{gait} is not shipped")
     from sim_backend.search import walk_gait
     from stoch_pi.data import default_gait_library
     from stoch_pi.gait import load_library
 
     lib = load_library(default_gait_library())
+    if gait not in lib.names():
+        pytest.skip(f"{gait} is not shipped")
     g = lib[gait]
     s = walk_gait(lib.kmps.P, g.S, g.Z, g.frequency_hz, 6.0)
     assert s.rms_tracking_error_deg < 5.0 and s.max_tracking_error_deg < 25.0, s
