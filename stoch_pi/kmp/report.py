@@ -117,7 +117,7 @@ def _reconstruction_figure(plt, lib: GaitLibrary, gait, path: Path) -> Path:
 def _foot_path_figure(plt, lib: GaitLibrary, gait, path: Path) -> Path:
     n, nc = lib.kmps.P.shape
     ref = _cycle(gait, n)
-    fig, axes = plt.subplots(2, 2, figsize=(8, 7), sharex=True, sharey=True)
+    fig, axes = plt.subplots(2, 2, figsize=(9, 5), sharex=True, sharey=True)
     colors = plt.cm.viridis(np.linspace(0.15, 0.85, nc))
     for leg, ax in zip(robot.LEGS, axes.ravel(), strict=True):
         h, kn = robot.leg_columns(leg)
