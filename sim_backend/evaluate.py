@@ -7,13 +7,11 @@ controller), so the same numbers come out of the search, the tests and ``stoch-p
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from stoch_pi.control.odometry import TruthTracker
-from stoch_pi.hal.base import Command
 
 
 @dataclass
@@ -83,25 +81,3 @@ class GaitMetrics(TruthTracker):
             min_height_m=self.min_height,
             energy_j=self.backend.energy_j,
         )
-
-
-def play(
-    backend,
-    q_of_t: Callable[[float], np.ndarray],
-    seconds: float,
-    settle_s: float = 0.5,
-    stop_on_fall: bool = True,
-    on_tick: Callable[[float], None] | None = None,
-) -> WalkSummary:
-    """Command q_of_t(t) every tick for ``seconds`` of simulated time; the robot's own playback, no controller."""
-    metrics = GaitMetrics(backend, settle_s=settle_s)
-    for k in range(round(seconds * backend.rate_hz)):
-        t = k * backend.period
-        q = q_of_t(t)
-        backend.write(Command(q=q))
-        metrics.after_tick(q)
-        if on_tick is not None:
-            on_tick(t)
-        if stop_on_fall and metrics.fell_at is not None:
-            break
-    return metrics.summary()

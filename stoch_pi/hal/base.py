@@ -12,8 +12,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from stoch_pi import robot
-
 
 @dataclass
 class ImuSample:
@@ -88,6 +86,3 @@ class Backend(abc.ABC):
 
     def __exit__(self, *exc) -> None:
         self.close()
-
-
-ZERO_POSE = np.zeros(robot.N_JOINTS)
