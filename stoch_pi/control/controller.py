@@ -128,12 +128,12 @@ class Controller:
 
     def request_speed(self, scale: float) -> None:
         lo, hi = self.config.speed_range
-        if not (isinstance(scale, (int, float)) and lo <= scale <= hi):
+        if isinstance(scale, bool) or not (isinstance(scale, (int, float)) and lo <= scale <= hi):
             raise InputError(f"speed must be a frequency scale in {lo}..{hi}, got {scale}")
         self.speed_target = float(scale)
 
     def request_turn(self, turn: float) -> None:
-        if not (isinstance(turn, (int, float)) and -1.0 <= turn <= 1.0):
+        if isinstance(turn, bool) or not (isinstance(turn, (int, float)) and -1.0 <= turn <= 1.0):
             raise InputError(f"turn must be in -1..1 (+ = left), got {turn}")
         self.turn_target = float(turn)
 
