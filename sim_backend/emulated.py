@@ -113,7 +113,8 @@ class EmulatedBackend(Backend):
         q = self.mounting.angles_from_pulses(np.array([p if p is not None else 0.0 for p in pulses]))
         # a servo without pulses holds nothing: the sim has one enable for all, so approximate it by
         # commanding where that joint already is (it still resists, a little more than a limp servo would)
-        q = np.where(on, q, self.sim.true_joint_angles())
+        if not on.all():
+            q = np.where(on, q, self.sim.true_joint_angles())
         self.sim.write(Command(q=q, enabled=True))
 
     # ------------------------------------------------------------------------- for the calibration tool

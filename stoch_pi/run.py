@@ -14,14 +14,13 @@ import threading
 import time
 
 from stoch_pi.config import RunOptions
-from stoch_pi.console.tcp import LOOPBACK, TcpConsole, parse_listen, read_token
+from stoch_pi.console.tcp import TcpConsole, check_bind, parse_listen, read_token
 from stoch_pi.control.controller import Controller, Mode
 from stoch_pi.control.loop import Runtime
 from stoch_pi.control.odometry import TruthTracker
 from stoch_pi.control.safety import Safety
 from stoch_pi.control.telemetry import Telemetry
 from stoch_pi.data import default_gait_library
-from stoch_pi.errors import InputError
 from stoch_pi.gait import load_library
 from stoch_pi.hal.registry import open_backend
 from stoch_pi.service import Notifier
@@ -90,8 +89,7 @@ def run(options: RunOptions) -> dict:
     if options.listen:  # checked before the backend opens: a bad console setting moves nothing
         host, port = parse_listen(options.listen)
         token = read_token(options.token_file) if options.token_file else None
-        if host not in LOOPBACK and not token:
-            raise InputError(f"refusing to listen on {host}: a non-loopback console needs --token-file")
+        check_bind(host, token)
     controller = Controller(library, options.gait, options.controller)
     notifier = Notifier()
     log.info("starting: %s", options.summary())

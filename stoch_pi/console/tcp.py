@@ -44,6 +44,12 @@ def read_token(path: str | os.PathLike) -> str:
     return token
 
 
+def check_bind(host: str, token: str | None) -> None:
+    """Loopback is open to local users only; anything else needs a token."""
+    if host not in LOOPBACK and not token:
+        raise InputError(f"refusing to listen on {host}: a non-loopback console needs --token-file")
+
+
 def parse_listen(text: str) -> tuple[str, int]:
     host, sep, port = text.rpartition(":")
     if not sep or not port.isdigit() or not 0 <= int(port) <= 65535:
@@ -73,8 +79,7 @@ class TcpConsole:
         idle_timeout_s: float = 300.0,
         deadman_s: float | None = None,
     ):
-        if host not in LOOPBACK and not token:
-            raise InputError(f"refusing to listen on {host}: a non-loopback console needs --token-file")
+        check_bind(host, token)
         self.runtime = runtime
         self.token = token
         self.max_clients = max_clients

@@ -20,11 +20,13 @@ class NullBackend(Backend):
         self._t = 0.0
         self._t0 = time.monotonic()
         self.enabled = False
+        self._valid = np.ones(robot.N_JOINTS, bool)  # constant: made once, not every tick
+        self._imu = level_imu()
         self.writes = 0
 
     def read(self) -> State:
         t = self._t if self.simulated_clock else time.monotonic() - self._t0
-        return State(t=t, q=self._q.copy(), q_valid=np.ones(robot.N_JOINTS, bool), imu=level_imu())
+        return State(t=t, q=self._q.copy(), q_valid=self._valid, imu=self._imu)
 
     def write(self, command: Command) -> None:
         self.enabled = command.enabled
