@@ -141,12 +141,13 @@ kmps:
   provenance:
     command: stoch-pi kmp extract gaits/sources/trot_log.npz --components 4 --out gaits/stoch.yaml --derive-spec gaits/sources/walk.yaml --derive-spec gaits/sources/pace.yaml --derive-spec gaits/sources/bound.yaml --derive-spec gaits/sources/gallop.yaml
     seed: null
-    versions: &id001
+    versions:
       python: 3.11.7
+      stoch-pi: 0.1.0
       numpy: 2.4.6
       scipy: 1.17.1
       pybullet: 3.2.7
-    date: '2026-12-13T05:23:40+00:00'
+    date: '2026-12-14T20:20:36+00:00'
     log: gaits/sources/trot_log.npz
     cycles_used: 100
     cycles_rejected: 0
@@ -923,5 +924,10 @@ gaits:
 provenance:
   command: stoch-pi kmp extract gaits/sources/trot_log.npz --components 4 --out gaits/stoch.yaml --derive-spec gaits/sources/walk.yaml --derive-spec gaits/sources/pace.yaml --derive-spec gaits/sources/bound.yaml --derive-spec gaits/sources/gallop.yaml
   seed: null
-  versions: *id001
-  date: '2026-12-13T05:23:40+00:00'
+  versions:
+    python: 3.11.7
+    stoch-pi: 0.1.0
+    numpy: 2.4.6
+    scipy: 1.17.1
+    pybullet: 3.2.7
+  date: '2026-12-14T20:20:36+00:00'

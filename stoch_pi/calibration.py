@@ -33,11 +33,14 @@ import numpy as np
 from stoch_pi import robot
 from stoch_pi.errors import field_error
 from stoch_pi.fileio import load_yaml
+from stoch_pi.validate import number, one_of
 
 FORMAT = "stoch-calibration/1"
 MIN_SAFE_PULSE_US = 500.0
 MAX_PULSE_US = 3000.0
 ENCODER_COUNTS = 1024
+MIN_REACH_RAD = math.radians(35.0)  # every joint must reach +-35 deg inside its pulse range (shipped gaits: <= 31)
+REACH_TOLERANCE_US = 2.0
 
 
 @dataclass
@@ -106,10 +109,21 @@ def prescale_for(frequency_hz: float, reference_clock_hz: float = 25_000_000.0) 
 # ----------------------------------------------------------------------------------------------- file
 
 
-def _number(src: str, where: str, raw: Any, lo: float, hi: float) -> float:
-    if isinstance(raw, bool) or not isinstance(raw, (int, float)) or not math.isfinite(raw) or not lo <= raw <= hi:
-        raise field_error(src, where, f"must be a number in {lo:g}..{hi:g}, got {raw!r}")
-    return float(raw)
+def check_reach(cal: Calibration, q: np.ndarray, what: str) -> None:
+    """Refuse poses whose pulses the servo's safe range would clamp: a clamped joint does not go where the gait
+    needs it, and the robot walks badly with no fault (a swapped or narrowed range). ``q``: (..., 8) angles."""
+    pulses = cal._zero + cal._gain * np.asarray(q, dtype=float).reshape(-1, robot.N_JOINTS)
+    outside = ~((pulses >= cal._lo - REACH_TOLERANCE_US) & (pulses <= cal._hi + REACH_TOLERANCE_US))
+    if outside.any():
+        j = int(np.flatnonzero(outside.any(axis=0))[0])
+        name, jc = robot.JOINTS[j], cal.joints[robot.JOINTS[j]]
+        need = pulses[:, j].min(), pulses[:, j].max()
+        raise field_error(
+            cal.source,
+            f"joints.{name}.min_us/max_us",
+            f"{what} needs {need[0]:.0f}..{need[1]:.0f} us on {name}; "
+            f"the safe range is {jc.min_us:g}..{jc.max_us:g} us",
+        )
 
 
 def load_calibration(path: str | os.PathLike) -> Calibration:
@@ -121,8 +135,8 @@ def load_calibration(path: str | os.PathLike) -> Calibration:
     pwm = data.get("pwm")
     if not isinstance(pwm, dict):
         raise field_error(src, "pwm", "expected a mapping with frequency_hz and reference_clock_hz")
-    freq = _number(src, "pwm.frequency_hz", pwm.get("frequency_hz"), 24.0, 1526.0)
-    ref = _number(src, "pwm.reference_clock_hz", pwm.get("reference_clock_hz", 25e6), 20e6, 30e6)
+    freq = number(src, "pwm.frequency_hz", pwm.get("frequency_hz"), 24.0, 1526.0)
+    ref = number(src, "pwm.reference_clock_hz", pwm.get("reference_clock_hz", 25e6), 20e6, 30e6)
     joints_raw = data.get("joints")
     if not isinstance(joints_raw, dict):
         raise field_error(src, "joints", "expected a mapping of joint name to its calibration")
@@ -140,31 +154,30 @@ def load_calibration(path: str | os.PathLike) -> Calibration:
         where = f"joints.{name}"
         if not isinstance(raw, dict):
             raise field_error(src, where, "expected a mapping with channel, zero_us, us_per_rad, min_us, max_us")
-        channel = raw.get("channel")
-        if isinstance(channel, bool) or not isinstance(channel, int) or not 0 <= channel <= 15:
-            raise field_error(src, f"{where}.channel", f"must be an integer PCA9685 output 0..15, got {channel!r}")
+        channel = number(src, f"{where}.channel", raw.get("channel"), 0, 15, integer=True)
         if channel in seen:
             raise field_error(src, f"{where}.channel", f"channel {channel} is already used by {seen[channel]}")
         seen[channel] = name
         top = min(MAX_PULSE_US, period_us - 100.0)
-        lo = _number(src, f"{where}.min_us", raw.get("min_us"), MIN_SAFE_PULSE_US, top)
-        hi = _number(src, f"{where}.max_us", raw.get("max_us"), MIN_SAFE_PULSE_US, top)
+        lo = number(src, f"{where}.min_us", raw.get("min_us"), MIN_SAFE_PULSE_US, top)
+        hi = number(src, f"{where}.max_us", raw.get("max_us"), MIN_SAFE_PULSE_US, top)
         if lo >= hi:
             raise field_error(src, f"{where}.min_us", f"must be below max_us ({hi:g}), got {lo:g}")
-        zero = _number(src, f"{where}.zero_us", raw.get("zero_us"), lo, hi)
+        zero = number(src, f"{where}.zero_us", raw.get("zero_us"), lo, hi)
         if "us_per_rad" not in raw:
             raise field_error(src, f"{where}.us_per_rad", "missing: the signed pulse change per radian (direction)")
-        gain = _number(src, f"{where}.us_per_rad", raw.get("us_per_rad"), -5000.0, 5000.0)
+        gain = number(src, f"{where}.us_per_rad", raw.get("us_per_rad"), -5000.0, 5000.0)
         if abs(gain) < 50.0:
             raise field_error(src, f"{where}.us_per_rad", f"|us_per_rad| must be at least 50, got {gain:g}")
-        enc_zero = raw.get("encoder_zero_count", 0)
-        if isinstance(enc_zero, bool) or not isinstance(enc_zero, int) or not 0 <= enc_zero < ENCODER_COUNTS:
-            raise field_error(src, f"{where}.encoder_zero_count", f"must be an integer 0..1023, got {enc_zero!r}")
-        enc_dir = raw.get("encoder_direction", 1)
-        if enc_dir not in (1, -1) or isinstance(enc_dir, bool):
-            raise field_error(src, f"{where}.encoder_direction", f"must be 1 or -1, got {enc_dir!r}")
+        enc_zero = number(
+            src, f"{where}.encoder_zero_count", raw.get("encoder_zero_count", 0), 0, ENCODER_COUNTS - 1, integer=True
+        )
+        enc_dir = one_of(src, f"{where}.encoder_direction", raw.get("encoder_direction", 1), (1, -1))
         joints[name] = JointCalibration(channel, zero, gain, lo, hi, enc_zero, enc_dir)
-    return Calibration(joints, freq, ref, source=src, provenance=data.get("provenance"))
+    cal = Calibration(joints, freq, ref, source=src, provenance=data.get("provenance"))
+    reach = np.outer([-1.0, 1.0], np.minimum(MIN_REACH_RAD, robot.UPPER_LIMITS))
+    check_reach(cal, reach, f"reaching +-{math.degrees(MIN_REACH_RAD):.0f} deg")
+    return cal
 
 
 def calibration_to_dict(cal: Calibration, provenance: dict | None = None) -> dict[str, Any]:

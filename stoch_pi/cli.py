@@ -191,13 +191,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     for flag in ("realtime", "gui", "keyboard"):
         if getattr(args, flag):
             given[flag] = True
-    options = dataclasses.replace(options, **given)
-    if options.seconds is not None and options.seconds <= 0:
-        raise InputError(f"--seconds must be positive, got {options.seconds}")
-    if not 1.0 <= options.rate_hz <= 1000.0:
-        raise InputError(f"--rate must be in 1..1000 Hz, got {options.rate_hz}")
-    if options.deadman_s is not None and options.deadman_s <= 0:
-        raise InputError(f"--deadman must be positive seconds, got {options.deadman_s}")
+    options = dataclasses.replace(options, **given)  # each flag was range-checked by its argparse type
     if options.listen and not options.realtime and options.backend in ("sim", "emulated"):
         options = dataclasses.replace(options, realtime=True)  # a console on a lockstep sim would race past
     setup_logging()
@@ -279,6 +273,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from stoch_pi.config import flag
+
     p = _Parser(prog="stoch-pi", description="On-robot runtime for Stoch-class quadrupeds (kMP gaits).")
     p.add_argument("--version", action="version", version=f"stoch-pi {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -329,18 +325,20 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--config", type=Path, help="YAML run configuration (flags override it)")
     r.add_argument("--backend", help="sim, emulated, hardware, null (default sim)")
     r.add_argument("--gait", help="default trot")
-    r.add_argument("--seconds", type=float, help="stop after this long (default: until SIGTERM or Ctrl-C)")
+    r.add_argument("--seconds", type=flag("seconds"), help="stop after this long (default: until SIGTERM or Ctrl-C)")
     r.add_argument("--mode", choices=["walk", "stand", "rest"], help="what to do after soft start (default walk)")
     r.add_argument("--realtime", action="store_true", help="pace the loop on the wall clock (sim: not lockstep)")
     r.add_argument("--gui", action="store_true", help="open the PyBullet window (sim)")
-    r.add_argument("--rate", dest="rate_hz", type=float, help="control rate, Hz (default 100)")
-    r.add_argument("--seed", type=int)
+    r.add_argument("--rate", dest="rate_hz", type=flag("rate_hz"), help="control rate, Hz (default 100)")
+    r.add_argument("--seed", type=flag("seed"), help="simulation seed (sim, emulated; default 0)")
     r.add_argument("--record", type=Path, help="render the run headless to a .gif (sim)")
     r.add_argument("--telemetry", type=Path, help="write every tick to this .npz (readable by kmp extract)")
     r.add_argument("--calibration", type=Path, help="calibration file (hardware, emulated)")
     r.add_argument("--listen", help="serve the TCP console on HOST:PORT (127.0.0.1 unless --token-file)")
     r.add_argument("--token-file", type=Path, help="console token (owner-only file); required off loopback")
-    r.add_argument("--deadman", dest="deadman_s", type=float, help="stop walking after S s without a command")
+    r.add_argument(
+        "--deadman", dest="deadman_s", type=flag("deadman_s"), help="stop walking after S s without a command"
+    )
     r.add_argument("--keyboard", action="store_true", help="drive the robot from this terminal")
     _library_arg(r)
     r.add_argument("--json", action="store_true", help="last line: one JSON summary object")

@@ -19,17 +19,20 @@ silently falls back to a default. The effective configuration is logged once at 
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import math
 import os
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from stoch_pi.control.controller import ControllerConfig
 from stoch_pi.control.safety import SafetyConfig
-from stoch_pi.errors import field_error
+from stoch_pi.errors import InputError, field_error
 from stoch_pi.fileio import load_yaml
+from stoch_pi.validate import number, one_of, text
 
 
 @dataclass
@@ -57,6 +60,19 @@ class RunOptions:
         return {k: (str(v) if isinstance(v, Path) else v) for k, v in dataclasses.asdict(self).items()}
 
 
+MODES = ("walk", "stand", "rest")
+
+# Every number a run takes, from the file or a flag: (lo, hi, integer). One table, so both are checked alike.
+RANGES: dict[str, tuple[float, float, bool]] = {
+    "rate_hz": (1.0, 1000.0, False), "seconds": (1e-3, 1e7, False), "deadman_s": (0.05, 3600.0, False),
+    "seed": (0, 2**32 - 1, True),
+    "safety.tilt_limit_deg": (5.0, 80.0, False), "safety.tracking_limit_deg": (2.0, 90.0, False),
+    "safety.tracking_window_s": (0.02, 5.0, False), "safety.stale_ticks": (1, 100, True),
+    "safety.overrun_limit": (1, 100, True),
+    "controller.blend_cycles": (0.1, 10.0, False), "controller.soft_start_speed_deg_s": (5.0, 200.0, False),
+    "controller.turn_gain": (0.0, 1.0, False), "controller.turn_slowdown": (0.0, 0.9, False),
+    "controller.speed_rate": (0.01, 5.0, False),
+}  # fmt: skip
 _FILE_KEYS = {
     "backend": str, "gait": str, "mode": str, "rate_hz": float, "library": Path, "calibration": Path,
     "telemetry": Path, "listen": str, "token_file": Path, "deadman_s": float, "seed": int, "realtime": bool,
@@ -65,26 +81,47 @@ _CONTROLLER_KEYS = {"blend_cycles": "blend_cycles", "soft_start_speed_deg_s": "s
                     "turn_gain": "turn_gain", "turn_slowdown": "turn_slowdown", "speed_rate": "speed_rate"}  # fmt: skip
 
 
-def _typed(src: str, where: str, value: Any, kind: type) -> Any:
+def checked(src: str, key: str, value: Any, kind: type = float) -> Any:
+    """One value of the run configuration, checked against its type and, for numbers, RANGES."""
+    if key in RANGES:
+        lo, hi, integer = RANGES[key]
+        return number(src, key, value, lo, hi, integer=integer)
     if kind is bool:
-        if not isinstance(value, bool):
-            raise field_error(src, where, f"expected true or false, got {value!r}")
-        return value
-    if kind in (int, float):
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise field_error(src, where, f"expected a number, got {value!r}")
-        if kind is int and not isinstance(value, int):
-            raise field_error(src, where, f"expected an integer, got {value!r}")
-        return kind(value)
-    if not isinstance(value, str):
-        raise field_error(src, where, f"expected a string, got {value!r}")
+        return one_of(src, key, value, (True, False))
+    if key == "mode":
+        return one_of(src, key, value, MODES)
+    value = text(src, key, value)
     return Path(value) if kind is Path else value
 
 
+def flag(key: str) -> Callable[[str], float]:
+    """An argparse ``type=`` for a numeric flag: the same range as the file's key (NaN and inf refused)."""
+
+    def parse(raw: str) -> float:
+        try:
+            value = int(raw) if RANGES[key][2] else float(raw)
+        except ValueError:
+            value = raw
+        try:
+            return checked("flag", key, value)
+        except InputError as exc:
+            raise argparse.ArgumentTypeError(str(exc).removeprefix(f"flag: {key}: ")) from None
+
+    return parse
+
+
 def _unknown(src: str, where: str, keys, known) -> None:
-    extra = sorted(set(keys) - set(known))
+    extra = sorted(map(str, set(keys) - set(known)))
     if extra:
         raise field_error(src, where or extra[0], f"unknown key(s) {', '.join(extra)}; known: {', '.join(known)}")
+
+
+def _section(src: str, data: dict, name: str, known: list[str]) -> dict:
+    raw = data.get(name) or {}
+    if not isinstance(raw, dict):
+        raise field_error(src, name, "expected a mapping")
+    _unknown(src, name, raw, known)
+    return {k: checked(src, f"{name}.{k}", v) for k, v in raw.items()}
 
 
 def load_config(path: str | os.PathLike, base: RunOptions | None = None) -> RunOptions:
@@ -94,24 +131,10 @@ def load_config(path: str | os.PathLike, base: RunOptions | None = None) -> RunO
     _unknown(src, "", data, [*_FILE_KEYS, "safety", "controller"])
     for key, kind in _FILE_KEYS.items():
         if key in data and data[key] is not None:
-            setattr(opts, key, _typed(src, key, data[key], kind))
-    safety = data.get("safety") or {}
-    if not isinstance(safety, dict):
-        raise field_error(src, "safety", "expected a mapping")
+            setattr(opts, key, checked(src, key, data[key], kind))
     known = [f.name for f in dataclasses.fields(SafetyConfig) if f.name != "max_speed"]
-    _unknown(src, "safety", safety, known)
-    opts.safety = dataclasses.replace(
-        opts.safety, **{k: _typed(src, f"safety.{k}", v, type(getattr(opts.safety, k))) for k, v in safety.items()}
-    )
-    ctrl = data.get("controller") or {}
-    if not isinstance(ctrl, dict):
-        raise field_error(src, "controller", "expected a mapping")
-    _unknown(src, "controller", ctrl, list(_CONTROLLER_KEYS))
-    values = {}
-    for key, value in ctrl.items():
-        number = _typed(src, f"controller.{key}", value, float)
-        if number < 0 or (key.startswith("turn_") and number > 1):
-            raise field_error(src, f"controller.{key}", f"must be >= 0 (turn_*: 0..1), got {value!r}")
-        values[_CONTROLLER_KEYS[key]] = math.radians(number) if key.endswith("_deg_s") else number
+    opts.safety = dataclasses.replace(opts.safety, **_section(src, data, "safety", known))
+    ctrl = _section(src, data, "controller", list(_CONTROLLER_KEYS))
+    values = {_CONTROLLER_KEYS[k]: math.radians(v) if k.endswith("_deg_s") else v for k, v in ctrl.items()}
     opts.controller = dataclasses.replace(opts.controller, **values)
     return opts

@@ -5,6 +5,8 @@ from __future__ import annotations
 import datetime as _dt
 import os
 import platform
+import shutil
+import stat
 import sys
 import tempfile
 from importlib import metadata
@@ -16,25 +18,78 @@ import yaml
 from stoch_pi.errors import InputError
 
 try:  # libyaml is several times faster; the pure-Python loader is the fallback
-    _Loader: type = yaml.CSafeLoader
+    _BaseLoader: type = yaml.CSafeLoader
     _Dumper: type = yaml.CSafeDumper
 except AttributeError:  # pragma: no cover - depends on how PyYAML was built
-    _Loader, _Dumper = yaml.SafeLoader, yaml.SafeDumper
+    _BaseLoader, _Dumper = yaml.SafeLoader, yaml.SafeDumper
+
+MAX_FILE_BYTES = 4 << 20  # the shipped gait library is ~90 KB; nothing we read is near this
+
+
+class _StrictLoader(_BaseLoader):
+    """SafeLoader that refuses what a hand-edited file gets wrong silently or an attacker uses:
+
+    * a duplicate key (YAML keeps the last one: a second ``us_per_rad`` would silently flip a servo);
+    * an alias (``*name``): ours never need one, and aliases nest into "billion laughs" bombs.
+    """
+
+    def construct_object(self, node, deep=False):
+        if node in self.constructed_objects or node in self.recursive_objects:
+            raise yaml.constructor.ConstructorError(
+                None, None, "YAML aliases (*name) are not accepted: write the value out in full", node.start_mark
+            )
+        return super().construct_object(node, deep)
+
+    def construct_mapping(self, node, deep=False):
+        if isinstance(node, yaml.MappingNode):
+            seen = set()
+            for key_node, _ in node.value:
+                key = key_node.value if isinstance(key_node, yaml.ScalarNode) else id(key_node)
+                if key in seen:
+                    raise yaml.constructor.ConstructorError(
+                        None, None, f"duplicate key {str(key)[:40]!r}", key_node.start_mark
+                    )
+                seen.add(key)
+        return super().construct_mapping(node, deep)
+
+
+def read_text(path: str | os.PathLike, kind: str, max_bytes: int = MAX_FILE_BYTES) -> str:
+    """A regular file's UTF-8 text, at most ``max_bytes``; any failure is one InputError naming the file.
+
+    Refuses devices and FIFOs (``/dev/zero`` would read until memory runs out) before reading a byte.
+    """
+    path = Path(path)
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read {kind} file: {exc.strerror or exc}") from None
+    with os.fdopen(fd, "rb") as f:
+        st = os.fstat(f.fileno())
+        if not stat.S_ISREG(st.st_mode):
+            raise InputError(f"{path}: the {kind} file is not a regular file")
+        if st.st_size > max_bytes:
+            raise InputError(f"{path}: the {kind} file is {st.st_size} bytes; at most {max_bytes} are accepted")
+        try:
+            data = f.read(max_bytes + 1)
+        except OSError as exc:
+            raise InputError(f"{path}: cannot read {kind} file: {exc.strerror or exc}") from None
+    if len(data) > max_bytes:
+        raise InputError(f"{path}: the {kind} file is over {max_bytes} bytes")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{path}: the {kind} file is not UTF-8 text (byte {exc.start})") from None
 
 
 def load_yaml(path: str | os.PathLike, kind: str) -> dict[str, Any]:
     """Read a YAML mapping; any failure becomes one InputError naming the file."""
-    path = Path(path)
+    text = read_text(path, kind)
     try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read {kind} file: {exc.strerror or exc}") from None
-    try:
-        data = yaml.load(text, Loader=_Loader)
-    except yaml.YAMLError as exc:
+        data = yaml.load(text, Loader=_StrictLoader)
+    except (yaml.YAMLError, RecursionError) as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark else ""
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        problem = getattr(exc, "problem", None) or (str(exc).splitlines() or ["nesting too deep"])[0]
         raise InputError(f"{path}: not valid YAML{where}: {problem}") from None
     if not isinstance(data, dict):
         raise InputError(f"{path}: a {kind} file must be a YAML mapping, got {type(data).__name__}")
@@ -42,7 +97,11 @@ def load_yaml(path: str | os.PathLike, kind: str) -> dict[str, Any]:
 
 
 class _FlowListDumper(_Dumper):
-    """Writes lists of scalars on one line, so that matrices read as rows."""
+    """Writes lists of scalars on one line, so that matrices read as rows; never writes an alias (the loader
+    refuses them), even where two entries share one object."""
+
+    def ignore_aliases(self, data) -> bool:
+        return True
 
 
 def _represent_list(dumper: yaml.SafeDumper, data: list) -> yaml.Node:
@@ -73,12 +132,30 @@ def write_atomic(path: str | os.PathLike, text: str, header: str = "", backup: b
             os.fsync(f.fileno())
         os.chmod(tmp, 0o644)  # mkstemp makes it 0600; these are shared data files
         if backup and path.exists():
-            os.replace(path, path.with_name(path.name + ".bak"))
-        os.replace(tmp, path)
+            _backup(path)
+        os.replace(tmp, path)  # the target is never missing: the old file stays until this rename
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+def _backup(path: Path) -> None:
+    """``path.bak`` becomes a copy of ``path`` while ``path`` itself stays in place (a hard link, or a copy
+    where the file system has none), so a crash at any point leaves the target readable."""
+    bak = path.with_name(path.name + ".bak")
+    fd, tmp = tempfile.mkstemp(prefix=f".{bak.name}.", dir=path.parent)
+    os.close(fd)
+    try:
+        os.unlink(tmp)
+        try:
+            os.link(path, tmp)
+        except OSError:
+            shutil.copy2(path, tmp)
+        os.replace(tmp, bak)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
 
 
 def _version(dist: str) -> str | None:

@@ -39,8 +39,10 @@ from stoch_pi import robot
 from stoch_pi.errors import InputError, field_error
 from stoch_pi.fileio import dump_yaml, load_yaml, write_atomic
 from stoch_pi.periodic import PeriodicTable
+from stoch_pi.validate import number, text
 
 FORMAT = "stoch-gaits/1"
+MIN_FREQUENCY_HZ = 0.05
 MAX_FREQUENCY_HZ = 10.0
 LIMIT_TOLERANCE_RAD = 1e-6
 
@@ -177,9 +179,11 @@ def _gait_to_dict(g: Gait) -> dict[str, Any]:
 
 
 def build_table(gait: Gait, P: np.ndarray) -> None:
-    """Precompute the gait's per-tick evaluator from the kMPs (done once, at load)."""
-    gait.table = PeriodicTable(reconstruct(P, gait.S, gait.Z))
-    gait.peak_rate_per_cycle = float(np.abs(gait.table.knot_slopes()).max())
+    """Precompute the gait's per-tick evaluator from the kMPs (done once, at load). An absurd synergy may
+    overflow here; the motion check then refuses it by name, so numpy's own warnings would only be noise."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        gait.table = PeriodicTable(reconstruct(P, gait.S, gait.Z))
+        gait.peak_rate_per_cycle = float(np.abs(gait.table.knot_slopes()).max())
 
 
 # ---------------------------------------------------------------------------------------------- loading
@@ -198,7 +202,9 @@ def load_library(path: str | os.PathLike) -> GaitLibrary:
         raise field_error(src, "gaits", "expected a mapping of gait name to gait, with at least one gait")
     gaits = {}
     for name, raw in gaits_raw.items():
-        gaits[str(name)] = _parse_gait(src, str(name), raw, kmps, order)
+        if not isinstance(name, str) or not name.replace("_", "").replace("-", "").isalnum() or len(name) > 32:
+            raise field_error(src, "gaits", f"gait names are letters, digits, - and _ (at most 32), got {name!r}"[:120])
+        gaits[name] = _parse_gait(src, name, raw, kmps, order)
     lib = GaitLibrary(kmps=kmps, gaits=gaits, provenance=_mapping(data.get("provenance")), source=src)
     for gait in lib:
         _check_gait_motion(gait, src)
@@ -255,15 +261,13 @@ def _parse_gait(src: str, name: str, raw: Any, kmps: Kmps, order: np.ndarray) ->
         raise field_error(src, where, "expected a mapping with S, Z, frequency_hz, phase_offsets")
     S = _matrix(src, f"{where}.S", raw.get("S"), (kmps.components, robot.N_JOINTS))[:, order]
     Z = _matrix(src, f"{where}.Z", raw.get("Z"), (robot.N_JOINTS,))[order]
-    f = raw.get("frequency_hz")
-    if isinstance(f, bool) or not isinstance(f, (int, float)) or not 0 < f <= MAX_FREQUENCY_HZ:
-        raise field_error(src, f"{where}.frequency_hz", f"must be a number in (0, {MAX_FREQUENCY_HZ}] Hz")
+    f = number(src, f"{where}.frequency_hz", raw.get("frequency_hz"), MIN_FREQUENCY_HZ, MAX_FREQUENCY_HZ)
     offsets = raw.get("phase_offsets")
-    if not isinstance(offsets, dict) or sorted(offsets) != sorted(robot.LEGS):
+    if not isinstance(offsets, dict) or set(offsets) != set(robot.LEGS):
         raise field_error(src, f"{where}.phase_offsets", f"expected one value per leg {', '.join(robot.LEGS)}")
     for leg, v in offsets.items():
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0.0 <= v < 1.0:
-            raise field_error(src, f"{where}.phase_offsets.{leg}", "must be a number in [0, 1) cycles")
+        if number(src, f"{where}.phase_offsets.{leg}", v, 0.0, 1.0) == 1.0:
+            raise field_error(src, f"{where}.phase_offsets.{leg}", "must be in [0, 1) cycles, got 1")
     ref = raw.get("reference_cycle")
     if ref is not None:
         ref = _matrix(src, f"{where}.reference_cycle", ref, (kmps.samples, robot.N_JOINTS))[:, order]
@@ -273,7 +277,7 @@ def _parse_gait(src: str, name: str, raw: Any, kmps: Kmps, order: np.ndarray) ->
         Z=Z,
         frequency_hz=float(f),
         phase_offsets={leg: float(offsets[leg]) for leg in robot.LEGS},
-        description=str(raw.get("description", "")),
+        description=text(src, f"{where}.description", raw.get("description", "")),
         reference_cycle=ref,
         provenance=_mapping(raw.get("provenance")),
     )
@@ -282,9 +286,10 @@ def _parse_gait(src: str, name: str, raw: Any, kmps: Kmps, order: np.ndarray) ->
 def _check_gait_motion(gait: Gait, src: str) -> None:
     """The whole reconstructed cycle must stay in the joint limits and under the joint speed limit."""
     q = gait.table.knots()
-    low = q.min(axis=0) < robot.LOWER_LIMITS - LIMIT_TOLERANCE_RAD
-    high = q.max(axis=0) > robot.UPPER_LIMITS + LIMIT_TOLERANCE_RAD
-    bad = np.flatnonzero(low | high)
+    if not (np.isfinite(q).all() and math.isfinite(gait.peak_rate_per_cycle)):
+        raise field_error(src, f"gaits.{gait.name}.S", "the reconstruction P·S + Z overflows (NaN or infinite angles)")
+    inside = (q >= robot.LOWER_LIMITS - LIMIT_TOLERANCE_RAD) & (q <= robot.UPPER_LIMITS + LIMIT_TOLERANCE_RAD)
+    bad = np.flatnonzero(~inside.all(axis=0))  # written so that NaN fails it
     if bad.size:
         j = int(bad[0])
         lo, hi = math.degrees(robot.LOWER_LIMITS[j]), math.degrees(robot.UPPER_LIMITS[j])
@@ -296,7 +301,7 @@ def _check_gait_motion(gait: Gait, src: str) -> None:
             f"allowed {lo:.0f}..{hi:.0f} deg",
         )
     speed = gait.peak_speed()
-    if speed > robot.MAX_JOINT_SPEED_RAD_S:
+    if not speed <= robot.MAX_JOINT_SPEED_RAD_S:
         raise field_error(
             src,
             f"gaits.{gait.name}.frequency_hz",

@@ -107,6 +107,17 @@ def within_limits(q, margin: float = 0.0) -> np.ndarray:
     return np.all((q >= LOWER_LIMITS + margin) & (q <= UPPER_LIMITS - margin), axis=-1)
 
 
+PLAUSIBLE_MARGIN_RAD = math.radians(15.0)
+"""How far past a joint limit a *reading* may lie (the servo overshoots, the leg is pushed) and still be a
+measurement: beyond it the mechanics cannot be, so the encoder or its calibration is wrong (a zero off by half a
+turn reads 180 deg)."""
+
+
+def plausible(q: np.ndarray) -> np.ndarray:
+    """Per joint: True where a measured angle is one the leg can physically have (NaN is not)."""
+    return (q >= LOWER_LIMITS - PLAUSIBLE_MARGIN_RAD) & (q <= UPPER_LIMITS + PLAUSIBLE_MARGIN_RAD)
+
+
 def clip_to_limits(q: np.ndarray) -> np.ndarray:
     """The joint vector clipped into the joint limits."""
     return np.clip(q, LOWER_LIMITS, UPPER_LIMITS)

@@ -3,6 +3,7 @@
 import math
 import os
 import pty
+import re
 import select
 import subprocess
 import sys
@@ -46,7 +47,9 @@ BREAKAGES = {
     "zero outside range": (lambda d: d["joints"]["LH_hip"].update(zero_us=2400), "zero_us"),
     "no direction": (lambda d: d["joints"]["RF_hip"].pop("us_per_rad"), "us_per_rad: missing"),
     "tiny gain": (lambda d: d["joints"]["RF_hip"].update(us_per_rad=3), "at least 50"),
-    "encoder direction": (lambda d: d["joints"]["RF_hip"].update(encoder_direction=0), "1 or -1"),
+    "encoder direction": (lambda d: d["joints"]["RF_hip"].update(encoder_direction=0), "one of 1, -1"),
+    "encoder direction float": (lambda d: d["joints"]["RF_hip"].update(encoder_direction=1.0), "one of 1, -1"),
+    "narrow pulse range": (lambda d: d["joints"]["LH_knee"].update(min_us=1480, max_us=1520), "safe range"),
     "encoder zero": (lambda d: d["joints"]["RF_hip"].update(encoder_zero_count=1024), "0..1023"),
     "frequency": (lambda d: d["pwm"].update(frequency_hz=5000), "pwm.frequency_hz"),
     "min above max": (lambda d: d["joints"]["LF_hip"].update(min_us=2000, max_us=1000), "below max_us"),
@@ -65,6 +68,31 @@ def test_check_rejects_each_kind_of_broken_file(tmp_path, kind):
     assert len(proc.stderr.strip().splitlines()) == 1 and str(bad) in proc.stderr
     with pytest.raises(InputError, match=match):
         load_calibration(bad)
+
+
+TEXT_BREAKAGES = {  # what a YAML round trip cannot express
+    "duplicate us_per_rad": (  # the same value with the other sign, as a careless edit leaves it
+        lambda t: re.sub(r"( +)us_per_rad: (\S+)\n", r"\g<0>\1us_per_rad: -\2\n", t, count=1),
+        "duplicate key 'us_per_rad'",
+    ),
+    "duplicate joint block": (
+        lambda t: t.replace("joints:\n", "joints:\n  LF_hip: {channel: 0}\n", 1),
+        "duplicate key 'LF_hip'",
+    ),
+    "alias": (lambda t: t.replace("channel: 1\n", "channel: &c 1\n", 1) + "x: *c\n", "aliases"),
+    "not UTF-8": (lambda t: t.replace("# ", "# \udcff", 1), "not UTF-8"),
+}
+
+
+@pytest.mark.parametrize("kind", list(TEXT_BREAKAGES))
+def test_check_rejects_what_yaml_would_silently_accept(tmp_path, kind):
+    text = (shipped_dir("calibration") / "emulated.yaml").read_text()
+    edit, match = TEXT_BREAKAGES[kind]
+    bad = tmp_path / "bad.yaml"
+    bad.write_bytes(edit(text).encode("utf-8", "surrogateescape"))
+    proc = _cli("calibrate", "--check", bad)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1 and match in proc.stderr
 
 
 def test_saving_is_atomic_and_keeps_the_previous_file(tmp_path):

@@ -141,12 +141,13 @@ kmps:
   provenance:
     command: stoch-pi kmp extract gaits/sources/trot_log.npz --components 4 --out gaits/sources/phase_shifted.yaml --derive walk,pace,bound,gallop
     seed: null
-    versions: &id001
+    versions:
       python: 3.11.7
+      stoch-pi: 0.1.0
       numpy: 2.4.6
       scipy: 1.17.1
       pybullet: 3.2.7
-    date: '2026-12-13T05:05:21+00:00'
+    date: '2026-12-14T20:20:40+00:00'
     log: gaits/sources/trot_log.npz
     cycles_used: 100
     cycles_rejected: 0
@@ -925,5 +926,10 @@ gaits:
 provenance:
   command: stoch-pi kmp extract gaits/sources/trot_log.npz --components 4 --out gaits/sources/phase_shifted.yaml --derive walk,pace,bound,gallop
   seed: null
-  versions: *id001
-  date: '2026-12-13T05:05:21+00:00'
+  versions:
+    python: 3.11.7
+    stoch-pi: 0.1.0
+    numpy: 2.4.6
+    scipy: 1.17.1
+    pybullet: 3.2.7
+  date: '2026-12-14T20:20:40+00:00'

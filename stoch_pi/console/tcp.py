@@ -25,6 +25,7 @@ from pathlib import Path
 
 from stoch_pi.console.protocol import MAX_LINE, encode, handle_line
 from stoch_pi.errors import InputError
+from stoch_pi.fileio import read_text
 
 LOOPBACK = ("127.0.0.1", "localhost", "::1")
 
@@ -32,12 +33,8 @@ LOOPBACK = ("127.0.0.1", "localhost", "::1")
 def read_token(path: str | os.PathLike) -> str:
     """The console token, from a file that nobody but its owner may read."""
     p = Path(path)
-    try:
-        st = p.stat()
-        token = p.read_text(encoding="utf-8").strip()
-    except OSError as exc:
-        raise InputError(f"{p}: cannot read the token file: {exc.strerror}") from None
-    if st.st_mode & (stat.S_IRWXG | stat.S_IRWXO):
+    token = read_text(p, "token", max_bytes=4096).strip()
+    if p.stat().st_mode & (stat.S_IRWXG | stat.S_IRWXO):
         raise InputError(f"{p}: the token file must be readable by its owner only (chmod 600)")
     if len(token) < 16:
         raise InputError(f"{p}: the token must be at least 16 characters")
