@@ -70,7 +70,7 @@ class EmulatedBackend(Backend):
         self.mounting = mounting or true_mounting()
         self.sim = SimBackend(rate_hz=rate_hz, realtime=realtime, seed=seed, encoder_counts=None, **sim_options)
         self.pca = PCA9685Chip(oscillator_hz=self.mounting.reference_clock_hz)
-        self.mpu = MPU9150Chip()
+        self.mpu = MPU9150Chip(noise_lsb=(30.0, 3.0), seed=seed)
         self.chain = [EMS22AChip() for _ in robot.JOINTS]
         self.i2c = FakeI2C({0x40: self.pca})
         self.smbus = FakeSMBus({0x68: self.mpu})
@@ -84,7 +84,7 @@ class EmulatedBackend(Backend):
             calibration = load_calibration(calibration)
         self.hardware = HardwareBackend(
             rate_hz, calibration=calibration, i2c=self.i2c, spi=self.spi, smbus=self.smbus,
-            time_fn=lambda: self.sim.time, sleep=lambda s: None,
+            time_fn=lambda: self.sim.time, sleep=lambda s: None, output_enable=self.pca.set_output_enable,
         )  # fmt: skip
         self.channels = self.mounting.channels
 
@@ -154,6 +154,9 @@ class EmulatedBackend(Backend):
             "i2c_bytes": self.i2c.counters.bytes + self.smbus.counters.bytes,
             "spi_bytes": self.spi.counters.bytes_read,
         }
+
+    def cut(self) -> None:
+        self.hardware.cut()
 
     def close(self) -> None:
         hw = getattr(self, "hardware", None)

@@ -201,7 +201,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     else:
         for key, value in summary.items():
             print(f"{key:<16} {value}")
-    return 1 if summary.get("fell") else 0
+    return 1 if summary.get("fell") or summary["faults"] else 0  # a fault is never a success
 
 
 def cmd_console(args: argparse.Namespace) -> int:

@@ -13,6 +13,10 @@ class FaultError(StochError, RuntimeError):
     """A runtime fault (hardware, sensors, safety): the CLI exits 1."""
 
 
+class BusError(FaultError):
+    """A bus (I2C, SPI) that failed twice in a row within one tick: the loop cuts the outputs in that tick."""
+
+
 def field_error(source: str, field: str, problem: str) -> InputError:
     """An InputError that names where the bad value came from, which field, and what was wrong."""
     return InputError(f"{source}: {field}: {problem}")

@@ -1,8 +1,8 @@
 """``stoch-pi run``: put a gait library on a backend and walk, from soft start to an orderly rest.
 
 Order of events: load and check everything (library, calibration, config) before any output is enabled;
-open the backend; soft start from the measured pose; serve the console; tick until the time is up, SIGTERM
-or SIGINT; then crouch into the rest pose, cut the outputs, flush the telemetry, and report.
+open the backend; soft start from the measured pose; serve the console; tick until the time is up or a stop signal
+(TERM, INT, HUP, QUIT); then crouch into the rest pose, cut the outputs, flush the telemetry, and report.
 """
 
 from __future__ import annotations
@@ -27,6 +27,10 @@ from stoch_pi.service import Notifier
 
 log = logging.getLogger("stoch_pi.run")
 STOP_BUDGET_S = 1.5  # SIGTERM -> rest -> limp within this much loop time
+# Every signal that would otherwise end the process at once ends it in order instead: rest, limp, telemetry.
+# SIGHUP is an ssh session that dropped; SIGQUIT is Ctrl-\. (SIGKILL cannot be caught: the telemetry stream
+# is on disk up to its last flush.)
+STOP_SIGNALS = (signal.SIGTERM, signal.SIGINT, signal.SIGHUP, signal.SIGQUIT)
 
 
 class WalkTimer:
@@ -60,11 +64,11 @@ class FaultLogger:
         self._mode = None
 
     def __call__(self, runtime: Runtime, state, command) -> None:
-        faults = runtime.safety.faults
-        while self._faults < len(faults):
-            f = faults[self._faults]
+        safety = runtime.safety
+        new = safety.fault_count - self._faults
+        for f in safety.faults[-new:] if new > 0 else ():
             log.warning("fault %s at t=%.2f s: %s", f.kind, f.t, f.detail)
-            self._faults += 1
+        self._faults = safety.fault_count
         mode = runtime.controller.mode
         if mode is not self._mode:
             log.info("mode %s (gait %s)", mode, runtime.controller.gait)
@@ -100,7 +104,7 @@ def run(options: RunOptions) -> dict:
         observers = [timer, FaultLogger(), notifier] + ([telemetry] if telemetry else [])
         runtime = Runtime(backend, controller, Safety(options.safety), observers=observers)
         stop = runtime.stop_requested
-        previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGTERM, signal.SIGINT)}
+        previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in STOP_SIGNALS}
         keyboard = None
         try:
             if options.listen:

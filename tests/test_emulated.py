@@ -26,45 +26,111 @@ def test_emulated_walks_like_sim_through_a_non_trivial_calibration():
     assert emulated["walk_speed_mps"] == pytest.approx(sim["walk_speed_mps"], rel=0.2), (emulated, sim)
 
 
-def _runtime():
+def _runtime(calibration=None, walk_s=1.5):
     from sim_backend.emulated import EmulatedBackend
     from stoch_pi.control.controller import Controller, Mode
     from stoch_pi.control.loop import Runtime
     from stoch_pi.data import default_gait_library
     from stoch_pi.gait import load_library
 
-    backend = EmulatedBackend()
+    backend = EmulatedBackend(calibration=calibration)
     rt = Runtime(backend, Controller(load_library(default_gait_library()), "trot"))
     rt.controller.request_mode(Mode.WALK)
-    rt.run(1.5)
+    rt.run(walk_s)
     return rt
 
 
-def test_a_wrong_calibration_is_caught_by_the_tracking_check():
-    """Drivers given the wrong calibration command the wrong angles: the encoders see it, safety limps."""
-    from sim_backend.emulated import EmulatedBackend
-    from stoch_pi.control.controller import Controller, Mode
-    from stoch_pi.control.loop import Runtime
-    from stoch_pi.data import default_gait_library, shipped_dir
-    from stoch_pi.gait import load_library
+def _edited_calibration(**changes):
+    """The emulated robot's own calibration with some joints' fields changed: {joint: {field: value}}."""
+    import dataclasses
 
-    backend = EmulatedBackend(calibration=shipped_dir("calibration") / "template.yaml")
-    with backend:
-        rt = Runtime(backend, Controller(load_library(default_gait_library()), "trot"))
-        rt.controller.request_mode(Mode.WALK)
-        rt.run(3.0)
-    assert [f.kind for f in rt.safety.faults] == ["tracking"] and rt.controller.mode is Mode.FAULT
+    from stoch_pi.calibration import Calibration, load_calibration
+    from stoch_pi.data import emulated_calibration
+
+    cal = load_calibration(emulated_calibration())
+    joints = {n: dataclasses.replace(j, **changes.get(n, {})) for n, j in cal.joints.items()}
+    return Calibration(joints, cal.frequency_hz, cal.reference_clock_hz, source="edited")
 
 
-def test_an_i2c_write_that_fails_twice_is_a_fault_and_the_outputs_are_cut():
-    from stoch_pi.errors import FaultError
+def _outputs_off(backend) -> bool:
+    return all(backend.pca.pulse_us(c) is None for c in range(16))
+
+
+def test_a_wrong_calibration_is_caught_before_anything_moves():
+    """The template's encoder zeros are not this robot's: the joints read angles the legs cannot have. The soft
+    start has no pose to start from, so no servo is ever powered; a sensor fault says which joints."""
+    from stoch_pi.control.controller import Mode
+    from stoch_pi.data import shipped_dir
+
+    rt = _runtime(shipped_dir("calibration") / "template.yaml", walk_s=0.0)
+    with rt.backend:
+        for _ in range(100):
+            rt.tick()
+            assert _outputs_off(rt.backend)
+        assert [f.kind for f in rt.safety.faults] == ["sensor"] and rt.controller.mode is Mode.FAULT
+
+
+def test_an_encoder_zero_off_by_half_a_turn_never_powers_up_and_walk_is_refused():
+    from sim_backend.emulated import true_mounting
+    from stoch_pi.control.controller import Mode
+    from stoch_pi.errors import InputError
+
+    zero = true_mounting().joints["LH_knee"].encoder_zero_count
+    rt = _runtime(_edited_calibration(LH_knee={"encoder_zero_count": (zero + 512) % 1024}), walk_s=0.0)
+    with rt.backend:
+        for _ in range(100):
+            rt.tick()
+            assert _outputs_off(rt.backend)
+        assert rt.safety.faults[0].kind == "sensor" and "LH_knee" in rt.safety.faults[0].detail
+        with pytest.raises(InputError, match="refused: sensor: LH_knee invalid"):
+            rt.request_mode(Mode.WALK)
+        rt.request_mode(Mode.LIMP)  # always accepted
+        rt.run(0.5)
+        assert _outputs_off(rt.backend)
+
+
+def test_a_servo_zero_35_deg_off_is_a_tracking_fault():
+    from stoch_pi.control.controller import Mode
+
+    cal = _edited_calibration()
+    knee = cal.joints["RF_knee"]
+    rt = _runtime(_edited_calibration(RF_knee={"zero_us": knee.zero_us + knee.us_per_rad * np.radians(35)}), 3.0)
+    with rt.backend:
+        first = rt.safety.faults[0]  # (a limp robot may then tip over: a tilt fault after it is right too)
+        assert first.kind == "tracking" and "RF_knee" in first.detail
+        assert rt.controller.mode is Mode.FAULT and _outputs_off(rt.backend)
+
+
+def test_swapped_hip_and_knee_channels_are_a_wiring_fault():
+    from sim_backend.emulated import true_mounting
+    from stoch_pi.control.controller import Mode
+
+    m = true_mounting().joints
+    swapped = {"LF_hip": {"channel": m["LF_knee"].channel}, "LF_knee": {"channel": m["LF_hip"].channel}}
+    rt = _runtime(_edited_calibration(**swapped), walk_s=6.0)
+    with rt.backend:
+        first = rt.safety.faults[0] if rt.safety.faults else None
+        assert first is not None and first.kind == "wiring" and "LF_" in first.detail, rt.safety.faults
+        assert rt.controller.mode is Mode.FAULT and _outputs_off(rt.backend)
+
+
+@pytest.mark.parametrize("bus", ["i2c write", "i2c read", "spi"])
+def test_a_bus_that_fails_for_good_cuts_every_output_in_that_tick(bus):
+    from stoch_pi.errors import BusError
 
     rt = _runtime()
     with rt.backend:
-        rt.backend.i2c.fail_writes = 2
-        with pytest.raises(FaultError, match="failed twice"):
+        assert not _outputs_off(rt.backend)  # walking
+        if bus == "i2c write":
+            rt.backend.i2c.fail_writes = 10**9
+        elif bus == "i2c read":
+            rt.backend.smbus.stop_answering = True
+        else:
+            rt.backend.spi.fail = True
+        with pytest.raises(BusError, match="failed twice"):
             rt.tick()
-        assert all(rt.backend.pca.pulse_us(c) is None for c in range(8))  # stop_outputs limped them
+        assert _outputs_off(rt.backend)  # over a dead I2C bus only /OE can do this: the chip's pin says so
+        assert rt.safety.faults[-1].kind == "bus"
 
 
 def test_a_single_i2c_failure_is_absorbed_by_the_retry():
@@ -89,9 +155,23 @@ def test_an_encoder_frame_storm_leads_to_rest():
         assert np.all(np.isfinite(rt.controller.last_q))
 
 
-def test_an_imu_that_stops_answering_leads_to_rest():
+def test_a_frozen_encoder_is_invalid_data_and_leads_to_rest():
+    from stoch_pi.control.controller import Mode
+
     rt = _runtime()
     with rt.backend:
-        rt.backend.smbus.stop_answering = True
-        rt.run(0.5)
-        assert [f.kind for f in rt.safety.faults] == ["sensor"] and "IMU" in rt.safety.faults[0].detail
+        chip = rt.backend.chain[2]  # RF_hip
+        chip.stuck_count = chip.count
+        rt.run(1.0)
+        assert [f.kind for f in rt.safety.faults] == ["sensor"] and "RF_hip" in rt.safety.faults[0].detail
+        assert rt.controller.mode is Mode.FAULT
+
+
+def test_an_imu_frozen_at_level_while_the_robot_is_shoved_over_is_a_fault():
+    rt = _runtime()
+    with rt.backend:
+        rt.backend.mpu.frozen = True  # the registers keep saying "level, still"
+        rt.backend.sim.push([0.0, 120.0, 0.0], duration_s=0.15)
+        rt.run(1.0)
+        assert rt.safety.faults and rt.safety.faults[0].kind == "sensor", rt.safety.faults
+        assert "IMU" in rt.safety.faults[0].detail and rt.backend.hardware.imu.frozen > 0

@@ -203,11 +203,36 @@ def test_the_imu_driver_refuses_a_wrong_or_missing_chip():
         Mpu9150(FakeSMBus({0x68: chip}), sleep=lambda s: None)
 
 
-def test_an_imu_that_stops_answering_gives_invalid_samples_not_exceptions():
-    bus = FakeSMBus({0x68: MPU9150Chip()})
+def test_an_imu_read_is_retried_once_then_a_bus_error():
+    from stoch_pi.errors import BusError
+
+    class Flaky(FakeSMBus):
+        fails = 0
+
+        def read_i2c_block_data(self, *args, **kwargs):
+            if self.fails:
+                self.fails -= 1
+                raise OSError(121, "NACK")
+            return super().read_i2c_block_data(*args, **kwargs)
+
+    bus = Flaky({0x68: MPU9150Chip()})
     imu = Mpu9150(bus, sleep=lambda s: None)
+    bus.fails = 1
+    assert imu.read() is not None and imu.failures == 1  # one failure: the retry reads it
     bus.stop_answering = True
-    assert imu.read() is None and imu.failures == 1
+    with pytest.raises(BusError, match="failed twice"):
+        imu.read()
+
+
+def test_a_burst_that_never_changes_is_frozen_data():
+    from stoch_pi.hal.mpu9150 import FROZEN_SAMPLES
+
+    noisy = MPU9150Chip(noise_lsb=(30.0, 3.0))
+    imu = Mpu9150(FakeSMBus({0x68: noisy}), sleep=lambda s: None)
+    assert all(imu.read() is not None for _ in range(3 * FROZEN_SAMPLES))  # a live chip's low bits move
+    noisy.frozen = True  # the registers hold the last sample: the first frozen read is its first repeat
+    samples = [imu.read() for _ in range(FROZEN_SAMPLES)]
+    assert all(s is not None for s in samples[:-1]) and samples[-1] is None and imu.frozen == 1
 
 
 def test_the_magnetometer_through_the_bypass():

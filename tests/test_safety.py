@@ -3,6 +3,7 @@
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
@@ -36,13 +37,19 @@ def test_commands_stay_in_limits_and_under_the_rate_limit(requests, measured, dt
         prev, prev_enabled = (out.q, True) if out.enabled else (measured, False)
 
 
-@given(wild)
-def test_the_first_command_after_limp_starts_from_the_measured_pose(measured):
+@given(nasty, arrays(np.bool_, 8))
+def test_the_first_command_after_limp_starts_from_a_plausible_measured_pose_or_not_at_all(measured, valid):
+    """A reading outside the mechanical range (or NaN, or marked invalid) is no pose to start from: the outputs
+    stay off. From a plausible one, the first command moves at most one rate-limit step from it."""
     safety = Safety()
-    safety.limit(Command(q=np.zeros(8), enabled=False), _state(measured), 0.01)
-    out = safety.limit(Command(q=-np.asarray(measured), enabled=True), _state(measured), 0.01)
-    step = robot.MAX_JOINT_SPEED_RAD_S * 0.01
-    assert np.all(np.abs(out.q - robot.clip_to_limits(measured)) <= step + 1e-12)
+    state = _state(measured, valid=valid)
+    safety.limit(Command(q=np.zeros(8), enabled=False), state, 0.01)
+    out = safety.limit(Command(q=np.zeros(8), enabled=True), state, 0.01)
+    if not (valid.all() and robot.plausible(measured).all()):
+        assert not out.enabled
+    else:
+        step = robot.MAX_JOINT_SPEED_RAD_S * 0.01
+        assert out.enabled and np.all(np.abs(out.q - robot.clip_to_limits(measured)) <= step + 1e-12)
 
 
 def _tilted(deg):
@@ -85,3 +92,72 @@ def test_stale_sensors_and_repeated_overruns_lead_to_rest():
     assert s2.check(_state(np.zeros(8)), 0.0, overruns=3) is None
     f = s2.check(_state(np.zeros(8)), 0.5, overruns=1)
     assert f.kind == "overrun" and not f.limp
+
+
+def test_a_reading_outside_the_mechanical_range_is_invalid_data():
+    safety = Safety(SafetyConfig(stale_ticks=2))
+    q = np.zeros(8)
+    q[4] = math.pi  # an encoder zero off by half a turn
+    state = _state(q)
+    assert safety.check(state, 0.0) is None and not state.q_valid[4] and state.q_valid.sum() == 7
+    assert "LH_hip" in safety.blocking()
+    fault = safety.check(_state(q), 0.01)
+    assert fault.kind == "sensor" and "LH_hip" in fault.detail
+
+
+def test_a_reading_that_never_changes_while_its_command_moves_is_frozen():
+    safety = Safety(SafetyConfig(frozen_travel_deg=8.0))
+    stuck = np.zeros(8)
+    for k in range(40):
+        cmd = np.full(8, math.radians(0.5 * k))  # every joint commanded along, 0.5 deg per tick
+        measured = cmd.copy()
+        measured[1] = 0.0  # LF_knee's reading never changes
+        state = _state(measured)
+        safety.check(state, 0.01 * k)
+        safety.limit(Command(q=cmd), state, 0.01)
+        stuck = ~state.q_valid
+    assert stuck.tolist() == [j == "LF_knee" for j in robot.JOINTS]
+
+
+def test_causes_that_persist_block_powering_and_clear_when_they_go():
+    safety = Safety(SafetyConfig(tilt_limit_deg=40))
+    assert safety.check(_state(np.zeros(8), _tilted(70)), 0.0).kind == "tilt"
+    assert safety.check(_state(np.zeros(8), _tilted(70)), 0.01) is None  # latched: fires once
+    assert "tilt" in safety.blocking()
+    safety.check(_state(np.zeros(8), _tilted(38)), 0.02)  # inside the hysteresis band: still present
+    assert "tilt" in safety.blocking()
+    safety.check(_state(np.zeros(8), _tilted(10)), 0.03)
+    assert safety.blocking() is None
+
+
+def test_every_fault_kind_is_known_to_the_telemetry_and_its_action_is_declared():
+    from stoch_pi.control.safety import FAULT_KINDS, LIMP_FAULTS
+
+    assert set(LIMP_FAULTS) <= set(FAULT_KINDS)
+    assert {"tilt", "tracking", "sensor", "overrun", "wiring", "bus"} == set(FAULT_KINDS)
+
+
+def _gait_like(t):
+    """Eight joint commands of a 3 Hz trot: diagonal pairs identical, knees a quarter cycle after hips."""
+    phase = 2 * math.pi * 3.0 * t
+    legs = {"LF": 0.0, "RF": math.pi, "LH": math.pi, "RH": 0.0}
+    return np.array([a * math.sin(phase + legs[j[:2]] + (math.pi / 2 if "knee" in j else 0.0))
+                     for j, a in zip(robot.JOINTS, [0.25, 0.2] * 4, strict=True)])  # fmt: skip
+
+
+@pytest.mark.parametrize("swap", [False, True])
+def test_the_wiring_check_finds_a_swapped_pair_and_not_identical_commands(swap):
+    from stoch_pi.control.wiring import WiringCheck
+
+    check = WiringCheck()
+    problems = []
+    for k in range(400):
+        cmd = _gait_like(0.01 * k)
+        measured = 0.9 * _gait_like(0.01 * k - 0.02)  # a servo's lag and droop
+        if swap:
+            measured[[0, 1]] = measured[[1, 0]]
+        problems.append(check.update(cmd, measured, 0.01))
+    found = [p for p in problems if p]
+    assert bool(found) == swap, found[:1]
+    if swap:
+        assert "LF_hip follows LF_knee's command" in found[0] or "LF_knee follows LF_hip's" in found[0]

@@ -137,3 +137,42 @@ def test_the_keyboard_console_drives_the_robot_through_a_pty(tmp_path):
         sock.close()
         proc.send_signal(signal.SIGTERM)
         proc.communicate(timeout=10)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGHUP, signal.SIGQUIT, signal.SIGINT])
+def test_every_stop_signal_rests_limps_and_keeps_the_telemetry(tmp_path, sig):
+    """A dropped ssh session (HUP) or Ctrl-\\ (QUIT) ends a walk as SIGTERM does, never at once."""
+    tel = tmp_path / "t.npz"
+    cmd = [sys.executable, "-m", "stoch_pi", "run", "--backend", "null", "--realtime", "--telemetry", str(tel),
+           "--json"]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 20
+        while "mode walk" not in (line := proc.stderr.readline()):  # the log says when it walks
+            assert line and time.monotonic() < deadline, "the run never walked"
+        proc.send_signal(sig)
+        out, err = proc.communicate(timeout=10)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err
+    assert json.loads(out.splitlines()[-1])["mode_at_end"] == "limp"
+    with np.load(tel) as z:
+        modes = [str(m) for m in z["modes"]]
+        assert {"walk", "rest", "limp"} <= {modes[i] for i in z["mode"]}
+        assert modes[z["mode"][-1]] == "limp"
+
+
+def test_a_safety_fault_exits_1(tmp_path):
+    from stoch_pi.data import shipped_dir
+
+    template = shipped_dir("calibration") / "template.yaml"  # not the emulated robot's: its encoders read nonsense
+    args = ["run", "--backend", "emulated", "--calibration", str(template), "--seconds", "1", "--json"]
+    proc = subprocess.run(
+        [sys.executable, "-m", "stoch_pi", *args],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    summary = json.loads(proc.stdout.splitlines()[-1])
+    assert proc.returncode == 1 and summary["faults"][0]["kind"] == "sensor", proc.stderr

@@ -26,9 +26,10 @@ class EMS22AChip:
     count: int = 0
     flags: int = OCF
     corrupt_parity: bool = False
+    stuck_count: int | None = None  # a valid frame that never changes (a magnet glued to the shaft housing)
 
     def frame(self) -> int:
-        f = make_frame(self.count, self.flags)
+        f = make_frame(self.count if self.stuck_count is None else self.stuck_count, self.flags)
         return f ^ 1 if self.corrupt_parity else f
 
     def lose_magnet(self) -> None:
@@ -45,6 +46,7 @@ class FakeSpiDev:
     bits_per_word: int = 8
     counters: BusCounters = field(default_factory=BusCounters)
     stuck: int | None = None  # 0x00 or 0xFF: every byte reads this
+    fail: bool = False  # every transfer raises OSError (the SPI device gone)
     opened: tuple[int, int] | None = None
 
     def open(self, bus: int, device: int) -> None:
@@ -65,6 +67,8 @@ class FakeSpiDev:
 
     def xfer2(self, values, speed_hz: int = 0, delay_usecs: int = 0, bits_per_word: int = 0) -> list[int]:
         self.counters.transactions += 1
+        if self.fail:
+            raise OSError(5, "Input/output error")
         self.counters.bytes_written += len(values)
         self.counters.bytes_read += len(values)
         if self.stuck is not None:

@@ -5,7 +5,10 @@ data registers; SMPLRT_DIV, CONFIG (DLPF), GYRO_CONFIG and ACCEL_CONFIG full sca
 burst at 0x3B (ax, ay, az, T, gx, gy, gz) from one sampling instant; the I2C bypass (USER_CTRL b5 clear,
 INT_PIN_CFG b1 set) that makes the AK8975 answer at 0x0C: WIA 0x48, single measurement, DRDY, little-endian
 data at 0.3 uT/LSB, fuse-ROM sensitivity adjustment. The physical values (body-frame specific force, angular
-rate, field) are set by whoever drives the emulator (the simulated robot). Not modelled: the FIFO, interrupts,
+rate, field) are set by whoever drives the emulator (the simulated robot). ``noise_lsb`` adds the chip's white
+noise (the datasheet's ~4 mg and ~0.05 deg/s RMS are ~30 and ~3 LSB at the driver's full scales): a live chip's
+low bits never stand still, which is how the driver tells a frozen one. ``frozen`` stops the data registers from
+updating, as a hung chip does. Not modelled: the FIFO, interrupts,
 DMP, self-test, filter dynamics (the DLPF setting is stored, not applied).
 """
 
@@ -31,8 +34,11 @@ def _i16(x: float) -> int:
 
 
 class MPU9150Chip:
-    def __init__(self, address: int = 0x68):
+    def __init__(self, address: int = 0x68, noise_lsb: tuple[float, float] = (0.0, 0.0), seed: int = 0):
         self.address = address
+        self.noise_lsb = noise_lsb  # (accel, gyro) RMS, LSB
+        self.frozen = False
+        self._rng = np.random.default_rng(seed)
         self.regs = bytearray(128)
         self._reset()
         self.accel = np.array([0.0, 0.0, G])  # m/s^2, specific force, body frame
@@ -62,10 +68,13 @@ class MPU9150Chip:
 
     def sample(self) -> None:
         """Latch the physical values into the data registers (one sampling instant)."""
-        if self.asleep:
+        if self.asleep or self.frozen:
             return
-        a = [_i16(v / G * self.accel_scale()) for v in self.accel]
-        w = [_i16(math.degrees(v) * self.gyro_scale()) for v in self.gyro]
+        na, ng = self.noise_lsb
+        a_noise = self._rng.normal(0.0, na, 3) if na else np.zeros(3)
+        g_noise = self._rng.normal(0.0, ng, 3) if ng else np.zeros(3)
+        a = [_i16(v / G * self.accel_scale() + n) for v, n in zip(self.accel, a_noise, strict=True)]
+        w = [_i16(math.degrees(v) * self.gyro_scale() + n) for v, n in zip(self.gyro, g_noise, strict=True)]
         t = _i16((self.temperature_c - 35.0) * 340.0)
         self.regs[ACCEL_XOUT_H : ACCEL_XOUT_H + 14] = struct.pack(">7h", *a, t, *w)
 

@@ -4,8 +4,9 @@ What is modelled (NXP datasheet, see HARDWARE.md §1): MODE1 (RESTART, AI, SLEEP
 MODE2, LEDn_ON/OFF 12-bit counts with the full-on (ON_H b4) and full-off (OFF_H b4, wins) bits, ALL_LED
 (write-only, reads 0), PRE_SCALE (writable only while SLEEP=1, range 3..255), the register pointer with and
 without auto-increment (0x45 wraps to 0x00; 0xFA..0xFE then 0x00), reserved addresses NACK, and OCH=0:
-outputs change together at the STOP that ends a write. The oscillator frequency can differ from the nominal
-25 MHz, as a real chip's does. Not modelled: the 500 us oscillator start-up, sub-addresses, EXTCLK.
+outputs change together at the STOP that ends a write; the /OE pin (active low: high turns every output off
+whatever the registers say, the only cut that works when the bus is dead). The oscillator frequency can differ
+from the nominal 25 MHz, as a real chip's does. Not modelled: the 500 us oscillator start-up, sub-addresses, EXTCLK.
 """
 
 from __future__ import annotations
@@ -48,6 +49,11 @@ class PCA9685Chip:
         self._pwm_was_active = False
         self.outputs = self._snapshot()
         self.prescale_writes_ignored = 0
+        self.oe_high = False  # /OE pin: pulled high = outputs disabled
+
+    def set_output_enable(self, enabled: bool) -> None:
+        """The /OE pin, as a GPIO drives it: enabled = pulled low."""
+        self.oe_high = not enabled
 
     # -------------------------------------------------------------------------------------- the bus side
 
@@ -129,7 +135,7 @@ class PCA9685Chip:
 
     def pulse_us(self, channel: int) -> float | None:
         """High time of an output (us); None when the output is off, 'full on' is the whole period."""
-        if not self.running:
+        if not self.running or self.oe_high:
             return None
         on, off = self.outputs[channel]
         if off & 0x1000:

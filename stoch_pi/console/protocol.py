@@ -109,9 +109,9 @@ def apply(request: Request, runtime) -> dict:
     elif cmd == "turn":
         c.request_turn(request.argument)
     elif cmd in ("stand", "stop"):
-        c.request_mode(Mode.STAND)
+        runtime.request_mode(Mode.STAND)
     elif cmd in ("walk", "rest", "limp"):
-        c.request_mode(Mode(cmd))
+        runtime.request_mode(Mode(cmd))
     return {"ok": True, "command": cmd, "mode": str(c.mode), "gait": c.gait}
 
 

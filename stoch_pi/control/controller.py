@@ -202,7 +202,12 @@ class Controller:
         self._t = t
         cfg = self.config
         if self._pending is not None:  # a move starts where the joints are: last command, or measured if limp
-            start = self.last_q if self._enabled and self.last_q is not None else state.q
+            if self._enabled and self.last_q is not None:
+                start = self.last_q
+            elif state.q_valid.all():
+                start = state.q
+            else:  # no pose to start from: the outputs stay off, and the move waits for valid readings
+                return self._out(state.q, False)
             self._move = PoseMove(start, self._pending, t, cfg.soft_start_speed)
             self._pending = None
         mix = self._weights()

@@ -14,6 +14,7 @@ Any exception inside a tick ends in ``stop_outputs`` (documented never to raise)
 
 from __future__ import annotations
 
+import contextlib
 import queue
 import threading
 import time
@@ -23,6 +24,7 @@ from dataclasses import dataclass, field
 from stoch_pi.control.clock import RealtimeClock, SimulatedClock
 from stoch_pi.control.controller import Controller, Mode
 from stoch_pi.control.safety import Safety
+from stoch_pi.errors import BusError, InputError
 from stoch_pi.hal.base import Backend, Command, State
 
 Observer = Callable[["Runtime", State, Command], None]
@@ -68,8 +70,10 @@ class Runtime:
         """One read -> update -> write cycle; any exception cuts the outputs first, then propagates."""
         try:
             self._tick()
-        except BaseException:
+        except BaseException as exc:
             self.stop_outputs()
+            if isinstance(exc, BusError):
+                self.safety.record("bus", str(exc), self.t)
             raise
 
     def _tick(self) -> None:
@@ -136,12 +140,21 @@ class Runtime:
         self.tick()
 
     def stop_outputs(self) -> None:
-        """Cut the servo outputs. Never raises: it is what runs when everything else has failed."""
-        try:
-            state = self.backend.read()
-            self.backend.write(Command(q=state.q, enabled=False))
-        except Exception:
-            pass
+        """Cut the servo outputs. Never raises: it is what runs when everything else has failed, so it reads
+        nothing first (the sensor bus may be what failed) and goes straight to the backend's cut."""
+        with contextlib.suppress(BaseException):  # a cut is documented never to raise; this guards a broken one
+            self.backend.cut()
+        if self.controller.mode is not Mode.FAULT:
+            self.controller.request_mode(Mode.LIMP)  # never raises for LIMP; the controller must know
+
+    def request_mode(self, mode: Mode | str) -> None:
+        """A mode request from outside the loop (console, service), refused while a fault's cause persists:
+        a tilted robot or one with invalid readings may go limp, nothing else."""
+        mode = Mode(mode)
+        why = self.safety.blocking()
+        if mode is not Mode.LIMP and why is not None:
+            raise InputError(f"refused: {why} (limp is always accepted)")
+        self.controller.request_mode(mode)
 
     def status(self) -> dict:
         return {

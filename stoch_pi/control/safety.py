@@ -2,7 +2,12 @@
 
 Invariants (property-tested): every enabled command is inside the joint limits, and moves no joint more than
 ``max_speed · dt`` from the previous one; the first enabled command after the outputs were off moves from the
-*measured* pose, so a servo never jumps at power-on.
+*measured* pose, and only from a plausible one (every joint valid, inside its mechanical range): otherwise the
+outputs stay off, so a servo never jumps at power-on.
+
+What counts as a valid reading (the rest is invalid data, whatever the backend said):
+a joint angle inside the mechanical range (``robot.plausible``: an encoder zero off by half a turn reads 180 deg),
+and not *frozen* (a reading that has not changed by a single bit while its command moved ``frozen_travel_deg``).
 
 Faults and their actions (each recorded with time, kind and detail; a fault fires once and again only after
 its condition has cleared):
@@ -11,8 +16,14 @@ its condition has cleared):
   stand up; limp servos spare the gears and the fingers of whoever rights it);
 * ``tracking``: a joint more than ``tracking_limit_deg`` from its command for ``tracking_window_s`` -> limp
   (a blocked or stalled joint);
-* ``sensor``: joint or IMU readings invalid for ``stale_ticks`` ticks in a row -> rest (crouch and hold);
-* ``overrun``: ``overrun_limit`` late ticks within one second -> rest (the loop cannot keep its rate).
+* ``wiring``: a joint that follows another joint's command better than its own -> limp (control/wiring.py);
+* ``sensor``: joint or IMU readings invalid for ``stale_ticks`` ticks in a row -> rest (crouch and hold), or
+  stay limp if the outputs were off (a move needs a pose to start from);
+* ``overrun``: ``overrun_limit`` late ticks within one second -> rest (the loop cannot keep its rate);
+* ``bus``: a bus failed twice in one tick -> the loop cuts the outputs in that tick and stops (loop.py).
+
+While a fault's cause is still present (``blocking()``: tilted, or readings invalid) no request may power the
+servos: a latched fault cannot be walked out of.
 """
 
 from __future__ import annotations
@@ -24,9 +35,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from stoch_pi import robot
+from stoch_pi.control.wiring import WiringCheck
 from stoch_pi.hal.base import Command, State
 
-LIMP_FAULTS = ("tilt", "tracking")
+LIMP_FAULTS = ("tilt", "tracking", "wiring", "bus")
+FAULT_KINDS = ("tilt", "tracking", "sensor", "overrun", "wiring", "bus")
+TILT_HYSTERESIS_DEG = 5.0
+KEEP_FAULTS = 100
 
 
 @dataclass
@@ -37,6 +52,7 @@ class SafetyConfig:
     tracking_window_s: float = 0.5
     stale_ticks: int = 5
     overrun_limit: int = 10
+    frozen_travel_deg: float = 8.0
 
 
 @dataclass
@@ -59,37 +75,68 @@ def up_z(quaternion: np.ndarray) -> float:
 class Safety:
     def __init__(self, config: SafetyConfig | None = None, enabled_checks: tuple[str, ...] | None = None):
         self.config = config or SafetyConfig()
-        self.checks = set(enabled_checks if enabled_checks is not None else ("tilt", "tracking", "sensor", "overrun"))
-        self.faults: list[Fault] = []
+        all_checks = ("tilt", "tracking", "sensor", "overrun", "wiring")
+        self.checks = set(enabled_checks if enabled_checks is not None else all_checks)
+        self.faults: list[Fault] = []  # the last KEEP_FAULTS; fault_count counts them all
+        self.fault_count = 0
+        self.present: dict[str, str] = {}  # causes present in the last checked tick: they block powering up
         self._prev: np.ndarray | None = None
         self._prev_enabled = False
         self._tracking_since: float | None = None
         self._invalid_ticks = 0
         self._overruns: deque[float] = deque()
         self._latched: set[str] = set()  # a fault fires once, then again only after its condition cleared
+        self._last_read: np.ndarray | None = None
+        self._cmd_at_change: np.ndarray | None = None  # per joint: the command when its reading last changed
+        self._frozen_travel = math.radians(self.config.frozen_travel_deg)
+        self._wiring = WiringCheck()
+        self._t_prev: float | None = None
 
     # ---------------------------------------------------------------------------------------- checks
+
+    def _validate(self, state: State) -> None:
+        """Narrow ``state.q_valid`` to readings that can be true (a new array: backends may share theirs)."""
+        q = state.q
+        ok = robot.plausible(q)
+        if self._prev_enabled and self._last_read is not None:
+            changed = q != self._last_read
+            self._cmd_at_change = np.where(changed, self._prev, self._cmd_at_change)
+            ok &= ~(np.abs(self._prev - self._cmd_at_change) > self._frozen_travel)
+        else:
+            self._cmd_at_change = self._prev if self._prev is not None else q
+        self._last_read = q
+        if not ok.all():
+            state.q_valid = state.q_valid & ok
 
     def check(self, state: State, t: float, overruns: int = 0) -> Fault | None:
         """Look for a new fault in this tick's state; returns it (once) so the loop can act on it."""
         cfg = self.config
         fault = None
+        dt = 0.0 if self._t_prev is None else t - self._t_prev
+        self._t_prev = t
+        self._validate(state)
+        present = self.present
+        present.clear()
+        valid = bool(state.q_valid.all()) and state.imu.valid
+        if not valid:
+            bad = [j for j, ok in zip(robot.JOINTS, state.q_valid, strict=True) if not ok]
+            present["sensor"] = f"{', '.join(bad) if bad else 'IMU'} invalid"
         if "sensor" in self.checks:
-            valid = bool(state.q_valid.all()) and state.imu.valid
             self._invalid_ticks = 0 if valid else self._invalid_ticks + 1
             if valid:
                 self._latched.discard("sensor")
             if self._invalid_ticks >= cfg.stale_ticks and "sensor" not in self._latched:
-                bad = [j for j, ok in zip(robot.JOINTS, state.q_valid, strict=True) if not ok]
-                what = ", ".join(bad) if bad else "IMU"
-                fault = Fault(t, "sensor", f"{what} invalid for {self._invalid_ticks} ticks")
-        if fault is None and "tilt" in self.checks and state.imu.valid:
+                fault = Fault(t, "sensor", f"{present['sensor']} for {self._invalid_ticks} ticks")
+        if "tilt" in self.checks and state.imu.valid:
             tilt = math.degrees(math.acos(max(-1.0, min(1.0, up_z(state.imu.quaternion)))))
-            if tilt < cfg.tilt_limit_deg - 5.0:
+            if tilt < cfg.tilt_limit_deg - TILT_HYSTERESIS_DEG:
                 self._latched.discard("tilt")
-            if tilt > cfg.tilt_limit_deg and "tilt" not in self._latched:
-                fault = Fault(t, "tilt", f"body tilted {tilt:.0f} deg (limit {cfg.tilt_limit_deg:.0f})")
-        if fault is None and "tracking" in self.checks and self._prev_enabled and self._prev is not None:
+            else:
+                present["tilt"] = f"body tilted {tilt:.0f} deg (limit {cfg.tilt_limit_deg:.0f})"
+            if fault is None and tilt > cfg.tilt_limit_deg and "tilt" not in self._latched:
+                fault = Fault(t, "tilt", present["tilt"])
+        moving = self._prev_enabled and self._prev is not None
+        if fault is None and "tracking" in self.checks and moving:
             err = np.abs(state.q - self._prev)
             err[~state.q_valid] = 0.0
             worst = int(np.argmax(err))
@@ -104,6 +151,13 @@ class Safety:
                     )
             else:
                 self._tracking_since = None
+        if "wiring" in self.checks:
+            if moving and valid:
+                problem = self._wiring.update(self._prev, state.q, dt)
+                if fault is None and problem is not None:
+                    fault = Fault(t, "wiring", problem)
+            else:
+                self._wiring.reset()
         if fault is None and "overrun" in self.checks:
             for _ in range(overruns):
                 self._overruns.append(t)
@@ -114,19 +168,36 @@ class Safety:
                 self._overruns.clear()
         if fault is not None:
             self._latched.add(fault.kind)
-            self.faults.append(fault)
+            self._add(fault)
             self._tracking_since = None
             self._invalid_ticks = 0
+            self._wiring.reset()
         return fault
+
+    def blocking(self) -> str | None:
+        """Why the servos may not be powered now (a fault's cause still present), or None."""
+        if not self.present:
+            return None
+        return "; ".join(f"{kind}: {detail}" for kind, detail in self.present.items())
+
+    def record(self, kind: str, detail: str, t: float) -> None:
+        """A fault found outside ``check`` (the loop's bus failures)."""
+        self._add(Fault(t, kind, detail))
+
+    def _add(self, fault: Fault) -> None:
+        self.faults.append(fault)
+        self.fault_count += 1
+        if len(self.faults) > KEEP_FAULTS:
+            del self.faults[0]
 
     # ---------------------------------------------------------------------------------------- filter
 
     def limit(self, command: Command, state: State, dt: float) -> Command:
         """Clamp into the joint limits and the rate limit; never raises."""
-        if not command.enabled:
-            self._prev_enabled = False
+        if not command.enabled or (not self._prev_enabled and not _plausible_pose(state)):
+            self._prev_enabled = False  # outputs off; and never power up from a pose that cannot be true
             self._prev = state.q.copy()
-            return command
+            return command if not command.enabled else Command(q=self._prev, enabled=False)
         ref = self._prev if (self._prev_enabled and self._prev is not None) else robot.clip_to_limits(state.q)
         step = self.config.max_speed * max(dt, 0.0)
         lo = np.maximum(robot.LOWER_LIMITS, ref - step)
@@ -141,3 +212,7 @@ class Safety:
 
     def status(self) -> list[dict]:
         return [{"t": round(f.t, 3), "kind": f.kind, "detail": f.detail} for f in self.faults[-10:]]
+
+
+def _plausible_pose(state: State) -> bool:
+    return bool(state.q_valid.all() and robot.plausible(state.q).all())

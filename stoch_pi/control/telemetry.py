@@ -22,8 +22,8 @@ import numpy as np
 
 from stoch_pi import robot
 from stoch_pi.control.controller import Mode
+from stoch_pi.control.safety import FAULT_KINDS
 
-FAULT_KINDS = ("tilt", "tracking", "sensor", "overrun")
 MODES = tuple(m.value for m in Mode)
 
 
@@ -73,11 +73,11 @@ class Telemetry:
         row[s["imu_quaternion"]] = state.imu.quaternion
         row[s["imu_gyro"]] = state.imu.gyro
         row[s["imu_accel"]] = state.imu.accel
-        faults = runtime.safety.faults
+        safety = runtime.safety
         fault = 0
-        if len(faults) != self._last_fault_count:
-            self._last_fault_count = len(faults)
-            fault = 1 + FAULT_KINDS.index(faults[-1].kind)
+        if safety.fault_count != self._last_fault_count:
+            self._last_fault_count = safety.fault_count
+            fault = 1 + FAULT_KINDS.index(safety.faults[-1].kind)
         row[s["fault"]] = fault
         row[s["compute_us"]] = runtime.clock.stats.last_compute() * 1e6
         self._written += 1

@@ -8,6 +8,7 @@ per ``write``, so the loop runs in lockstep as fast as it can instead of sleepin
 from __future__ import annotations
 
 import abc
+import contextlib
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -74,6 +75,12 @@ class Backend(abc.ABC):
     @abc.abstractmethod
     def write(self, command: Command) -> None:
         """Send one command to every actuator (one bus transaction where the hardware allows)."""
+
+    def cut(self) -> None:
+        """Outputs off *now*, without reading anything first; never raises (it runs when all else failed).
+        Hardware overrides it with the output-enable pin; the default is a disabled write."""
+        with contextlib.suppress(Exception):  # nothing more can be done here, and the caller is already failing
+            self.write(Command(q=np.zeros(8), enabled=False))
 
     def close(self) -> None:  # noqa: B027 - optional hook: most backends hold nothing to release
         """Release the hardware; safe to call twice and after a failed constructor."""

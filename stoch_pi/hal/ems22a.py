@@ -8,7 +8,8 @@ by a dummy bit that must read 0. Use SPI0, mode 2 (CPOL=1, CPHA=0: sample on fal
 A frame is rejected for: odd parity, OCF=0 (offset compensation not finished), COF=1 (CORDIC overflow),
 MagINC=MagDEC=1 (magnet out of range), LIN=1 (linearity alarm: "may contain invalid data"), or a dummy bit of
 1 (a broken chain). Rejections are counted by kind; a rejected joint keeps its last good count and is marked
-invalid for the tick, and the safety layer decides when too many invalid ticks are a fault.
+invalid for the tick, and the safety layer decides when too many invalid ticks are a fault. A transfer that
+raises is retried once at once; a second failure raises BusError.
 """
 
 from __future__ import annotations
@@ -16,6 +17,8 @@ from __future__ import annotations
 from collections import Counter
 
 import numpy as np
+
+from stoch_pi.errors import BusError
 
 REJECTIONS = ("parity", "not_ready", "cordic_overflow", "magnet_range", "linearity", "chain")
 
@@ -72,7 +75,13 @@ class EncoderChain:
     def read(self) -> tuple[np.ndarray, np.ndarray]:
         """Counts (0..1023) and per-device validity for this read."""
         self.reads += 1
-        frames = self._frames_from_chain() if self.per_chip is None else self._frames_per_chip()
+        for attempt in (1, 2):
+            try:
+                frames = self._frames_from_chain() if self.per_chip is None else self._frames_per_chip()
+                break
+            except OSError as exc:
+                if attempt == 2:
+                    raise BusError(f"SPI transfer to the encoders failed twice: {exc}") from exc
         for k, (frame, dummy) in enumerate(frames):
             problem = "chain" if dummy else frame_problem(frame)
             if problem is None:

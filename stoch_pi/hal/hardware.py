@@ -120,6 +120,11 @@ class HardwareBackend(Backend):
         """Raw EMS22A counts (0..1023) per joint and their validity."""
         return self.encoders.read()
 
+    def cut(self) -> None:
+        """/OE high where wired, then every output off; never raises (ServoBank.cut)."""
+        if not self._closed:
+            self.servos.cut()
+
     def close(self) -> None:
         if self._closed:
             return

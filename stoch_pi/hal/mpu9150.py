@@ -2,8 +2,10 @@
 
 Full scales and DLPF are configurable; raw counts are scaled to SI (m/s^2, rad/s, degC). The AK8975
 magnetometer (optional) is reached through the I2C bypass; its data are little-endian, 0.3 uT/LSB, corrected
-by the fuse-ROM sensitivity values. A missing or wrong chip raises FaultError at start; a read that fails
-during the run returns an invalid sample, and the safety layer decides when that becomes a fault.
+by the fuse-ROM sensitivity values. A missing or wrong chip raises FaultError at start. A burst that fails is
+retried once at once; a second failure raises BusError (on a Pi this bus is the servos' bus too). A burst
+identical to the last ``FROZEN_SAMPLES`` ones is invalid: a live MPU-9150's low bits are never still, so a
+register file that stopped updating (a hung chip, a stuck bus) would otherwise read "level" while the robot falls.
 """
 
 from __future__ import annotations
@@ -15,13 +17,14 @@ from collections.abc import Callable
 
 import numpy as np
 
-from stoch_pi.errors import FaultError
+from stoch_pi.errors import BusError, FaultError
 
 G = 9.80665
 GYRO_RANGES_DPS = {250: (0x00, 131.0), 500: (0x08, 65.5), 1000: (0x10, 32.8), 2000: (0x18, 16.4)}
 ACCEL_RANGES_G = {2: (0x00, 16384.0), 4: (0x08, 8192.0), 8: (0x10, 4096.0), 16: (0x18, 2048.0)}
 WHO_AM_I, PWR_MGMT_1, SMPLRT_DIV, CONFIG, GYRO_CONFIG, ACCEL_CONFIG = 0x75, 0x6B, 0x19, 0x1A, 0x1B, 0x1C
 INT_PIN_CFG, USER_CTRL, ACCEL_XOUT_H, AK8975 = 0x37, 0x6A, 0x3B, 0x0C
+FROZEN_SAMPLES = 20  # 0.2 s at 100 Hz
 
 
 class Mpu9150:
@@ -61,6 +64,9 @@ class Mpu9150:
         if magnetometer:
             self._enable_magnetometer(sleep)
         self.failures = 0
+        self.frozen = 0  # samples refused as frozen
+        self._last_raw: list[int] | None = None
+        self._same = 0
 
     def _enable_magnetometer(self, sleep) -> None:
         bus = self.bus
@@ -77,11 +83,19 @@ class Mpu9150:
         sleep(0.001)
 
     def read(self) -> tuple[np.ndarray, np.ndarray, float] | None:
-        """(accel m/s^2, gyro rad/s, temperature degC) from one burst, or None if the chip did not answer."""
-        try:
-            raw = self.bus.read_i2c_block_data(self.address, ACCEL_XOUT_H, 14)
-        except OSError:
-            self.failures += 1
+        """(accel m/s^2, gyro rad/s, temperature degC) from one burst, or None if the data are frozen."""
+        for attempt in (1, 2):
+            try:
+                raw = self.bus.read_i2c_block_data(self.address, ACCEL_XOUT_H, 14)
+                break
+            except OSError as exc:
+                self.failures += 1
+                if attempt == 2:
+                    raise BusError(f"MPU-9150 read failed twice: {exc}") from exc
+        self._same = self._same + 1 if raw == self._last_raw else 0
+        self._last_raw = raw
+        if self._same >= FROZEN_SAMPLES:
+            self.frozen += 1
             return None
         ax, ay, az, t, gx, gy, gz = struct.unpack(">7h", bytes(raw))
         a = self._accel_scale

@@ -6,8 +6,9 @@ per-channel API (8 transactions) and send every servo channel in one write throu
 ``[LED0_ON_L + 4·first, ON_L, ON_H, OFF_L, OFF_H, ...]`` for the span of channels the servos use. Channels in
 the span that no servo uses keep the value we last wrote (full off at start).
 
-Faults: a failed write is retried once within the tick; a second failure raises FaultError (the loop's stop
-path then tries to cut the outputs, and an optional output-enable callback pulls /OE high in hardware).
+Faults: a failed write is retried once within the tick; a second failure raises BusError. The loop's stop path
+then calls ``cut()``: /OE high through the output-enable callback where the pin is wired (the only cut that works
+when the bus itself is dead), then an all-off write.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from stoch_pi.errors import FaultError
+from stoch_pi.errors import BusError
 
 LED0_ON_L = 0x06
 FULL_OFF = 0x1000
@@ -64,7 +65,7 @@ class ServoBank:
             except OSError as exc:
                 self.write_failures += 1
                 if attempt == 2:
-                    raise FaultError(f"PCA9685 write failed twice: {exc}") from exc
+                    raise BusError(f"PCA9685 write failed twice: {exc}") from exc
 
     def write_counts(self, counts: np.ndarray, enabled: np.ndarray | None = None) -> None:
         """OFF counts (1..4095) per servo, in servo order; ON at 0. Servos not ``enabled`` get full off."""
