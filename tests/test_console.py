@@ -123,8 +123,9 @@ def test_the_tcp_console_survives_garbage_and_keeps_the_loop_ticking(loop):
         # oversize lines are refused and the connection still works
         assert not _ask(f, b"x" * 5000)["ok"]
         assert _ask(f, b"ping")["ok"]
-        # a third client is refused cleanly
-        s2, _f2 = _client(port)
+        # a third client is refused cleanly once both slots are proven (a silent one would be evicted)
+        s2, f2 = _client(port)
+        assert _ask(f2, b"ping")["ok"]
         s3, f3 = _client(port)
         assert "too many clients" in f3.readline().decode()
         for sock in (s, s2, s3):
@@ -241,3 +242,119 @@ def test_install_service_writes_the_unit_and_config_under_a_root(tmp_path):
     install_service(root=tmp_path, executable="/usr/bin/true")
     assert "ExecStart=/usr/bin/true run" in (tmp_path / "etc/systemd/system/stoch-pi.service").read_text()
     assert "backend: hardware" in (tmp_path / "etc/stoch-pi/config.yaml").read_text()
+
+
+def _hostile_clients(port, stop_event):
+    """Every way one client could hurt another, at once: a pipelining hog, a non-reader, silent sockets and a
+    slow sender that never ends its line. Returns the sockets to close."""
+    socks, threads = [], []
+
+    def hog():
+        s = socket.create_connection(("127.0.0.1", port))
+        socks.append(s)
+        with contextlib.suppress(OSError):
+            s.sendall(b"ping\n" * 20_000)
+            while not stop_event.is_set() and s.recv(65536):
+                pass
+
+    def non_reader():
+        s = socket.create_connection(("127.0.0.1", port))
+        socks.append(s)
+        with contextlib.suppress(OSError):
+            s.sendall(b"status\n" * 30_000)  # 210 KB; it never reads a reply
+
+    def slow_sender():
+        s = socket.create_connection(("127.0.0.1", port))
+        socks.append(s)
+        with contextlib.suppress(OSError):
+            while not stop_event.wait(0.1):
+                s.send(b"x" * 10)  # 100 bytes/s, no newline
+
+    for target in (hog, non_reader, slow_sender):
+        threads.append(threading.Thread(target=target, daemon=True))
+    for _ in range(4):
+        socks.append(socket.create_connection(("127.0.0.1", port)))  # silent
+    for t in threads:
+        t.start()
+    return socks
+
+
+@pytest.mark.parametrize("token", [None, "a-token-of-at-least-16"])
+def test_stop_from_the_operator_is_applied_within_5_ticks_whatever_the_others_do(loop, token):
+    from stoch_pi.console.tcp import TcpConsole
+
+    console = TcpConsole(loop, "127.0.0.1", 0, token=token, auth_timeout_s=0.5).start()
+    port = console.address[1]
+    done = threading.Event()
+    socks = _hostile_clients(port, done)
+    try:
+        time.sleep(0.3)  # let them all connect and start
+        s, f = _client(port)
+        if token:
+            assert _ask(f, f"auth {token}".encode())["ok"]
+        worst = 0
+        for _ in range(10):
+            assert _ask(f, b"walk")["ok"]
+            time.sleep(0.05)
+            sent_at = loop.ticks
+            reply = _ask(f, b"stop")
+            assert reply["ok"] and reply["mode"] == "stand"
+            worst = max(worst, reply["applied_tick"] - sent_at)
+        assert worst <= 5, worst
+        print(f"stop applied within {worst} ticks of sending (token={bool(token)})")
+        if token:  # none of the others ever authenticated: all dropped, by their first line or the timeout
+            assert console.connected == 1
+        s.close()
+    finally:
+        done.set()
+        for sock in socks:
+            with contextlib.suppress(OSError):
+                sock.close()
+        console.close()
+
+
+def test_silent_sockets_cannot_take_the_operators_slot(loop):
+    from stoch_pi.console.tcp import TcpConsole
+
+    console = TcpConsole(loop, "127.0.0.1", 0, token="a-token-of-at-least-16", auth_timeout_s=60.0).start()
+    port = console.address[1]
+    silent = [socket.create_connection(("127.0.0.1", port)) for _ in range(4)]
+    try:
+        time.sleep(0.2)
+        s, f = _client(port)  # the slots are full of unauthenticated sockets: the oldest gives way
+        assert _ask(f, b"auth a-token-of-at-least-16")["ok"] and _ask(f, b"ping")["ok"]
+        assert console.evicted == 1
+        s.close()
+    finally:
+        for sock in silent:
+            sock.close()
+        console.close()
+
+
+def test_only_valid_commands_feed_the_deadman(loop):
+    from stoch_pi.console.tcp import TcpConsole
+
+    console = TcpConsole(loop, "127.0.0.1", 0, deadman_s=0.3).start()
+    try:
+        s, f = _client(port := console.address[1])
+        assert port and _ask(f, b"walk")["ok"]
+        time.sleep(0.5)  # the soft start is done; the deadman may have fired: walk again, then only garbage
+        assert _ask(f, b"walk")["ok"]
+        t_end = time.monotonic() + 0.8
+        while time.monotonic() < t_end:
+            assert not _ask(f, b"")["ok"] and not _ask(f, b"moonwalk")["ok"]
+            time.sleep(0.02)
+        assert console.deadman_trips >= 1 and _ask(f, b"status")["mode"] == "stand"
+        s.close()
+    finally:
+        console.close()
+
+
+def test_status_statistics_are_computed_outside_the_tick(loop):
+    """The tick only copies the timing rings; percentiles over 2 x 4096 samples are the asker's work."""
+    from stoch_pi.control.clock import StatsSnapshot
+
+    in_tick = loop.submit(lambda rt: {"ok": True, **rt.status()})
+    assert isinstance(in_tick["loop"], StatsSnapshot)
+    reply = handle_line("status", loop)
+    assert reply["loop"]["ticks"] > 0 and "period_us_p99" in reply["loop"]

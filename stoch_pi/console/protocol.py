@@ -21,8 +21,10 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
+from stoch_pi.control.clock import StatsSnapshot
 from stoch_pi.errors import InputError
 
 MAX_LINE = 256
@@ -115,19 +117,32 @@ def apply(request: Request, runtime) -> dict:
     return {"ok": True, "command": cmd, "mode": str(c.mode), "gait": c.gait}
 
 
+def in_tick(request: Request) -> Callable[[object], dict]:
+    """What the loop runs for a parsed request: its reply, an InputError (an unknown gait...) as a refusal."""
+
+    def run_in_tick(rt) -> dict:
+        try:
+            return apply(request, rt)
+        except InputError as exc:  # nothing changed
+            return {"ok": False, "error": str(exc)}
+
+    return run_in_tick
+
+
+def finish(reply: dict) -> dict:
+    """The part of a reply that is computed outside the tick (in the asker's thread): loop statistics."""
+    loop = reply.get("loop")
+    if isinstance(loop, StatsSnapshot):
+        reply = {**reply, "loop": loop.summary()}
+    return reply
+
+
 def handle_line(line: bytes | str, runtime) -> dict:
-    """Parse, then apply at the next tick; every failure is an {"ok": false} reply, never an exception."""
+    """Parse, apply at the next tick and wait; every failure is an {"ok": false} reply, never an exception."""
     try:
         request = parse(line, runtime.controller.config.speed_range)
     except InputError as exc:
         return {"ok": False, "error": str(exc)}
     if request.command == "quit":
         return {"ok": True, "bye": True}
-
-    def run_in_tick(rt) -> dict:
-        try:
-            return apply(request, rt)
-        except InputError as exc:  # e.g. an unknown gait: nothing changed
-            return {"ok": False, "error": str(exc)}
-
-    return runtime.submit(run_in_tick)
+    return finish(runtime.submit(in_tick(request)))

@@ -1,13 +1,20 @@
 """The TCP console: newline-terminated commands from ``nc`` or a script, one JSON reply per line.
 
 * Binds 127.0.0.1 by default. Any other address needs a token (read from a file only the service user can
-  read); then every client's first line must be ``auth TOKEN``.
-* At most ``max_clients`` clients; one more is told so and closed. Lines over ``MAX_LINE`` bytes are refused
-  (the rest of that line is discarded). A client silent for ``idle_timeout_s`` is closed.
-* One thread, non-blocking sockets (selectors): a slow or hostile client can't stall the loop or another
-  client; the loop only ever sees whole, parsed requests through its inbox.
-* Deadman: with ``deadman_s`` set, while walking, if no client has sent anything for that long, the robot
-  stops (stand).
+  read); then every client's first line must be ``auth TOKEN``, within ``auth_timeout_s``, or it is dropped.
+* At most ``max_clients`` clients. A client is *proven* once it has authenticated (token) or sent one valid
+  command (loopback). When every slot is taken, a newcomer takes the slot of the oldest unproven client: silent
+  sockets cannot lock the operator out. Proven clients are never evicted; beyond them, a newcomer is refused.
+* Lines over ``MAX_LINE`` bytes are refused (the rest of that line is discarded). A client silent for
+  ``idle_timeout_s`` is closed.
+* Fairness: one thread, non-blocking sockets, and never a wait on the loop. Each client has at most one
+  request in the loop at a time; its next line is read only after that reply. So whatever one client sends
+  (20 000 pipelined pings), every other client's command, ``stop`` included, reaches the loop's inbox at once
+  and is applied at the next tick. The loop wakes this thread through a socket pair when a reply is ready.
+* A client that does not read its replies stops being served once ``MAX_OUTBOX`` bytes wait for it, and is
+  dropped if they are still waiting ``write_timeout_s`` later (or at 4x that size at once).
+* Deadman: with ``deadman_s`` set, while walking, if no client has sent a *valid* command for that long, the
+  robot stops (stand). Empty lines, unknown commands and bad arguments do not feed it.
 """
 
 from __future__ import annotations
@@ -23,7 +30,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from stoch_pi.console.protocol import MAX_LINE, encode, handle_line
+from stoch_pi.console.protocol import MAX_LINE, encode, finish, in_tick, parse
 from stoch_pi.errors import InputError
 from stoch_pi.fileio import read_text
 
@@ -54,15 +61,23 @@ def parse_listen(text: str) -> tuple[str, int]:
     return host.strip("[]") or "127.0.0.1", int(port)
 
 
+MAX_OUTBOX = 1 << 14  # bytes of unread replies after which a client's further lines wait
+MAX_INBUF = 8 * MAX_LINE  # bytes of unprocessed input after which a client's socket is not read
+
+
 @dataclass
 class _Client:
     sock: socket.socket
+    since: float
     buffer: bytearray = field(default_factory=bytearray)
     outbox: bytearray = field(default_factory=bytearray)
-    authed: bool = False
+    proven: bool = False
     discarding: bool = False
-    last_seen: float = field(default_factory=time.monotonic)
+    last_seen: float = 0.0
     closing: bool = False
+    pending: object | None = None  # the Request in the loop's inbox
+    blocked_since: float | None = None  # when the outbox first went over MAX_OUTBOX
+    events: int = selectors.EVENT_READ  # what the selector watches for it (0: parked, not registered)
 
 
 class TcpConsole:
@@ -75,6 +90,8 @@ class TcpConsole:
         max_clients: int = 4,
         idle_timeout_s: float = 300.0,
         deadman_s: float | None = None,
+        auth_timeout_s: float = 2.0,
+        write_timeout_s: float = 2.0,
     ):
         check_bind(host, token)
         self.runtime = runtime
@@ -82,6 +99,8 @@ class TcpConsole:
         self.max_clients = max_clients
         self.idle_timeout_s = idle_timeout_s
         self.deadman_s = deadman_s
+        self.auth_timeout_s = auth_timeout_s
+        self.write_timeout_s = write_timeout_s
         family = socket.AF_INET6 if ":" in host else socket.AF_INET
         self.listener = socket.socket(family, socket.SOCK_STREAM)
         self.listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
@@ -93,14 +112,23 @@ class TcpConsole:
         self.listener.listen(8)
         self.listener.setblocking(False)
         self.address = self.listener.getsockname()[:2]
+        self._wake_r, self._wake_w = socket.socketpair()
+        self._wake_r.setblocking(False)
+        self._wake_w.setblocking(False)
         self._selector = selectors.DefaultSelector()
         self._selector.register(self.listener, selectors.EVENT_READ)
+        self._selector.register(self._wake_r, selectors.EVENT_READ)
         self._clients: dict[socket.socket, _Client] = {}
         self._stop = threading.Event()
         self._last_command = time.monotonic()
         self.refused = 0
+        self.evicted = 0
         self.deadman_trips = 0
         self._thread = threading.Thread(target=self._serve, name="tcp-console", daemon=True)
+
+    @property
+    def connected(self) -> int:
+        return len(self._clients)
 
     def start(self) -> TcpConsole:
         self._thread.start()
@@ -108,12 +136,20 @@ class TcpConsole:
 
     def close(self) -> None:
         self._stop.set()
+        self._wake()
         if self._thread.is_alive():
             self._thread.join(timeout=2.0)
         for client in list(self._clients.values()):
             self._drop(client)
         self._selector.close()
         self.listener.close()
+        self._wake_r.close()
+        self._wake_w.close()
+
+    def _wake(self) -> None:
+        """Called by the loop's thread when a reply is ready: never blocks, never raises."""
+        with contextlib.suppress(OSError):
+            self._wake_w.send(b"\0")
 
     # ------------------------------------------------------------------------------------------ serving
 
@@ -122,6 +158,10 @@ class TcpConsole:
             for key, events in self._selector.select(timeout=0.05):
                 if key.fileobj is self.listener:
                     self._accept()
+                elif key.fileobj is self._wake_r:
+                    with contextlib.suppress(OSError):
+                        while self._wake_r.recv(4096):
+                            pass
                 else:
                     client = self._clients.get(key.fileobj)
                     if client is None:
@@ -130,6 +170,8 @@ class TcpConsole:
                         self._receive(client)
                     if events & selectors.EVENT_WRITE and client.sock in self._clients:
                         self._flush(client)
+            for client in list(self._clients.values()):
+                self._advance(client)
             self._housekeeping()
 
     def _accept(self) -> None:
@@ -139,12 +181,19 @@ class TcpConsole:
             return
         sock.setblocking(False)
         if len(self._clients) >= self.max_clients:
-            self.refused += 1
-            with contextlib.suppress(OSError):
-                sock.send(encode({"ok": False, "error": f"too many clients (max {self.max_clients})"}))
-            sock.close()
-            return
-        client = _Client(sock, authed=self.token is None)
+            unproven = [c for c in self._clients.values() if not c.proven]
+            if not unproven:
+                self.refused += 1
+                with contextlib.suppress(OSError):
+                    sock.send(encode({"ok": False, "error": f"too many clients (max {self.max_clients})"}))
+                sock.close()
+                return
+            oldest = min(unproven, key=lambda c: c.since)
+            self.evicted += 1
+            self._reply(oldest, {"ok": False, "error": "slot given to a newer client (authenticate sooner)"})
+            self._drop(oldest)
+        now = time.monotonic()
+        client = _Client(sock, since=now, last_seen=now)
         self._clients[sock] = client
         self._selector.register(sock, selectors.EVENT_READ)
 
@@ -160,44 +209,68 @@ class TcpConsole:
             return
         client.last_seen = time.monotonic()
         client.buffer += data
-        while True:
+        if client.discarding or (b"\n" not in client.buffer and len(client.buffer) > MAX_LINE):
+            self._discard_long_line(client)
+
+    def _discard_long_line(self, client: _Client) -> None:
+        newline = client.buffer.find(b"\n")
+        if not client.discarding:
+            self._reply(client, {"ok": False, "error": f"line longer than {MAX_LINE} bytes"})
+            client.discarding = True
+        if newline < 0:
+            client.buffer.clear()
+        else:  # the tail of the oversize line ends here
+            del client.buffer[: newline + 1]
+            client.discarding = False
+
+    def _advance(self, client: _Client) -> None:
+        """Reply to a finished request, then take this client's next lines until one goes to the loop."""
+        if client.sock not in self._clients:
+            return
+        if client.pending is not None:
+            if not client.pending.done.is_set():
+                return
+            reply = {**(client.pending.reply or {}), "applied_tick": client.pending.applied_tick}
+            client.pending = None
+            self._reply(client, finish(reply))
+        while client.pending is None and not client.closing and len(client.outbox) <= MAX_OUTBOX:
             newline = client.buffer.find(b"\n")
             if newline < 0:
-                if len(client.buffer) > MAX_LINE:
-                    if not client.discarding:
-                        self._reply(client, {"ok": False, "error": f"line longer than {MAX_LINE} bytes"})
-                    client.discarding = True
-                    client.buffer.clear()
-                return
+                break
             line = bytes(client.buffer[:newline]).rstrip(b"\r")
             del client.buffer[: newline + 1]
-            if client.discarding:  # the tail of an oversize line
-                client.discarding = False
-                continue
             self._line(client, line)
-            if client.closing:
-                return
+        if client.sock in self._clients:
+            self._set_events(client)
 
     def _line(self, client: _Client, line: bytes) -> None:
-        if not client.authed:
+        if self.token is not None and not client.proven:
             word, _, token = line.partition(b" ")
             ok = word == b"auth" and hmac.compare_digest(token.strip(), self.token.encode())
             if not ok:
                 self._reply(client, {"ok": False, "error": "authenticate first: auth TOKEN"})
-                client.closing = True
-                self._flush(client)
-                self._drop(client)
+                self._close_after_reply(client)
                 return
-            client.authed = True
+            client.proven = True
             self._reply(client, {"ok": True, "auth": True})
             return
-        self._last_command = time.monotonic()
-        reply = handle_line(line, self.runtime)
-        self._reply(client, reply)
-        if reply.get("bye"):
-            client.closing = True
-            self._flush(client)
-            self._drop(client)
+        try:
+            request = parse(line, self.runtime.controller.config.speed_range)
+        except InputError as exc:
+            self._reply(client, {"ok": False, "error": str(exc)})
+            return
+        client.proven = True
+        self._last_command = time.monotonic()  # only a valid command feeds the deadman
+        if request.command == "quit":
+            self._reply(client, {"ok": True, "bye": True})
+            self._close_after_reply(client)
+            return
+        client.pending = self.runtime.submit_nowait(in_tick(request), on_done=self._wake)
+
+    def _close_after_reply(self, client: _Client) -> None:
+        client.closing = True
+        self._flush(client)
+        self._drop(client)
 
     def _reply(self, client: _Client, reply: dict) -> None:
         client.outbox += encode(reply)
@@ -213,14 +286,30 @@ class TcpConsole:
             except OSError:
                 self._drop(client)
                 return
-        if client.sock in self._clients:
-            events = selectors.EVENT_READ | (selectors.EVENT_WRITE if client.outbox else 0)
-            self._selector.modify(client.sock, events)
-            if len(client.outbox) > 1 << 16:  # it does not read its replies: let it go
-                self._drop(client)
+        if client.sock not in self._clients:
+            return
+        if len(client.outbox) > 4 * MAX_OUTBOX:  # it does not read its replies: let it go
+            self._drop(client)
+            return
+        client.blocked_since = None if len(client.outbox) <= MAX_OUTBOX else client.blocked_since or time.monotonic()
+        self._set_events(client)
+
+    def _set_events(self, client: _Client) -> None:
+        reading = client.pending is None or len(client.buffer) < MAX_INBUF  # else: TCP's own backpressure
+        events = (selectors.EVENT_READ if reading else 0) | (selectors.EVENT_WRITE if client.outbox else 0)
+        if events == client.events:
+            return
+        with contextlib.suppress(KeyError, ValueError):
+            if not events:  # nothing to read or write until its request comes back: park it
+                self._selector.unregister(client.sock)
+            elif not client.events:
+                self._selector.register(client.sock, events)
+            else:
+                self._selector.modify(client.sock, events)
+        client.events = events
 
     def _drop(self, client: _Client) -> None:
-        if self._clients.pop(client.sock, None) is not None:
+        if self._clients.pop(client.sock, None) is not None and client.events:
             with contextlib.suppress(KeyError, ValueError):
                 self._selector.unregister(client.sock)
         with contextlib.suppress(OSError):
@@ -229,13 +318,18 @@ class TcpConsole:
     def _housekeeping(self) -> None:
         now = time.monotonic()
         for client in list(self._clients.values()):
-            if now - client.last_seen > self.idle_timeout_s:
+            if self.token is not None and not client.proven and now - client.since > self.auth_timeout_s:
+                self._reply(client, {"ok": False, "error": "authentication timeout"})
+                self._drop(client)
+            elif now - client.last_seen > self.idle_timeout_s:
                 self._reply(client, {"ok": False, "error": "idle timeout"})
                 self._drop(client)
+            elif client.blocked_since is not None and now - client.blocked_since > self.write_timeout_s:
+                self._drop(client)  # its replies have waited too long: it does not read them
         if self.deadman_s is not None and now - self._last_command > self.deadman_s:
             from stoch_pi.control.controller import Mode
 
             if self.runtime.controller.mode is Mode.WALK:
-                self.runtime.submit(lambda rt: rt.controller.request_mode(Mode.STAND) or {"ok": True})
+                self.runtime.submit_nowait(lambda rt: rt.controller.request_mode(Mode.STAND) or {"ok": True})
                 self.deadman_trips += 1
             self._last_command = now

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -40,13 +41,30 @@ class TickStats:
         """The most recent tick's compute time (s)."""
         return float(self.compute[(self._n_compute - 1) % self.compute.size]) if self._n_compute else 0.0
 
-    def _recent(self, ring: np.ndarray, n: int) -> np.ndarray:
-        return ring[: min(n, ring.size)]
+    def snapshot(self) -> StatsSnapshot:
+        """A copy of the numbers (a few microseconds: what a tick may afford); the percentiles are computed by
+        whoever asked, in its own thread, with ``.summary()``."""
+        return StatsSnapshot(
+            self.ticks,
+            self.overruns,
+            self.periods[: min(self._n_period, self.periods.size)].copy(),
+            self.compute[: min(self._n_compute, self.compute.size)].copy(),
+        )
+
+    def summary(self) -> dict[str, float]:
+        return self.snapshot().summary()
+
+
+@dataclass
+class StatsSnapshot:
+    ticks: int
+    overruns: int
+    periods: np.ndarray
+    compute: np.ndarray
 
     def summary(self) -> dict[str, float]:
         out: dict[str, float] = {"ticks": self.ticks, "overruns": self.overruns}
-        for label, ring, n in (("period", self.periods, self._n_period), ("compute", self.compute, self._n_compute)):
-            data = self._recent(ring, n)
+        for label, data in (("period", self.periods), ("compute", self.compute)):
             if data.size:
                 p50, p99 = np.percentile(data, [50, 99])
                 out[f"{label}_us_p50"] = round(p50 * 1e6, 1)

@@ -38,6 +38,7 @@ class Request:
     done: threading.Event = field(default_factory=threading.Event)
     reply: dict | None = None
     applied_tick: int | None = None
+    on_done: Callable[[], None] | None = None  # called from the loop's thread once the reply is set; must not block
 
 
 class Runtime:
@@ -108,11 +109,19 @@ class Runtime:
                 request.reply = {"ok": False, "error": str(exc)}
             request.applied_tick = self.ticks
             request.done.set()
+            if request.on_done is not None:
+                with contextlib.suppress(Exception):
+                    request.on_done()
+
+    def submit_nowait(self, apply: Callable[[Runtime], dict], on_done: Callable[[], None] | None = None) -> Request:
+        """From another thread: queue ``apply`` for the next tick and return at once (``request.done`` tells)."""
+        request = Request(apply, on_done=on_done)
+        self.inbox.put(request)
+        return request
 
     def submit(self, apply: Callable[[Runtime], dict], timeout: float = 1.0) -> dict:
         """From another thread: run ``apply`` at the next tick and wait for its reply."""
-        request = Request(apply)
-        self.inbox.put(request)
+        request = self.submit_nowait(apply)
         if not request.done.wait(timeout):
             return {"ok": False, "error": "the control loop did not answer in time"}
         return {**(request.reply or {}), "applied_tick": request.applied_tick}
@@ -161,6 +170,6 @@ class Runtime:
             **self.controller.status(),
             "t": round(self.t, 3),
             "uptime_s": round(time.monotonic() - self.started, 1),
-            "loop": self.clock.stats.summary(),
+            "loop": self.clock.stats.snapshot(),  # the asker's thread summarises it (protocol.finish)
             "faults": self.safety.status(),
         }
