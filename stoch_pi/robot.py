@@ -113,9 +113,12 @@ measurement: beyond it the mechanics cannot be, so the encoder or its calibratio
 turn reads 180 deg)."""
 
 
+PLAUSIBLE_BOUND_RAD = UPPER_LIMITS + PLAUSIBLE_MARGIN_RAD  # the limits are symmetric about the zero pose
+
+
 def plausible(q: np.ndarray) -> np.ndarray:
     """Per joint: True where a measured angle is one the leg can physically have (NaN is not)."""
-    return (q >= LOWER_LIMITS - PLAUSIBLE_MARGIN_RAD) & (q <= UPPER_LIMITS + PLAUSIBLE_MARGIN_RAD)
+    return np.abs(q) <= PLAUSIBLE_BOUND_RAD
 
 
 def clip_to_limits(q: np.ndarray) -> np.ndarray:

@@ -89,25 +89,38 @@ def _backend_options(options: RunOptions) -> dict:
 def run(options: RunOptions) -> dict:
     library = load_library(options.library or default_gait_library())
     library[options.gait]  # an unknown gait is bad input, before anything moves
-    console = None
+    console_args = None
     if options.listen:  # checked before the backend opens: a bad console setting moves nothing
         host, port = parse_listen(options.listen)
         token = read_token(options.token_file) if options.token_file else None
         check_bind(host, token)
+        console_args = (host, port, token)
     controller = Controller(library, options.gait, options.controller)
+    telemetry = None
+    if options.telemetry:  # the path is checked (and the stream opened) before anything moves
+        telemetry = Telemetry(options.telemetry, library.names(), max_bytes=options.telemetry_max_mb << 20)
     notifier = Notifier()
     log.info("starting: %s", options.summary())
+    try:
+        return _run(options, library, controller, notifier, telemetry, console_args)
+    finally:
+        if telemetry is not None:
+            telemetry.close()  # after the backend is closed; a run with no ticks leaves the old file alone
+
+
+def _run(options: RunOptions, library, controller, notifier, telemetry, console_args) -> dict:
+    console = None
     with open_backend(options.backend, **_backend_options(options)) as backend:
         truth = TruthTracker(backend) if backend.ground_truth() is not None else None
         timer = WalkTimer(truth)
-        telemetry = Telemetry(options.telemetry, library.names()) if options.telemetry else None
         observers = [timer, FaultLogger(), notifier] + ([telemetry] if telemetry else [])
         runtime = Runtime(backend, controller, Safety(options.safety), observers=observers)
         stop = runtime.stop_requested
         previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in STOP_SIGNALS}
         keyboard = None
         try:
-            if options.listen:
+            if console_args is not None:
+                host, port, token = console_args
                 console = TcpConsole(runtime, host, port, token=token, deadman_s=options.deadman_s).start()
                 log.info("console on %s:%d", *console.address)
             controller.request_mode(options.mode)
@@ -127,8 +140,6 @@ def run(options: RunOptions) -> dict:
                 signal.signal(sig, handler)
             if console is not None:
                 console.close()
-            if telemetry is not None:
-                telemetry.close()
             notifier.close()
         stats = runtime.clock.stats.summary()
         summary = {

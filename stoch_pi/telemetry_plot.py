@@ -12,11 +12,9 @@ from stoch_pi.errors import InputError
 
 
 def _load(path: Path) -> dict[str, np.ndarray]:
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            data = {k: z[k] for k in z.files}
-    except (OSError, ValueError) as exc:
-        raise InputError(f"{path}: not a readable telemetry file: {exc}") from None
+    from stoch_pi.control.telemetry import read_telemetry
+
+    data = read_telemetry(path)
     missing = {"t", "q", "q_commanded", "mode", "imu_quaternion", "compute_us"} - set(data)
     if missing:
         raise InputError(f"{path}: not stoch-pi telemetry (missing {', '.join(sorted(missing))})")

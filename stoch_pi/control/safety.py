@@ -42,6 +42,7 @@ LIMP_FAULTS = ("tilt", "tracking", "wiring", "bus")
 FAULT_KINDS = ("tilt", "tracking", "sensor", "overrun", "wiring", "bus")
 TILT_HYSTERESIS_DEG = 5.0
 KEEP_FAULTS = 100
+FROZEN_EVERY = 5  # ticks between two looks for a frozen reading
 
 
 @dataclass
@@ -68,7 +69,7 @@ class Fault:
 
 def up_z(quaternion: np.ndarray) -> float:
     """z of the body's up axis in the world, from a (w, x, y, z) quaternion: 1 level, 0 on its side."""
-    _, x, y, _ = quaternion
+    _, x, y, _ = quaternion.tolist()  # Python floats: unpacking the array itself makes four numpy scalars
     return 1.0 - 2.0 * (x * x + y * y)
 
 
@@ -91,22 +92,39 @@ class Safety:
         self._frozen_travel = math.radians(self.config.frozen_travel_deg)
         self._wiring = WiringCheck()
         self._t_prev: float | None = None
+        self._n = 0
+        self._frozen: np.ndarray | None = None
+        self._changed = np.zeros(robot.N_JOINTS, dtype=bool)  # per joint: its reading changed since the last look
+        self._cos_tilt_clear = math.cos(math.radians(self.config.tilt_limit_deg - TILT_HYSTERESIS_DEG))
+        self._tracking_limit = math.radians(self.config.tracking_limit_deg)
 
     # ---------------------------------------------------------------------------------------- checks
 
-    def _validate(self, state: State) -> None:
-        """Narrow ``state.q_valid`` to readings that can be true (a new array: backends may share theirs)."""
+    def _validate(self, state: State) -> bool:
+        """Narrow ``state.q_valid`` to readings that can be true (a new array: backends may share theirs);
+        returns whether every joint is valid. Changes are noted every tick; the frozen verdict is renewed every
+        FROZEN_EVERY ticks (cost), so a frozen joint is caught a few ticks later than a single tick could."""
         q = state.q
         ok = robot.plausible(q)
-        if self._prev_enabled and self._last_read is not None:
-            changed = q != self._last_read
-            self._cmd_at_change = np.where(changed, self._prev, self._cmd_at_change)
-            ok &= ~(np.abs(self._prev - self._cmd_at_change) > self._frozen_travel)
-        else:
-            self._cmd_at_change = self._prev if self._prev is not None else q
+        if self._last_read is not None:
+            np.logical_or(self._changed, q != self._last_read, out=self._changed)
         self._last_read = q
-        if not ok.all():
-            state.q_valid = state.q_valid & ok
+        self._n += 1
+        if self._n % FROZEN_EVERY == 0:
+            if self._prev_enabled and self._cmd_at_change is not None:
+                self._cmd_at_change = np.where(self._changed, self._prev, self._cmd_at_change)
+                self._frozen = np.abs(self._prev - self._cmd_at_change) > self._frozen_travel
+            else:
+                self._cmd_at_change = q if self._prev is None else self._prev
+                self._frozen = None
+            self._changed[:] = False
+        if self._frozen is not None:
+            ok &= ~self._frozen
+        ok &= state.q_valid
+        if ok.all():
+            return True
+        state.q_valid = ok
+        return False
 
     def check(self, state: State, t: float, overruns: int = 0) -> Fault | None:
         """Look for a new fault in this tick's state; returns it (once) so the loop can act on it."""
@@ -114,10 +132,9 @@ class Safety:
         fault = None
         dt = 0.0 if self._t_prev is None else t - self._t_prev
         self._t_prev = t
-        self._validate(state)
+        valid = self._validate(state) and state.imu.valid
         present = self.present
         present.clear()
-        valid = bool(state.q_valid.all()) and state.imu.valid
         if not valid:
             bad = [j for j, ok in zip(robot.JOINTS, state.q_valid, strict=True) if not ok]
             present["sensor"] = f"{', '.join(bad) if bad else 'IMU'} invalid"
@@ -128,19 +145,21 @@ class Safety:
             if self._invalid_ticks >= cfg.stale_ticks and "sensor" not in self._latched:
                 fault = Fault(t, "sensor", f"{present['sensor']} for {self._invalid_ticks} ticks")
         if "tilt" in self.checks and state.imu.valid:
-            tilt = math.degrees(math.acos(max(-1.0, min(1.0, up_z(state.imu.quaternion)))))
-            if tilt < cfg.tilt_limit_deg - TILT_HYSTERESIS_DEG:
+            z = up_z(state.imu.quaternion)  # compared as cosines: degrees only for the message
+            if z > self._cos_tilt_clear:
                 self._latched.discard("tilt")
             else:
+                tilt = math.degrees(math.acos(max(-1.0, min(1.0, z))))
                 present["tilt"] = f"body tilted {tilt:.0f} deg (limit {cfg.tilt_limit_deg:.0f})"
-            if fault is None and tilt > cfg.tilt_limit_deg and "tilt" not in self._latched:
-                fault = Fault(t, "tilt", present["tilt"])
+                if fault is None and tilt > cfg.tilt_limit_deg and "tilt" not in self._latched:
+                    fault = Fault(t, "tilt", present["tilt"])
         moving = self._prev_enabled and self._prev is not None
         if fault is None and "tracking" in self.checks and moving:
             err = np.abs(state.q - self._prev)
-            err[~state.q_valid] = 0.0
-            worst = int(np.argmax(err))
-            if math.degrees(err[worst]) > cfg.tracking_limit_deg:
+            if not valid:
+                err[~state.q_valid] = 0.0
+            if err.max() > self._tracking_limit:
+                worst = int(np.argmax(err))
                 self._tracking_since = t if self._tracking_since is None else self._tracking_since
                 if t - self._tracking_since >= cfg.tracking_window_s:
                     fault = Fault(

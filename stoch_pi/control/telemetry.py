@@ -1,19 +1,35 @@
-"""Telemetry: every tick into a preallocated ring buffer; a writer thread moves it to disk as ``.npz``.
+"""Telemetry: every tick into a preallocated ring buffer; a writer thread streams it to disk as the run goes.
 
-The tick only copies ~40 numbers into the ring (no allocation, no I/O, no lock). The writer thread wakes every
-``flush_s`` and copies the rows written since its last visit into chunks; ``save()`` (on stop, on SIGTERM, on a
-fault) writes every chunk so far atomically. The ring must not lap the writer between two visits: at 200 Hz
-the default 2^15 rows give it 160 s.
+The tick only copies ~45 numbers into the ring (no allocation, no I/O, no lock). Every ``flush_s`` the writer
+thread appends the rows written since its last visit to ``<file>.partial`` and fsyncs it, so a kill -9, a
+watchdog kill or a power cut loses at most the last ``flush_s`` (plus what the disk had not written). Memory stays
+flat however long the run: nothing but the ring is kept. The stream is capped: past ``max_bytes / 2`` it is
+rotated to ``<file>.partial.1`` (replacing the older half), so a service that runs for days keeps its last
+``max_bytes``. At the end of the run (``close``) the stream becomes ``<file>`` (``.npz``) atomically, and only if
+the run recorded anything: a run that failed to start never replaces the previous file.
+
+The path is checked when the telemetry is made, before anything moves: a directory that cannot be written or a
+disk with less than ``MIN_FREE_BYTES`` free is bad input. A write that fails later (a full disk) is logged once and
+recording stops; the robot does not. A stream left by a killed run is kept, as ``<stem>.crashed-<time>.npz``.
+
+The stream (``stoch-telemetry/1``): ``MAGIC``, a 4-byte little-endian header length, a JSON header (the columns
+and their widths, the label arrays), then float64 rows; a torn last row is ignored. ``read_telemetry`` reads it
+(with its older half) or the ``.npz``; ``stoch-pi kmp extract`` and ``stoch-pi telemetry plot`` take either.
 
 File keys: ``t`` (s), ``q`` (measured joint angles, rad: what ``stoch-pi kmp extract`` reads, as the paper's
 experimental kMPs), ``q_commanded``, ``enabled``, ``phase``, ``mode`` and ``gait`` (indices into ``modes`` and
 ``gaits``), ``imu_quaternion`` (w, x, y, z), ``imu_gyro``, ``imu_accel``, ``fault`` (0 none, else 1 + index into
-``fault_kinds``), ``compute_us``, ``joints``.
+``fault_kinds``), ``compute_us``, ``joints``, ``lapped`` (rows the writer missed), ``dropped`` (rows not written).
 """
 
 from __future__ import annotations
 
+import datetime as _dt
+import json
+import logging
 import os
+import shutil
+import struct
 import tempfile
 import threading
 from pathlib import Path
@@ -23,40 +39,126 @@ import numpy as np
 from stoch_pi import robot
 from stoch_pi.control.controller import Mode
 from stoch_pi.control.safety import FAULT_KINDS
+from stoch_pi.errors import InputError
 
+log = logging.getLogger("stoch_pi.telemetry")
 MODES = tuple(m.value for m in Mode)
-
+MAGIC = b"STOCHTEL1\n"
+MIN_FREE_BYTES = 16 << 20
+INT_KEYS = ("enabled", "mode", "gait", "fault")
 
 COLUMNS: dict[str, int] = {  # name -> width, in row order
     "t": 1, "q": 8, "q_commanded": 8, "enabled": 1, "phase": 1, "mode": 1, "gait": 1,
     "imu_quaternion": 4, "imu_gyro": 3, "imu_accel": 3, "fault": 1, "compute_us": 1,
 }  # fmt: skip
+WIDTH = sum(COLUMNS.values())
+
+
+def partial_path(path: Path) -> Path:
+    return path.with_name(path.name + ".partial")
 
 
 class Telemetry:
-    def __init__(self, path: str | os.PathLike, gaits: list[str], capacity: int = 1 << 15, flush_s: float = 1.0):
+    def __init__(
+        self,
+        path: str | os.PathLike,
+        gaits: list[str],
+        capacity: int = 1 << 13,
+        flush_s: float = 1.0,
+        max_bytes: int = 256 << 20,
+    ):
         self.path = Path(path)
         self.gaits = list(gaits)
+        self.stream = partial_path(self.path)
+        self.older = self.stream.with_name(self.stream.name + ".1")
+        self._check_path()
+        self._recover_leftover()
+        self._header = self._make_header()
+        self._file = self._open_stream()
+        self._check_free_space()
         self._gait_index = {g: i for i, g in enumerate(self.gaits)}
         self._mode_index = {m: i for i, m in enumerate(MODES)}
-        width = sum(COLUMNS.values())
-        self._ring = np.zeros((capacity, width))
+        self._ring = np.zeros((capacity, WIDTH))
         self._slices = {}
         i = 0
         for name, n in COLUMNS.items():
             self._slices[name] = slice(i, i + n)
             i += n
         self.capacity = capacity
+        self.max_bytes = max_bytes
         self._written = 0  # rows the loop has written (monotonic)
-        self._collected = 0  # rows the writer has copied out
-        self._chunks: list[np.ndarray] = []
-        self._lock = threading.Lock()  # between the writer thread and save(), never taken by the tick
+        self._collected = 0  # rows the writer has appended to the stream
+        self._stream_bytes = len(self._header)
+        self._lock = threading.Lock()  # between the writer thread and flush/close, never taken by the tick
         self._stop = threading.Event()
+        self._flush_now = threading.Event()
         self.lapped = 0
+        self.dropped = 0
+        self._failed = False
         self._flush_s = flush_s
+        self._last_fault_count = 0
         self._thread = threading.Thread(target=self._writer, name="telemetry", daemon=True)
         self._thread.start()
-        self._last_fault_count = 0
+
+    # ------------------------------------------------------------------------------------------ start
+
+    def _check_path(self) -> None:
+        """Bad paths are bad input, found before the robot moves."""
+        where = self.path
+        if where.is_dir():
+            raise InputError(f"{where}: the telemetry path is a directory; give a file name (e.g. run.npz)")
+        try:
+            where.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise InputError(f"{where}: cannot write telemetry there: {exc.strerror or exc}") from None
+        for stale in where.parent.glob(f".{where.name}.*.tmp"):  # a conversion a kill -9 interrupted
+            stale.unlink(missing_ok=True)
+
+    def _check_free_space(self) -> None:
+        free = shutil.disk_usage(self.stream.parent).free
+        if free < MIN_FREE_BYTES:
+            self._file.close()
+            self.stream.unlink(missing_ok=True)
+            raise InputError(f"{self.path}: only {free >> 20} MB free there; telemetry needs {MIN_FREE_BYTES >> 20} MB")
+
+    def _recover_leftover(self) -> None:
+        if not self.stream.exists():
+            self.older.unlink(missing_ok=True)
+            return
+        when = _dt.datetime.fromtimestamp(self.stream.stat().st_mtime).strftime("%Y%m%d-%H%M%S")
+        kept = self.path.with_name(f"{self.path.stem}.crashed-{when}.npz")
+        try:
+            data = read_telemetry(self.stream)
+            _save_npz(kept, data)
+            log.warning("telemetry of an interrupted run kept as %s", kept)
+        except InputError as exc:
+            log.warning("an interrupted run's telemetry could not be read (%s); discarded", exc)
+        self.stream.unlink(missing_ok=True)
+        self.older.unlink(missing_ok=True)
+
+    def _make_header(self) -> bytes:
+        meta = {
+            "format": "stoch-telemetry/1",
+            "columns": COLUMNS,
+            "joints": list(robot.JOINTS),
+            "gaits": self.gaits,
+            "modes": list(MODES),
+            "fault_kinds": list(FAULT_KINDS),
+        }
+        text = json.dumps(meta).encode()
+        return MAGIC + struct.pack("<I", len(text)) + text
+
+    def _open_stream(self):
+        try:
+            f = open(self.stream, "wb")  # noqa: SIM115 - held open for the run; closed in close()
+            f.write(self._header)
+            f.flush()
+            os.fsync(f.fileno())
+        except OSError as exc:
+            raise InputError(f"{self.stream}: cannot write telemetry: {exc.strerror or exc}") from None
+        return f
+
+    # ------------------------------------------------------------------------------------------ the tick
 
     def __call__(self, runtime, state, command) -> None:
         """The loop's observer: one row per tick."""
@@ -82,52 +184,138 @@ class Telemetry:
         row[s["compute_us"]] = runtime.clock.stats.last_compute() * 1e6
         self._written += 1
         if fault:
-            threading.Thread(target=self.save, name="telemetry-save", daemon=True).start()
+            self._flush_now.set()  # a fault's rows reach the disk now, not at the next visit
 
     # ------------------------------------------------------------------------------------------ writer
 
-    def _collect(self) -> None:
+    def _append(self) -> None:
+        """Append the rows written since the last visit to the stream, and fsync it."""
         with self._lock:
-            written = self._written
-            start = self._collected
+            written, start = self._written, self._collected
             if written - start > self.capacity:  # the loop lapped us: the oldest rows are gone
                 self.lapped += written - start - self.capacity
                 start = written - self.capacity
             if written == start:
                 return
-            idx = np.arange(start, written) % self.capacity
-            self._chunks.append(self._ring[idx].copy())
+            rows = self._ring[np.arange(start, written) % self.capacity]
             self._collected = written
+            if self._failed:
+                self.dropped += len(rows)
+                return
+            try:
+                if self._stream_bytes + rows.nbytes > self.max_bytes // 2:
+                    self._rotate()
+                self._file.write(rows.tobytes())
+                self._file.flush()
+                os.fsync(self._file.fileno())
+                self._stream_bytes += rows.nbytes
+            except OSError as exc:
+                self._failed = True
+                self.dropped += len(rows)
+                log.error("telemetry stopped: cannot write %s: %s", self.stream, exc.strerror or exc)
+
+    def _rotate(self) -> None:
+        self._file.close()
+        os.replace(self.stream, self.older)
+        self._file = open(self.stream, "wb")  # noqa: SIM115
+        self._file.write(self._header)
+        self._stream_bytes = len(self._header)
 
     def _writer(self) -> None:
-        while not self._stop.wait(self._flush_s):
-            self._collect()
+        while not self._stop.is_set():
+            self._flush_now.wait(self._flush_s)
+            self._flush_now.clear()
+            self._append()
 
-    def save(self) -> Path:
-        """Write everything recorded so far (atomically); safe from any thread, any number of times."""
-        self._collect()
+    def flush(self) -> None:
+        """Everything recorded so far onto the disk (the stream); safe from any thread."""
+        self._append()
+
+    def close(self) -> Path | None:
+        """End of the run: the stream becomes the ``.npz`` if anything was recorded; returns its path or None."""
+        self._stop.set()
+        self._flush_now.set()
+        self._thread.join(timeout=5.0)
+        self._append()
         with self._lock:
-            data = np.concatenate(self._chunks) if self._chunks else np.zeros((0, self._ring.shape[1]))
-            arrays = {name: data[:, sl].squeeze(axis=1) if sl.stop - sl.start == 1 else data[:, sl]
-                      for name, sl in self._slices.items()}  # fmt: skip
-            for key in ("enabled", "mode", "gait", "fault"):
-                arrays[key] = arrays[key].astype(np.int16)
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".npz", dir=self.path.parent)
-            os.close(fd)
-            try:
-                np.savez_compressed(
-                    tmp, **arrays, joints=np.array(robot.JOINTS), gaits=np.array(self.gaits),
-                    modes=np.array(MODES), fault_kinds=np.array(FAULT_KINDS), lapped=np.array(self.lapped),
-                )  # fmt: skip
-                os.chmod(tmp, 0o644)
-                os.replace(tmp, self.path)
-            except BaseException:
-                Path(tmp).unlink(missing_ok=True)
-                raise
+            self._file.close()
+            if self._written == 0:  # nothing to keep: the previous file, if any, stays as it was
+                self.stream.unlink(missing_ok=True)
+                self.older.unlink(missing_ok=True)
+                return None
+            data = read_telemetry(self.stream)
+            data["lapped"] = np.array(self.lapped)
+            data["dropped"] = np.array(self.dropped)
+            _save_npz(self.path, data)
+            self.stream.unlink(missing_ok=True)
+            self.older.unlink(missing_ok=True)
         return self.path
 
-    def close(self) -> Path:
-        self._stop.set()
-        self._thread.join(timeout=5.0)
-        return self.save()
+
+def _save_npz(path: Path, data: dict[str, np.ndarray]) -> None:
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        with open(tmp, "wb") as f:
+            np.savez_compressed(f, **data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+# ---------------------------------------------------------------------------------------------- reading
+
+
+def is_stream(path: Path) -> bool:
+    try:
+        with open(path, "rb") as f:
+            return f.read(len(MAGIC)) == MAGIC
+    except OSError:
+        return False
+
+
+def _read_stream(path: Path) -> tuple[dict, np.ndarray]:
+    raw = path.read_bytes()
+    if not raw.startswith(MAGIC) or len(raw) < len(MAGIC) + 4:
+        raise InputError(f"{path}: not a stoch-pi telemetry stream")
+    (n,) = struct.unpack_from("<I", raw, len(MAGIC))
+    body = len(MAGIC) + 4 + n
+    try:
+        meta = json.loads(raw[len(MAGIC) + 4 : body])
+        width = sum(meta["columns"].values())
+    except (ValueError, KeyError, TypeError, AttributeError):
+        raise InputError(f"{path}: the telemetry stream's header is damaged") from None
+    rows = (len(raw) - body) // (8 * width)  # a torn last row (killed mid-write) is left out
+    return meta, np.frombuffer(raw, dtype="<f8", count=rows * width, offset=body).reshape(rows, width)
+
+
+def read_telemetry(path: str | os.PathLike) -> dict[str, np.ndarray]:
+    """A run's telemetry as arrays, from the ``.npz`` or from a stream (``.partial``, after a kill)."""
+    path = Path(path)
+    if not is_stream(path):
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                return {k: z[k] for k in z.files}
+        except (OSError, ValueError, EOFError) as exc:
+            raise InputError(f"{path}: not a readable telemetry file: {exc}") from None
+    meta, rows = _read_stream(path)
+    older = path.with_name(path.name + ".1")
+    if older.exists() and is_stream(older):
+        meta_old, rows_old = _read_stream(older)
+        if meta_old["columns"] == meta["columns"]:
+            rows = np.concatenate([rows_old, rows])
+    data: dict[str, np.ndarray] = {}
+    i = 0
+    for name, n in meta["columns"].items():
+        block = rows[:, i : i + n]
+        data[name] = block[:, 0] if n == 1 else block.copy()
+        if name in INT_KEYS:
+            data[name] = data[name].astype(np.int16)
+        i += n
+    for key in ("joints", "gaits", "modes", "fault_kinds"):
+        data[key] = np.array(meta[key])
+    return data

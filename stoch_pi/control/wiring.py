@@ -8,8 +8,9 @@ than its own by more than ``margin`` is reported. In simulation over every shipp
 payload, that margin never exceeded 0.12; a swapped LF hip/knee pair gave 0.41 and 0.73.
 
 Joints with identical commands (a trot's diagonal pairs) tie, and a tie is not a fault. Commands that hardly
-move (standing) say nothing, so joints whose command moves less than ``min_std_rad`` are not judged. It runs every
-``every`` ticks: a 3 Hz gait needs no more than 25 Hz for a correlation, and the 8x8 update is the costly part.
+move (standing) say nothing, so joints whose command moves less than ``min_std_rad`` are not judged. It samples
+every ``sample_s`` (a 3 Hz gait needs no more than 25 Hz for a correlation) and judges every ``judge_s``: the
+8x8 update and the judgement are the costly parts, and a tick cannot afford them every time.
 """
 
 from __future__ import annotations
@@ -28,9 +29,11 @@ class WiringCheck:
         margin: float = 0.3,
         min_std_rad: float = math.radians(3.0),
         settle_s: float = 1.5,
-        every: int = 4,
+        sample_s: float = 0.04,
+        judge_s: float = 0.25,
     ):
-        self.tau_s, self.margin, self.min_std, self.settle_s, self.every = tau_s, margin, min_std_rad, settle_s, every
+        self.tau_s, self.margin, self.min_std, self.settle_s = tau_s, margin, min_std_rad, settle_s
+        self.sample_s, self.judge_s = sample_s, judge_s
         self.reset()
 
     def reset(self) -> None:
@@ -38,14 +41,15 @@ class WiringCheck:
         self._mx, self._my, self._xx, self._yy = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
         self._xy = np.zeros((n, n))  # [measured joint, commanded joint]
         self._moving_s = 0.0
-        self._n = 0
+        self._since_sample = 0.0
+        self._since_judge = 0.0
 
     def update(self, command: np.ndarray, measured: np.ndarray, dt: float) -> str | None:
         """Feed one tick (the command that was sent last tick, this tick's measurement); a problem, or None."""
-        self._n += 1
-        if self._n % self.every:
+        self._since_sample += dt
+        if self._since_sample < self.sample_s:
             return None
-        step = dt * self.every
+        step, self._since_sample = self._since_sample, 0.0
         a = min(1.0, step / self.tau_s)
         x, y = command, measured
         self._mx += a * (x - self._mx)
@@ -54,8 +58,10 @@ class WiringCheck:
         self._yy += a * (y * y - self._yy)
         self._xy += a * (np.multiply.outer(y, x) - self._xy)
         self._moving_s += step
-        if self._moving_s < self.settle_s:
+        self._since_judge += step
+        if self._moving_s < self.settle_s or self._since_judge < self.judge_s:
             return None
+        self._since_judge = 0.0
         vx = self._xx - self._mx * self._mx
         vy = self._yy - self._my * self._my
         judged = vx > self.min_std * self.min_std

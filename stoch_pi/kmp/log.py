@@ -1,4 +1,5 @@
-"""Joint-angle logs: ``.npz`` with ``t`` (T,) s and ``q`` (T, 8) rad (optional ``joints``), or ``.csv``."""
+"""Joint-angle logs: ``.npz`` with ``t`` (T,) s and ``q`` (T, 8) rad (optional ``joints``), ``.csv``, or the
+telemetry stream a killed run left (``run.npz.partial``)."""
 
 from __future__ import annotations
 
@@ -25,7 +26,12 @@ def load_log(path: str | os.PathLike) -> JointLog:
     src = str(path)
     if not path.is_file():
         raise InputError(f"{src}: no such log file")
-    if path.suffix == ".npz":
+    from stoch_pi.control.telemetry import is_stream, read_telemetry
+
+    if is_stream(path):  # the telemetry stream of a run that was killed (run.npz.partial)
+        data = read_telemetry(path)
+        t, q, joints = data["t"], data["q"], [str(j) for j in data["joints"]]
+    elif path.suffix == ".npz":
         t, q, joints = _read_npz(path)
     elif path.suffix == ".csv":
         t, q, joints = _read_csv(path)

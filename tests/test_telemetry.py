@@ -1,0 +1,152 @@
+"""Telemetry that survives: streamed as the run goes, readable after a kill -9, flat in memory, capped on disk,
+checked before anything moves, and never replacing a previous file with nothing."""
+
+import json
+import resource
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from stoch_pi.control.telemetry import Telemetry, partial_path, read_telemetry
+
+
+def _cli(*args, timeout=60):
+    return subprocess.run([sys.executable, "-m", "stoch_pi", *map(str, args)], capture_output=True, text=True,
+                          timeout=timeout)  # fmt: skip
+
+
+def test_a_kill_9_loses_at_most_the_last_two_seconds(tmp_path):
+    from stoch_pi.kmp.log import load_log
+
+    tel = tmp_path / "run.npz"
+    cmd = [sys.executable, "-m", "stoch_pi", "run", "--backend", "null", "--realtime", "--telemetry", str(tel)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        while "mode stand" not in (line := proc.stderr.readline()):  # logged at the first tick
+            assert line, "the run never ticked"
+        first_tick = time.monotonic()
+        time.sleep(3.0)
+        alive = time.monotonic() - first_tick
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(10)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert not tel.exists()  # the run never ended: what there is, is in the stream
+    data = read_telemetry(partial_path(tel))
+    assert data["t"][-1] >= alive - 2.0, (data["t"][-1], alive)
+    assert np.all(np.diff(data["t"]) > 0) and data["q"].shape[1] == 8
+    log = load_log(partial_path(tel))  # kmp extract and telemetry plot read it as it is
+    assert log.q.shape == data["q"].shape
+
+
+def test_a_torn_last_row_is_left_out_and_a_leftover_stream_is_kept_at_the_next_start(tmp_path):
+    path = tmp_path / "run.npz"
+    tel = Telemetry(path, ["trot"], flush_s=60)
+    rt = _FakeRuntime()
+    for k in range(50):
+        rt.t = 0.01 * k
+        tel(rt, rt.state, rt.command)
+    tel.flush()
+    with open(partial_path(path), "ab") as f:
+        f.write(b"\x00" * 100)  # half a row: the process died mid-write
+    assert read_telemetry(partial_path(path))["t"].size == 50
+    tel._file.close()  # as a kill -9 would leave it: no close()
+    Telemetry(path, ["trot"]).close()  # the next run: nothing recorded, the crashed run's stream kept
+    kept = list(tmp_path.glob("run.crashed-*.npz"))
+    assert len(kept) == 1 and read_telemetry(kept[0])["t"].size == 50
+    assert not path.exists() and not partial_path(path).exists()
+
+
+class _FakeRuntime:
+    """What the telemetry observer reads from a runtime, nothing more."""
+
+    def __init__(self):
+        from stoch_pi.control.clock import SimulatedClock
+        from stoch_pi.control.safety import Safety
+        from stoch_pi.hal.base import Command, State, level_imu
+
+        self.t = 0.0
+        self.controller = type("C", (), {"phase": 0.0, "gait": "trot"})()
+        from stoch_pi.control.controller import Mode
+
+        self.controller.mode = Mode.WALK
+        self.safety = Safety()
+        self.clock = SimulatedClock(100.0)
+        self.state = State(t=0.0, q=np.zeros(8), q_valid=np.ones(8, bool), imu=level_imu())
+        self.command = Command(q=np.zeros(8))
+
+
+def test_the_stream_is_capped_on_disk_and_keeps_the_latest_rows(tmp_path):
+    path = tmp_path / "run.npz"
+    row_bytes = 8 * 45
+    tel = Telemetry(path, ["trot"], capacity=1024, flush_s=60, max_bytes=200 * row_bytes)
+    rt = _FakeRuntime()
+    for k in range(5000):
+        rt.t = 0.01 * k
+        tel(rt, rt.state, rt.command)
+        if k % 50 == 49:
+            tel.flush()
+            on_disk = sum(p.stat().st_size for p in tmp_path.glob("run.npz.partial*"))
+            assert on_disk <= 200 * row_bytes + 2 * 4096, on_disk  # two halves, each with its header
+    assert tel.close() == path
+    t = read_telemetry(path)["t"]
+    assert t[-1] == pytest.approx(49.99) and 100 <= t.size <= 200 and np.all(np.diff(t) > 0)
+
+
+def test_memory_stays_flat_over_a_long_run(tmp_path):
+    """6 simulated minutes at 200 Hz (72 000 ticks): rows kept in memory would have grown ~26 MB."""
+    from stoch_pi.control.controller import Controller
+    from stoch_pi.control.loop import Runtime
+    from stoch_pi.data import default_gait_library
+    from stoch_pi.gait import load_library
+    from stoch_pi.hal.null import NullBackend
+
+    tel = Telemetry(tmp_path / "run.npz", ["trot"], flush_s=0.05)
+    rt = Runtime(NullBackend(rate_hz=200.0), Controller(load_library(default_gait_library()), "trot"), observers=[tel])
+    rt.controller.request_mode("walk")
+    rt.run(60.0)
+    rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    rt.run(300.0)
+    grown_mb = (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - rss0) / 1024
+    tel.flush()
+    assert grown_mb < 8, grown_mb
+    assert tel.lapped == 0 and read_telemetry(partial_path(tmp_path / "run.npz"))["t"].size == rt.ticks
+    tel._stop.set()
+
+
+def test_a_failed_start_never_replaces_the_previous_file(tmp_path):
+    import socket
+
+    previous = tmp_path / "run.npz"
+    np.savez(previous, t=np.arange(3.0))
+    before = previous.read_bytes()
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        proc = _cli("run", "--backend", "null", "--listen", f"127.0.0.1:{port}", "--telemetry", previous)
+    assert proc.returncode == 2 and "cannot listen" in proc.stderr
+    assert previous.read_bytes() == before and not partial_path(previous).exists()
+
+
+@pytest.mark.parametrize("where", ["/proc/x.npz", "DIR"])
+def test_a_bad_telemetry_path_is_bad_input_before_anything_moves(tmp_path, where):
+    path = tmp_path if where == "DIR" else where
+    proc = _cli("run", "--backend", "null", "--seconds", "1", "--telemetry", path, "--json")
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1 and "telemetry" in proc.stderr
+    assert "mode stand" not in proc.stderr and not proc.stdout
+
+
+def test_a_completed_run_leaves_one_npz_and_no_stream(tmp_path):
+    tel = tmp_path / "run.npz"
+    proc = _cli("run", "--backend", "null", "--seconds", "2", "--telemetry", tel, "--json")
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout.splitlines()[-1])["ticks"] > 150
+    data = read_telemetry(tel)
+    assert data["t"].size > 150 and int(data["dropped"]) == 0 and not partial_path(tel).exists()
