@@ -183,6 +183,10 @@ class _CountingI2C:
 
 def bench_servo_writes(repeats: int, ticks: int = 2000) -> dict[str, Any]:
     """8 servos per tick: the adafruit per-channel API against our one block write, same fake bus."""
+    try:
+        import adafruit_pca9685  # noqa: F401 - only to know whether the driver is there
+    except ImportError:  # a core install: no servo driver to time
+        return {"servo_writes": "skipped: needs the pi extra (adafruit-circuitpython-pca9685)"}
     from stoch_pi.hal.pca9685 import ServoBank
 
     counts = np.arange(300, 308)
@@ -208,14 +212,14 @@ def bench_servo_writes(repeats: int, ticks: int = 2000) -> dict[str, Any]:
 
 def bench_emulated(library: Path | None, repeats: int, ticks: int = 300) -> dict[str, Any]:
     """Bus traffic per tick counted by the chip emulators, and the driver path's own time per tick."""
-    from sim_backend.emulated import EmulatedBackend
     from stoch_pi.control.controller import Controller, Mode
     from stoch_pi.control.loop import Runtime
     from stoch_pi.data import default_gait_library
     from stoch_pi.gait import load_library
     from stoch_pi.hal.base import Command
+    from stoch_pi.hal.registry import open_backend
 
-    with EmulatedBackend(rate_hz=100.0) as backend:
+    with open_backend("emulated", rate_hz=100.0) as backend:
         rt = Runtime(backend, Controller(load_library(library or default_gait_library()), "trot"))
         rt.controller.request_mode(Mode.WALK)
         rt.run(1.0)

@@ -23,6 +23,7 @@ Pulses are always clamped into [min_us, max_us], and min_us may not be below 500
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 from dataclasses import dataclass
@@ -71,9 +72,19 @@ class Calibration:
         self._hi = np.array([c.max_us for c in order])
         self._enc_zero = np.array([c.encoder_zero_count for c in order])
         self._enc_dir = np.array([c.encoder_direction for c in order], dtype=float)
-        self.prescale = prescale_for(self.frequency_hz, self.reference_clock_hz)
-        self.tick_us = (self.prescale + 1) * 1e6 / self.reference_clock_hz
+        self._set_prescale(prescale_for(self.frequency_hz, self.reference_clock_hz))
+
+    def _set_prescale(self, prescale: int) -> None:
+        self.prescale = prescale
+        self.tick_us = (prescale + 1) * 1e6 / self.reference_clock_hz
         self._per_tick = 1.0 / self.tick_us
+
+    def at_prescale(self, prescale: int) -> Calibration:
+        """This calibration on a chip whose PRE_SCALE register reads ``prescale`` (what the driver really
+        wrote there; drivers have rounded it differently), so a 1500 us command is 1500 us on the wire."""
+        cal = dataclasses.replace(self)
+        cal._set_prescale(int(prescale))
+        return cal
 
     # ---------------------------------------------------------------------------- the per-tick maths
 

@@ -247,3 +247,22 @@ def test_the_encoder_assisted_session_through_a_pty_recovers_it_and_reports_the_
     _assert_recovered(cal, truth, start)
     residuals = yaml.safe_load(out.read_text())["provenance"]["fit_residual_counts"]
     assert set(residuals) == set(robot.JOINTS) and max(residuals.values()) < 2.0
+
+
+def test_the_backup_never_leaves_the_target_missing(tmp_path, monkeypatch):
+    """Every rename on the way keeps the calibration file in place: a crash at any step leaves it readable."""
+    from stoch_pi.fileio import write_atomic
+
+    target = tmp_path / "robot.yaml"
+    target.write_text("old\n")
+    real_replace = os.replace
+    seen = []
+
+    def checking_replace(src, dst):
+        seen.append(target.exists())
+        real_replace(src, dst)
+
+    monkeypatch.setattr(os, "replace", checking_replace)
+    write_atomic(target, "new\n", backup=True)
+    assert seen and all(seen) and target.read_text() == "new\n"
+    assert (tmp_path / "robot.yaml.bak").read_text() == "old\n"

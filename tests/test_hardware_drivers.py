@@ -12,6 +12,7 @@ from sim_backend.chips.pca9685 import AI, FakeI2C, PCA9685Chip
 from stoch_pi import robot
 from stoch_pi.calibration import Calibration, JointCalibration
 from stoch_pi.errors import FaultError
+from stoch_pi.hal.base import Command
 from stoch_pi.hal.ems22a import EncoderChain, frame_problem
 from stoch_pi.hal.mpu9150 import Mpu9150
 from stoch_pi.hal.pca9685 import ServoBank
@@ -255,3 +256,31 @@ def test_the_orientation_filter_converges_to_the_tilt():
     w, x, y, z = q
     roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
     assert math.degrees(roll) == pytest.approx(20.0, abs=0.5)
+
+
+def test_pulse_widths_follow_the_prescale_the_driver_really_wrote(monkeypatch):
+    """Drivers before 3.4.14 rounded PRE_SCALE one higher (1525 us on the wire for 1500 at 100 Hz); the backend
+    reads the register back and computes counts from it, whatever the driver version did."""
+    import adafruit_pca9685
+
+    from sim_backend.emulated import EmulatedBackend
+
+    def old_rounding(self, freq):
+        prescale = int(self.reference_clock_speed / 4096.0 / freq + 0.5)  # no "- 1"
+        old_mode = self.mode1_reg
+        self.mode1_reg = (old_mode & 0x7F) | 0x10
+        self.prescale_reg = prescale
+        self.mode1_reg = old_mode
+        self.mode1_reg = old_mode | 0xA0
+
+    monkeypatch.setattr(adafruit_pca9685.PCA9685, "frequency", property(lambda self: 0.0, old_rounding))
+    with EmulatedBackend() as backend:
+        cal = backend.hardware.calibration
+        from stoch_pi.calibration import prescale_for
+
+        old = prescale_for(cal.frequency_hz, cal.reference_clock_hz) + 1
+        assert backend.pca.regs[0xFE] == cal.prescale == old  # the chip has the old rounding, the maths follows
+        j = cal.joints["LF_hip"]
+        backend.hardware.write(Command(q=np.full(8, (1500.0 - j.zero_us) / j.us_per_rad)))
+        true_us = backend.pca.pulse_us(j.channel) * backend.pca.oscillator_hz / cal.reference_clock_hz
+        assert true_us == pytest.approx(1500.0, abs=cal.tick_us)

@@ -10,7 +10,7 @@ from tests.conftest import needs_pybullet
 pytestmark = [needs_pybullet, pytest.mark.sim]
 
 
-def _runtime(initial_q=None, gait="trot", rate=100.0):
+def _runtime(initial_q=None, gait="trot", rate=100.0, config=None):
     from sim_backend.backend import SimBackend
     from stoch_pi.control.controller import Controller
     from stoch_pi.control.loop import Runtime
@@ -24,9 +24,9 @@ def _runtime(initial_q=None, gait="trot", rate=100.0):
 
     def observe(rt, state, command):
         truth.after_tick()
-        commands.append(command.q.copy())
+        commands.append(rt.controller.last_q.copy())  # the controller's own output, before the safety limiter
 
-    rt = Runtime(backend, Controller(load_library(default_gait_library()), gait), observers=[observe])
+    rt = Runtime(backend, Controller(load_library(default_gait_library()), gait, config), observers=[observe])
     return rt, truth, commands
 
 
@@ -38,10 +38,13 @@ def _walk_up(rt):
     rt.run(1.0)
 
 
-def test_switching_trot_bound_walk_trot_while_walking():
+@pytest.mark.parametrize("turn", [0.0, 0.5])
+def test_switching_trot_bound_walk_trot_while_walking(turn):
+    """The controller's blend itself is continuous (checked before the limiter, which would clamp any jump)."""
     from stoch_pi import robot
 
     rt, truth, cmds = _runtime()
+    rt.controller.request_turn(turn)
     with rt.backend:
         _walk_up(rt)
         for gait in ("bound", "walk", "trot"):
@@ -52,7 +55,7 @@ def test_switching_trot_bound_walk_trot_while_walking():
     step = np.abs(np.diff(q, axis=0)).max()
     assert step <= robot.MAX_JOINT_SPEED_RAD_S / rt.backend.rate_hz + 1e-9  # continuous, never above 461 deg/s
     assert rt.safety.faults == []
-    assert truth.distance() > 2.0
+    assert truth.distance() > (2.0 if turn == 0 else 1.0)  # turning, less of it is along the start heading
 
 
 @pytest.mark.parametrize("turn", [1.0, -1.0])

@@ -33,17 +33,16 @@ def check_table(cal: Calibration) -> list[str]:
 
 
 def open_rig(backend: str, start: Calibration, mounting: Path | None):
-    if backend == "emulated":
-        from sim_backend.emulated import EmulatedBackend, true_mounting
+    """The backend by name, through the registry (so a missing extra is one clear line, not a traceback)."""
+    from stoch_pi.hal.registry import open_backend
 
-        hidden = load_calibration(mounting) if mounting else true_mounting()
-        return EmulatedBackend(calibration=start, mounting=hidden, on_stand=True)
+    if backend == "emulated":
+        hidden = load_calibration(mounting) if mounting else None  # None: the emulated robot's own
+        return open_backend("emulated", calibration=start, mounting=hidden, on_stand=True)
     if backend == "hardware":
         if mounting:
             raise InputError("--emulated-mounting only applies to --backend emulated")
-        from stoch_pi.hal.hardware import HardwareBackend
-
-        return HardwareBackend(calibration=start)
+        return open_backend("hardware", calibration=start)
     raise InputError(f"calibrate runs on the hardware or the emulated backend, not {backend!r}")
 
 

@@ -10,6 +10,7 @@ write(): calibration -> pulse (us, clamped to each servo's safe range) -> counts
 
 from __future__ import annotations
 
+import logging
 import os
 import time
 from collections.abc import Callable
@@ -25,16 +26,25 @@ from stoch_pi.hal.imu_filter import MadgwickIMU
 from stoch_pi.hal.mpu9150 import Mpu9150
 from stoch_pi.hal.pca9685 import ServoBank
 
+log = logging.getLogger("stoch_pi.hardware")
+
 
 def _pi_buses():
     """The Raspberry Pi's buses (imported here: a PC has none of these)."""
-    import board
-    import busio
-    import smbus2
-    import spidev
-
+    try:
+        import board
+        import busio
+        import smbus2
+        import spidev
+    except (ImportError, NotImplementedError, RuntimeError) as exc:  # Blinka raises the last two off a Pi
+        raise InputError(
+            f"the hardware backend needs a Raspberry Pi with the pi extra (pip install 'stoch-pi[pi]'): {exc}"
+        ) from None
     spi = spidev.SpiDev()
-    spi.open(0, 0)
+    try:
+        spi.open(0, 0)
+    except OSError as exc:
+        raise InputError(f"cannot open SPI0 CE0 (/dev/spidev0.0): {exc.strerror}; is SPI enabled?") from None
     spi.mode = 2
     spi.max_speed_hz = 500_000
     return busio.I2C(board.SCL, board.SDA), spi, smbus2.SMBus(1)
@@ -70,6 +80,10 @@ class HardwareBackend(Backend):
             i2c, cal.channels, cal.frequency_hz, cal.reference_clock_hz, output_enable=output_enable
         )
         self._closed = False
+        if self.servos.prescale != cal.prescale:  # another driver version rounded PRE_SCALE otherwise
+            log.warning("PCA9685 PRE_SCALE reads %d, not %d: pulse widths follow the chip", self.servos.prescale,
+                        cal.prescale)  # fmt: skip
+            self.calibration = cal.at_prescale(self.servos.prescale)
         self.encoders = EncoderChain(spi, devices=robot.N_JOINTS, lead_bits=lead_bits)
         self.imu = Mpu9150(smbus, sample_rate_hz=max(rate_hz, 100.0), sleep=sleep)
         self.filter = MadgwickIMU()

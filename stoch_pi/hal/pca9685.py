@@ -42,6 +42,7 @@ class ServoBank:
             raise ValueError(f"servo channels must be distinct outputs 0..15, got {self.channels.tolist()}")
         self.pca = PCA9685(i2c, address=address, reference_clock_speed=int(reference_clock_hz))
         self.pca.frequency = frequency_hz  # sets PRE_SCALE, then RESTART + auto-increment
+        self.prescale = int(self.pca.prescale_reg)  # read back: the pulse widths follow what the chip has
         self._first = int(self.channels.min())
         span = int(self.channels.max()) - self._first + 1
         self._shadow = np.zeros((span, 2), dtype=np.int64)  # (ON, OFF) per channel in the span
