@@ -23,6 +23,9 @@ calibration: /etc/stoch-pi/calibration.yaml
 telemetry: /var/lib/stoch-pi/telemetry.npz
 listen: 127.0.0.1:7600
 deadman_s: 2.0
+telemetry_max_mb: 64
+safety: {tilt_limit_deg: 40, tracking_limit_deg: 30, tracking_window_s: 0.5, stale_ticks: 5, overrun_limit: 10}
+controller: {blend_cycles: 1, soft_start_speed_deg_s: 60}
 """
 
 NEXT_STEPS = """\
