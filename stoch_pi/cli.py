@@ -251,16 +251,21 @@ def cmd_telemetry_plot(args: argparse.Namespace) -> int:
 def cmd_bench(args: argparse.Namespace) -> int:
     from stoch_pi.bench import run_bench
 
-    if not 1.0 <= args.rate <= 1000.0 or args.jitter_seconds <= 0 or args.repeats < 1:
+    if not 1.0 <= args.rate <= 1000.0 or not args.jitter_seconds > 0 or args.repeats < 1:
         raise InputError("bench: --rate 1..1000 Hz, --jitter-seconds > 0, --repeats >= 1")
-    result = run_bench(
-        library=args.library,
-        repeats=args.repeats,
-        rate_hz=args.rate,
-        jitter_seconds=args.jitter_seconds,
-        offline=not args.no_offline,
-        backend=args.backend,
-    )
+    if args.soak_hours is not None:
+        from stoch_pi.soak import run_soak
+
+        result = run_soak(args.soak_hours, args.rate)
+    else:
+        result = run_bench(
+            library=args.library,
+            repeats=args.repeats,
+            rate_hz=args.rate,
+            jitter_seconds=args.jitter_seconds,
+            offline=not args.no_offline,
+            backend=args.backend,
+        )
     for key, value in result.items():
         if not args.json:
             print(f"{key:<28} {value}")
@@ -378,6 +383,12 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--no-offline", action="store_true", help="skip the kMP extraction figures")
     b.add_argument("--backend", default="null", choices=["null", "emulated"], help="emulated adds bus traffic figures")
     b.add_argument("--json", action="store_true", help="last line: one JSON object")
+    b.add_argument(
+        "--soak-hours",
+        type=float,
+        metavar="H",
+        help="instead: H hours of loop time with telemetry (lockstep), RSS start/end, rows after kill -9",
+    )
     b.set_defaults(func=cmd_bench)
     return p
 

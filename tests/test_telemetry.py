@@ -106,7 +106,7 @@ def test_memory_stays_flat_over_a_long_run(tmp_path):
     from stoch_pi.gait import load_library
     from stoch_pi.hal.null import NullBackend
 
-    tel = Telemetry(tmp_path / "run.npz", ["trot"], flush_s=0.05)
+    tel = Telemetry(tmp_path / "run.npz", ["trot"])  # lockstep outruns the 1 s writer: it must not lap
     rt = Runtime(NullBackend(rate_hz=200.0), Controller(load_library(default_gait_library()), "trot"), observers=[tel])
     rt.controller.request_mode("walk")
     rt.run(60.0)

@@ -1,7 +1,7 @@
 """Telemetry: every tick into a preallocated ring buffer; a writer thread streams it to disk as the run goes.
 
-The tick only copies ~45 numbers into the ring (no allocation, no I/O, no lock). Every ``flush_s`` the writer
-thread appends the rows written since its last visit to ``<file>.partial`` and fsyncs it, so a kill -9, a
+The tick only copies ~45 numbers into the ring (no allocation, no I/O, no lock). Every ``flush_s``, or as soon
+as the ring is half full, the writer thread appends the rows written since its last visit to ``<file>.partial`` and fsyncs it, so a kill -9, a
 watchdog kill or a power cut loses at most the last ``flush_s`` (plus what the disk had not written). Memory stays
 flat however long the run: nothing but the ring is kept. The stream is capped: past ``max_bytes / 2`` it is
 rotated to ``<file>.partial.1`` (replacing the older half), so a service that runs for days keeps its last
@@ -85,6 +85,7 @@ class Telemetry:
             self._slices[name] = slice(i, i + n)
             i += n
         self.capacity = capacity
+        self._half = capacity // 2
         self.max_bytes = max_bytes
         self._written = 0  # rows the loop has written (monotonic)
         self._collected = 0  # rows the writer has appended to the stream
@@ -183,8 +184,11 @@ class Telemetry:
         row[s["fault"]] = fault
         row[s["compute_us"]] = runtime.clock.stats.last_compute() * 1e6
         self._written += 1
-        if fault:
-            self._flush_now.set()  # a fault's rows reach the disk now, not at the next visit
+        pending = self._written - self._collected
+        if fault or pending >= self._half:
+            self._flush_now.set()  # a fault's rows reach the disk now; a filling ring is emptied early
+            if pending >= self.capacity - 1 and not runtime.clock.realtime:
+                self._append()  # lockstep outruns the writer: wait for it (a real-time loop never waits)
 
     # ------------------------------------------------------------------------------------------ writer
 
