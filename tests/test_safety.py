@@ -161,3 +161,40 @@ def test_the_wiring_check_finds_a_swapped_pair_and_not_identical_commands(swap):
     assert bool(found) == swap, found[:1]
     if swap:
         assert "LF_hip follows LF_knee's command" in found[0] or "LF_knee follows LF_hip's" in found[0]
+
+
+def test_a_latched_fault_cannot_be_walked_out_of_while_its_cause_persists(synthetic_library):
+    """70 deg of tilt: a limp fault. While it lasts, no console command may power the servos (limp may);
+    upright again, walk is accepted. The same for readings that stay invalid."""
+    from stoch_pi.console.protocol import in_tick, parse
+    from stoch_pi.control.controller import Controller, Mode
+    from stoch_pi.control.loop import Runtime
+    from stoch_pi.hal.null import NullBackend
+
+    backend = NullBackend(rate_hz=100.0)
+    rt = Runtime(backend, Controller(synthetic_library, "trot"))
+    rt.request_mode(Mode.WALK)
+    rt.run(3.0)
+
+    def console(line):  # what the loop runs for a console line
+        return in_tick(parse(line))(rt)
+
+    backend._imu = _tilted(70)
+    rt.run(0.1)
+    assert rt.safety.faults[-1].kind == "tilt" and rt.controller.mode is Mode.FAULT and not backend.enabled
+    for line in ("walk", "stand", "stop", "rest"):
+        reply = console(line)
+        assert not reply["ok"] and "tilt" in reply["error"], reply
+    rt.run(0.5)
+    assert not backend.enabled and console("limp")["ok"]
+    backend._imu = level_imu()
+    rt.run(0.1)
+    assert console("walk")["ok"]
+    rt.run(3.0)
+    assert rt.controller.mode is Mode.WALK and backend.enabled
+
+    backend._valid = np.array([True] * 7 + [False])  # RH_knee's reading rejected from now on
+    rt.run(0.2)
+    assert rt.safety.faults[-1].kind == "sensor"
+    reply = console("walk")
+    assert not reply["ok"] and "RH_knee invalid" in reply["error"]

@@ -150,3 +150,10 @@ def test_a_completed_run_leaves_one_npz_and_no_stream(tmp_path):
     assert json.loads(proc.stdout.splitlines()[-1])["ticks"] > 150
     data = read_telemetry(tel)
     assert data["t"].size > 150 and int(data["dropped"]) == 0 and not partial_path(tel).exists()
+
+
+def test_a_conversion_killed_half_way_leaves_no_temp_file_after_the_next_start(tmp_path):
+    stale = tmp_path / ".run.npz.abc123.tmp"
+    stale.write_bytes(b"")  # what a kill -9 during the final .npz write leaves
+    Telemetry(tmp_path / "run.npz", ["trot"]).close()
+    assert not stale.exists()

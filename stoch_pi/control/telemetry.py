@@ -1,12 +1,13 @@
 """Telemetry: every tick into a preallocated ring buffer; a writer thread streams it to disk as the run goes.
 
 The tick only copies ~45 numbers into the ring (no allocation, no I/O, no lock). Every ``flush_s``, or as soon
-as the ring is half full, the writer thread appends the rows written since its last visit to ``<file>.partial`` and fsyncs it, so a kill -9, a
-watchdog kill or a power cut loses at most the last ``flush_s`` (plus what the disk had not written). Memory stays
-flat however long the run: nothing but the ring is kept. The stream is capped: past ``max_bytes / 2`` it is
-rotated to ``<file>.partial.1`` (replacing the older half), so a service that runs for days keeps its last
-``max_bytes``. At the end of the run (``close``) the stream becomes ``<file>`` (``.npz``) atomically, and only if
-the run recorded anything: a run that failed to start never replaces the previous file.
+as the ring is half full, the writer thread appends the rows written since its last visit to ``<file>.partial``
+and fsyncs it, so a kill -9, a watchdog kill or a power cut loses at most the last ``flush_s`` (plus what the
+disk had not written). Memory stays flat however long the run: nothing but the ring is kept. The stream is
+capped: past ``max_bytes / 2`` it is rotated to ``<file>.partial.1`` (replacing the older half), so a service
+that runs for days keeps its last ``max_bytes``. At the end of the run (``close``) the stream becomes ``<file>``
+(``.npz``) atomically, and only if the run recorded anything: a run that failed to start never replaces the
+previous file.
 
 The path is checked when the telemetry is made, before anything moves: a directory that cannot be written or a
 disk with less than ``MIN_FREE_BYTES`` free is bad input. A write that fails later (a full disk) is logged once and
