@@ -6,6 +6,7 @@
     rate_hz: 100
     library: /etc/stoch-pi/gaits.yaml        # default: the shipped gaits/stoch.yaml
     calibration: /etc/stoch-pi/calibration.yaml
+    output_enable_gpio: 17     # BCM GPIO wired to the PCA9685's /OE: the cut that works when I2C is dead
     telemetry: /var/lib/stoch-pi/telemetry.npz   # streamed as it runs (.partial), .npz at the end
     telemetry_max_mb: 64       # the stream keeps the run's last 64 MB (about 30 min at 100 Hz)
     listen: 127.0.0.1:7600     # the TCP console; another address needs token_file
@@ -54,6 +55,7 @@ class RunOptions:
     token_file: Path | None = None
     deadman_s: float | None = None
     telemetry_max_mb: int = 64
+    output_enable_gpio: int | None = None
     keyboard: bool = False
     safety: SafetyConfig = field(default_factory=SafetyConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
@@ -67,7 +69,7 @@ MODES = ("walk", "stand", "rest")
 # Every number a run takes, from the file or a flag: (lo, hi, integer). One table, so both are checked alike.
 RANGES: dict[str, tuple[float, float, bool]] = {
     "rate_hz": (1.0, 1000.0, False), "seconds": (1e-3, 1e7, False), "deadman_s": (0.05, 3600.0, False),
-    "telemetry_max_mb": (1, 4096, True),
+    "telemetry_max_mb": (1, 4096, True), "output_enable_gpio": (0, 27, True),
     "seed": (0, 2**32 - 1, True),
     "safety.tilt_limit_deg": (5.0, 80.0, False), "safety.tracking_limit_deg": (2.0, 90.0, False),
     "safety.tracking_window_s": (0.02, 5.0, False), "safety.stale_ticks": (1, 100, True),
@@ -79,7 +81,7 @@ RANGES: dict[str, tuple[float, float, bool]] = {
 _FILE_KEYS = {
     "backend": str, "gait": str, "mode": str, "rate_hz": float, "library": Path, "calibration": Path,
     "telemetry": Path, "listen": str, "token_file": Path, "deadman_s": float, "seed": int, "realtime": bool,
-    "telemetry_max_mb": int,
+    "telemetry_max_mb": int, "output_enable_gpio": int,
 }  # fmt: skip
 _CONTROLLER_KEYS = {"blend_cycles": "blend_cycles", "soft_start_speed_deg_s": "soft_start_speed",
                     "turn_gain": "turn_gain", "turn_slowdown": "turn_slowdown", "speed_rate": "speed_rate"}  # fmt: skip

@@ -83,6 +83,8 @@ def _backend_options(options: RunOptions) -> dict:
         out["record"] = options.record
     if options.calibration is not None:
         out["calibration"] = options.calibration
+    if options.output_enable_gpio is not None:
+        out["output_enable_gpio"] = options.output_enable_gpio
     return out
 
 

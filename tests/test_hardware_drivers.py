@@ -284,3 +284,40 @@ def test_pulse_widths_follow_the_prescale_the_driver_really_wrote(monkeypatch):
         backend.hardware.write(Command(q=np.full(8, (1500.0 - j.zero_us) / j.us_per_rad)))
         true_us = backend.pca.pulse_us(j.channel) * backend.pca.oscillator_hz / cal.reference_clock_hz
         assert true_us == pytest.approx(1500.0, abs=cal.tick_us)
+
+
+def test_the_output_enable_gpio_starts_high_and_follows_the_servo_bank(monkeypatch):
+    """On a Pi, /OE is a GPIO through Blinka's digitalio: here a stand-in module records what the pin does."""
+    import sys
+    import types
+
+    from stoch_pi.hal.hardware import gpio_output_enable
+
+    values = []
+
+    class Line:
+        def __init__(self, pin):
+            self.pin = pin
+
+        def switch_to_output(self, value):
+            values.append(value)
+
+        @property
+        def value(self):
+            return values[-1]
+
+        @value.setter
+        def value(self, v):
+            values.append(v)
+
+    monkeypatch.setitem(sys.modules, "board", types.SimpleNamespace(D17=17))
+    monkeypatch.setitem(sys.modules, "digitalio", types.SimpleNamespace(DigitalInOut=Line))
+    enable = gpio_output_enable(17)
+    assert values == [True]  # high = outputs off, from the first moment
+    enable(True)
+    enable(False)
+    assert values == [True, False, True]
+    from stoch_pi.errors import InputError
+
+    with pytest.raises(InputError, match="no GPIO 40"):
+        gpio_output_enable(40)

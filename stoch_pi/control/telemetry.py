@@ -202,7 +202,8 @@ class Telemetry:
                 start = written - self.capacity
             if written == start:
                 return
-            rows = self._ring[np.arange(start, written) % self.capacity]
+            a, b = start % self.capacity, written % self.capacity  # one copy (the loop goes on writing the ring)
+            rows = self._ring[a:b].copy() if a < b else np.concatenate([self._ring[a:], self._ring[:b]])
             self._collected = written
             if self._failed:
                 self.dropped += len(rows)
@@ -210,7 +211,7 @@ class Telemetry:
             try:
                 if self._stream_bytes + rows.nbytes > self.max_bytes // 2:
                     self._rotate()
-                self._file.write(rows.tobytes())
+                self._file.write(rows.data)
                 self._file.flush()
                 os.fsync(self._file.fileno())
                 self._stream_bytes += rows.nbytes

@@ -50,6 +50,26 @@ def _pi_buses():
     return busio.I2C(board.SCL, board.SDA), spi, smbus2.SMBus(1)
 
 
+def gpio_output_enable(pin: int) -> Callable[[bool], None]:
+    """The PCA9685's /OE pin on a Pi GPIO (BCM number), through Blinka: high (outputs off) from this moment,
+    low only when the servo bank says so. Wired, it is the one cut that still works when the I2C bus is dead."""
+    try:
+        import board
+        import digitalio
+    except (ImportError, NotImplementedError, RuntimeError) as exc:
+        raise InputError(f"output_enable_gpio needs a Raspberry Pi with the pi extra: {exc}") from None
+    name = f"D{pin}"
+    if not hasattr(board, name):
+        raise InputError(f"output_enable_gpio: this board has no GPIO {pin} ({name})")
+    line = digitalio.DigitalInOut(getattr(board, name))
+    line.switch_to_output(value=True)
+
+    def enable(on: bool) -> None:
+        line.value = not on
+
+    return enable
+
+
 class HardwareBackend(Backend):
     name = "hardware"
     simulated_clock = False
@@ -63,6 +83,7 @@ class HardwareBackend(Backend):
         smbus=None,
         lead_bits: int | None = None,
         output_enable: Callable[[bool], None] | None = None,
+        output_enable_gpio: int | None = None,
         time_fn: Callable[[], float] = time.monotonic,
         sleep: Callable[[float], None] = time.sleep,
         **_,
@@ -72,6 +93,8 @@ class HardwareBackend(Backend):
         if calibration is None:
             raise InputError("the hardware backend needs --calibration FILE (make one with: stoch-pi calibrate)")
         self.calibration = calibration if isinstance(calibration, Calibration) else load_calibration(calibration)
+        if output_enable is None and output_enable_gpio is not None:
+            output_enable = gpio_output_enable(output_enable_gpio)
         if i2c is None or spi is None or smbus is None:
             i2c, spi, smbus = _pi_buses()
         self.i2c, self.spi, self.smbus = i2c, spi, smbus
