@@ -9,7 +9,9 @@ state (orientation, body-frame gyro, body-frame specific force). Deterministic f
 
 from __future__ import annotations
 
+import logging
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +21,10 @@ import pybullet_data
 from sim_backend.model import URDF_PATH, StochSpec
 from sim_backend.servo import ServoModel
 from stoch_pi import robot
+from stoch_pi.errors import InputError
 from stoch_pi.hal.base import Backend, Command, GroundTruth, ImuSample, State
+
+log = logging.getLogger("stoch_pi.sim")
 
 GRAVITY = 9.80665
 ENCODER_COUNTS = 1024
@@ -60,6 +65,8 @@ class SimBackend(Backend):
         self.encoder_counts = encoder_counts
         self.encoder_noise_rad = encoder_noise_rad
         self._rng = np.random.default_rng(seed)
+        if gui and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+            raise InputError("--gui needs a display (none here: no DISPLAY); use --record run.gif to watch headless")
         self._client = pb.connect(pb.GUI if gui else pb.DIRECT)
         c = self._client
         pb.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=c)
@@ -141,6 +148,9 @@ class SimBackend(Backend):
         v = np.array(pb.getBaseVelocity(self.body, physicsClientId=c)[0])
         self._accel_world = (v - self._v_prev) / self.period
         self._v_prev = v
+
+    def after_tick(self) -> None:
+        """Outside the loop's timed part: a frame for the recording (rendering is not what the robot pays)."""
         if self._recorder is not None:
             self._recorder.tick()
 
@@ -212,7 +222,9 @@ class SimBackend(Backend):
     def close(self) -> None:
         if self._recorder is not None:
             recorder, self._recorder = self._recorder, None
-            recorder.save()
+            path = recorder.save()
+            if path is not None:
+                log.info("recording written to %s", path.resolve())
         if self._client is not None:
             client, self._client = self._client, None
             pb.disconnect(physicsClientId=client)

@@ -158,6 +158,9 @@ class EmulatedBackend(Backend):
     def cut(self) -> None:
         self.hardware.cut()
 
+    def after_tick(self) -> None:
+        self.sim.after_tick()
+
     def close(self) -> None:
         hw = getattr(self, "hardware", None)
         if hw is not None:

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
+import os
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -16,10 +18,20 @@ Handler = Callable[[argparse.Namespace], int]
 
 
 class _Parser(argparse.ArgumentParser):
-    """argparse that raises InputError instead of exiting, so usage errors look like every other bad input."""
+    """argparse that raises InputError instead of exiting, so usage errors look like every other bad input
+    (``stoch-pi: error: run: argument --seconds: ...``: the program's name once). ``lazy_epilog`` is computed
+    only when the help is shown (``run --help`` lists the gaits: a library load no other command should pay)."""
+
+    lazy_epilog: Callable[[], str] | None = None
 
     def error(self, message: str):
-        raise InputError(f"{self.prog}: {message}")
+        sub = self.prog.removeprefix("stoch-pi").strip()
+        raise InputError(f"{sub}: {message}" if sub else message)
+
+    def format_help(self) -> str:
+        if self.lazy_epilog is not None:
+            self.epilog = self.lazy_epilog()
+        return super().format_help()
 
 
 def _library_arg(p: argparse.ArgumentParser) -> None:
@@ -192,8 +204,12 @@ def cmd_run(args: argparse.Namespace) -> int:
         if getattr(args, flag):
             given[flag] = True
     options = dataclasses.replace(options, **given)  # each flag was range-checked by its argparse type
-    if options.listen and not options.realtime and options.backend in ("sim", "emulated"):
-        options = dataclasses.replace(options, realtime=True)  # a console on a lockstep sim would race past
+    simulated = options.backend in ("sim", "emulated")
+    if options.record is not None and options.seconds is None:
+        raise InputError("--record needs --seconds: a recording runs lockstep (rendering is slower than real time)")
+    if simulated and not options.realtime and options.record is None and (options.listen or options.seconds is None):
+        # a console, or a person watching a run with no end, needs the robot's own pace: lockstep would race
+        options = dataclasses.replace(options, realtime=True)
     setup_logging()
     summary = run(options)
     if args.json:
@@ -214,10 +230,14 @@ def cmd_console(args: argparse.Namespace) -> int:
 
 
 def cmd_install_service(args: argparse.Namespace) -> int:
-    from stoch_pi.install import NEXT_STEPS, install_service
+    from stoch_pi.install import NEXT_STEPS, install_service, planned_files
 
     for action in install_service(root=args.root, dry_run=args.dry_run):
         print(("would " if args.dry_run else "") + action)
+    if args.dry_run:  # what exactly would be written
+        for path, text in planned_files(args.root):
+            print(f"\n----- {path} -----\n{text}", end="" if text.endswith("\n") else "\n")
+        print("-----")
     print(NEXT_STEPS, end="")
     return 0
 
@@ -227,8 +247,11 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     from stoch_pi.calibration import load_calibration
 
     if args.check:
-        for line in check_table(load_calibration(args.check)):
-            print(line)
+        for i, path in enumerate(args.check):  # every file is checked, and each one's table printed
+            if i:
+                print()
+            for line in check_table(load_calibration(path)):
+                print(line)
         return 0
     if args.out is None:
         raise InputError("calibrate: give --out FILE (or --check FILE)")
@@ -277,29 +300,57 @@ def cmd_bench(args: argparse.Namespace) -> int:
 # ------------------------------------------------------------------------------------------------ parser
 
 
+def _run_epilog() -> str:
+    from stoch_pi.hal.registry import available_backends
+
+    try:
+        gaits = ", ".join(_load_library(None).names())
+    except InputError as exc:
+        gaits = f"(the shipped library did not load: {exc})"
+    return (
+        f"backends: {', '.join(available_backends())} (sim and emulated need the sim extra, hardware the pi "
+        f"extra and a Raspberry Pi). Shipped gaits: {gaits}. Without --seconds a simulated run is paced in real "
+        "time and runs until Ctrl-C or SIGTERM."
+    )
+
+
+def _console_description() -> str:
+    from stoch_pi.console import keyboard, protocol
+
+    keys = keyboard.__doc__.split("\n\n")[1].strip()
+    return (
+        "Drive a running `stoch-pi run --listen HOST:PORT` from the keyboard.\n\nkeys:\n  "
+        + keys
+        + "\n\nThe same console speaks a line protocol over TCP (one JSON reply per line):\n"
+        + protocol.help_text()
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     from stoch_pi.config import flag
 
     p = _Parser(prog="stoch-pi", description="On-robot runtime for Stoch-class quadrupeds (kMP gaits).")
     p.add_argument("--version", action="version", version=f"stoch-pi {__version__}")
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser, metavar="COMMAND")
 
     gaits = sub.add_parser("gaits", help="list and inspect gait libraries")
-    gsub = gaits.add_subparsers(dest="gaits_command", required=True, parser_class=_Parser)
+    gsub = gaits.add_subparsers(dest="gaits_command", required=True, parser_class=_Parser, metavar="{list,show}")
     g = gsub.add_parser("list", help="the gaits of a library")
     _library_arg(g)
     g.add_argument("--json", action="store_true", help="print a JSON array")
     g.set_defaults(func=cmd_gaits_list)
     g = gsub.add_parser("show", help="one gait in detail")
-    g.add_argument("name")
+    g.add_argument("name", help="gait name (stoch-pi gaits list shows them)")
     _library_arg(g)
     g.add_argument("--json", action="store_true", help="print one JSON object")
     g.set_defaults(func=cmd_gaits_show)
 
     kmp = sub.add_parser("kmp", help="offline kMP analysis (needs the analysis extra)")
-    ksub = kmp.add_subparsers(dest="kmp_command", required=True, parser_class=_Parser)
+    ksub = kmp.add_subparsers(
+        dest="kmp_command", required=True, parser_class=_Parser, metavar="{extract,compare,report}"
+    )
     k = ksub.add_parser("extract", help="kMPs and synergies from a joint-angle log (.npz or .csv)")
-    k.add_argument("log", type=Path)
+    k.add_argument("log", type=Path, help="joint-angle log: .npz (t, q), .csv, or a run's telemetry")
     k.add_argument("--components", type=int, default=4, help="kMPs to keep (default 4, as the paper)")
     k.add_argument("--out", type=Path, required=True, help="gait library YAML to write")
     k.add_argument("--gait-name", default="trot", help="name of the logged gait (default trot)")
@@ -322,17 +373,23 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument("--json", action="store_true")
     k.set_defaults(func=cmd_kmp_compare)
     k = ksub.add_parser("report", help="PNG figures of a library's kMPs, reconstructions and foot paths")
-    k.add_argument("library", type=Path)
+    k.add_argument("library", type=Path, help="gait library YAML")
     k.add_argument("--out", type=Path, required=True, help="folder for the figures")
     k.set_defaults(func=cmd_kmp_report)
 
     r = sub.add_parser("run", help="walk a gait on a backend (sim, emulated, hardware, null)")
+    r.lazy_epilog = _run_epilog
     r.add_argument("--config", type=Path, help="YAML run configuration (flags override it)")
-    r.add_argument("--backend", help="sim, emulated, hardware, null (default sim)")
-    r.add_argument("--gait", help="default trot")
+    r.add_argument("--backend", help="where to run: sim, emulated, hardware, null (default sim; see below)")
+    r.add_argument("--gait", help="gait to walk (default trot; the shipped ones are listed below)")
     r.add_argument("--seconds", type=flag("seconds"), help="stop after this long (default: until SIGTERM or Ctrl-C)")
     r.add_argument("--mode", choices=["walk", "stand", "rest"], help="what to do after soft start (default walk)")
-    r.add_argument("--realtime", action="store_true", help="pace the loop on the wall clock (sim: not lockstep)")
+    r.add_argument(
+        "--realtime",
+        action="store_true",
+        help="pace a simulated loop on the wall clock (the default without --seconds or with --listen); "
+        "otherwise sim and emulated run lockstep, as fast as they can",
+    )
     r.add_argument("--gui", action="store_true", help="open the PyBullet window (sim)")
     r.add_argument("--rate", dest="rate_hz", type=flag("rate_hz"), help="control rate, Hz (default 100)")
     r.add_argument("--seed", type=flag("seed"), help="simulation seed (sim, emulated; default 0)")
@@ -350,7 +407,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.set_defaults(func=cmd_run)
 
     k = sub.add_parser("calibrate", help="calibrate the servos and encoders, or --check a calibration file")
-    k.add_argument("--check", type=Path, metavar="FILE", help="validate a calibration file and print it")
+    k.add_argument("--check", type=Path, nargs="+", metavar="FILE", help="validate calibration file(s), print each")
     k.add_argument("--backend", default="hardware", choices=["hardware", "emulated"])
     k.add_argument("--out", type=Path, help="calibration file to write (the previous one is kept as .bak)")
     k.add_argument("--from", dest="start", type=Path, help="start from this file (channels, PWM; default the template)")
@@ -358,7 +415,12 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument("--emulated-mounting", type=Path, help="the emulated robot's hidden true calibration (tests)")
     k.set_defaults(func=cmd_calibrate)
 
-    c = sub.add_parser("console", help="keyboard console for a running stoch-pi (TCP)")
+    c = sub.add_parser(
+        "console",
+        help="keyboard console for a running stoch-pi (TCP)",
+        description=_console_description(),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     c.add_argument("address", nargs="?", default="127.0.0.1:7600", help="HOST:PORT (default 127.0.0.1:7600)")
     c.add_argument("--token-file", type=Path)
     c.set_defaults(func=cmd_console)
@@ -369,9 +431,9 @@ def build_parser() -> argparse.ArgumentParser:
     i.set_defaults(func=cmd_install_service)
 
     tel = sub.add_parser("telemetry", help="look at a run's telemetry")
-    tsub = tel.add_subparsers(dest="telemetry_command", required=True, parser_class=_Parser)
+    tsub = tel.add_subparsers(dest="telemetry_command", required=True, parser_class=_Parser, metavar="{plot}")
     t = tsub.add_parser("plot", help="PNG figures: joints, tracking, attitude, modes, timing")
-    t.add_argument("file", type=Path)
+    t.add_argument("file", type=Path, help="a run's telemetry: run.npz, or run.npz.partial after a kill")
     t.add_argument("--out", type=Path, required=True)
     t.set_defaults(func=cmd_telemetry_plot)
 
@@ -405,6 +467,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:  # stdout closed early (| head): not an error of ours, and no traceback
+        with contextlib.suppress(OSError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
 
 
 if __name__ == "__main__":

@@ -43,10 +43,20 @@ def unit_text(executable: str) -> str:
     return text.replace("/opt/stoch-pi/bin/stoch-pi", executable)
 
 
+def _paths(root: Path) -> tuple[Path, Path]:
+    return root / "etc/systemd/system/stoch-pi.service", root / "etc/stoch-pi/config.yaml"
+
+
+def planned_files(root: Path = Path("/"), executable: str | None = None) -> list[tuple[Path, str]]:
+    """The files ``install_service`` would write, with their text (an existing config is kept, so not listed)."""
+    exe = executable or str(Path(sys.executable).with_name("stoch-pi"))
+    unit, config = _paths(root)
+    return [(unit, unit_text(exe))] + ([] if config.exists() else [(config, CONFIG)])
+
+
 def install_service(root: Path = Path("/"), dry_run: bool = False, executable: str | None = None) -> list[str]:
     exe = executable or str(Path(sys.executable).with_name("stoch-pi"))
-    unit = root / "etc/systemd/system/stoch-pi.service"
-    config = root / "etc/stoch-pi/config.yaml"
+    unit, config = _paths(root)
     actions = [f"write {unit} (ExecStart={exe} run --config /etc/stoch-pi/config.yaml)"]
     actions.append(f"keep {config} (exists)" if config.exists() else f"write {config}")
     if not dry_run:

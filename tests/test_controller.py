@@ -82,7 +82,7 @@ def test_soft_start_from_any_pose_never_exceeds_its_speed(synthetic_library, ini
     config = ControllerConfig(soft_start_speed=math.radians(60))
     rt, cmds = _runtime(synthetic_library, initial_q=initial, config=config)
     rt.controller.request_mode(Mode.STAND)
-    rt.run(until=lambda r: not r.controller.status()["moving"] and r.ticks > 2)
+    rt.run(until=lambda r: not r.controller.status()["pose_move"] and r.ticks > 2)
     q = np.array([initial, *cmds])
     speed = np.abs(np.diff(q, axis=0)).max() * RATE
     assert speed <= math.radians(60) * 1.0001

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import curses
 import math
+import sys
 import time
 from pathlib import Path
 
@@ -68,6 +69,9 @@ def calibrate(backend: str, out: Path, start_file: Path | None, auto: bool, moun
     from stoch_pi.data import shipped_dir
 
     start = load_calibration(start_file or shipped_dir("calibration") / "template.yaml")
+    if not (sys.stdin.isatty() and sys.stdout.isatty()):  # curses needs one; checked before a servo moves
+        raise InputError("calibrate is interactive and needs a terminal (ssh -t, or run it in one); "
+                         "to validate a file without one: stoch-pi calibrate --check FILE")  # fmt: skip
     rig = open_rig(backend, start, mounting)
     try:
         session = Session(

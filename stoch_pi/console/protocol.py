@@ -4,17 +4,21 @@ Parsing is strict and total: every possible line (empty, huge, binary, unknown, 
 range) parses to either a Request or a one-line error, and an error changes nothing. Requests are applied by
 the control loop at its next tick (``Runtime.submit``); the reply carries the tick that applied them.
 
+    auth TOKEN        first line on a non-loopback console (within 2 s, or the connection is closed)
     status            mode, gait, phase, speed, turn, faults, loop statistics, uptime
-    gait NAME         switch gait (blended over one cycle)
-    speed X           frequency scale (see `help` for the range)
-    turn X            -1..1, + = left
+    gait NAME         switch gait (blended over one cycle); `help` lists the names
+    speed X           frequency scale 0.3..1.5 (1 = the gait's own frequency; `help` gives the range)
+    turn X            -1..1, + = left (counter-clockwise)
     stand | stop      stop walking, finish in the stand pose
     walk              walk (soft start first if the servos are off)
     rest              crouch and hold
-    limp              servo outputs off
+    limp              servo outputs off (always accepted, even during a fault)
     ping              keep the deadman alive
-    help              this list
+    help              this list, the gait names and the speed range
     quit              close this connection
+
+    Every reply is one JSON line: {"ok": true, "command": ..., "mode": ..., "gait": ..., "applied_tick": N}
+    (status and help add their fields), or {"ok": false, "error": "..."} and nothing changed.
 """
 
 from __future__ import annotations
@@ -84,7 +88,7 @@ def parse(line: bytes | str, speed_range: tuple[float, float] = (0.3, 1.5)) -> R
 
 
 def help_text() -> str:
-    return __doc__.split("\n\n")[2]
+    return "\n\n".join(__doc__.split("\n\n")[2:4])
 
 
 def encode(reply: dict) -> bytes:

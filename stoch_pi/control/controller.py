@@ -278,5 +278,5 @@ class Controller:
             "speed_target": self.speed_target,
             "turn": round(self.turn, 3),
             "fault": self.fault_reason or None,
-            "moving": self._move is not None or self._pending is not None,
+            "pose_move": self._move is not None or self._pending is not None,  # soft start, rest: not walking
         }

@@ -94,6 +94,7 @@ class Runtime:
         self.backend.write(command)  # 7
         self.clock.stats.add_compute(time.perf_counter() - t0)
         self.ticks += 1
+        self.backend.after_tick()
         for observe in self.observers:  # 8
             observe(self, state, command)
 
@@ -143,7 +144,7 @@ class Runtime:
             deadline = self.ticks + round(timeout_s * self.backend.rate_hz)
             while self.ticks < deadline:
                 self.tick()
-                if not self.controller.status()["moving"]:
+                if not self.controller.status()["pose_move"]:
                     break
         self.controller.request_mode(Mode.LIMP)
         self.tick()

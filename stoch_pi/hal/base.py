@@ -76,6 +76,9 @@ class Backend(abc.ABC):
     def write(self, command: Command) -> None:
         """Send one command to every actuator (one bus transaction where the hardware allows)."""
 
+    def after_tick(self) -> None:  # noqa: B027 - optional hook
+        """Called by the loop after each tick's timed part (a simulator's recording, say); default: nothing."""
+
     def cut(self) -> None:
         """Outputs off *now*, without reading anything first; never raises (it runs when all else failed).
         Hardware overrides it with the output-enable pin; the default is a disabled write."""

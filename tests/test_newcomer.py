@@ -1,0 +1,100 @@
+"""What a new user meets first: one-line errors that say what to do, help that answers, a sim that keeps time."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from stoch_pi.data import emulated_calibration
+from tests.conftest import needs_pybullet
+
+
+def _cli(*args, env=None, timeout=60, stdin=subprocess.DEVNULL):
+    return subprocess.run([sys.executable, "-m", "stoch_pi", *map(str, args)], capture_output=True, text=True,
+                          timeout=timeout, env=env, stdin=stdin)  # fmt: skip
+
+
+def _one_line(proc, *expect):
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr[-1500:]
+    assert lines[-1].startswith("stoch-pi: error: ") and "stoch-pi: error: stoch-pi" not in lines[-1]
+    assert all(e in lines[-1] for e in expect), lines[-1]
+
+
+def test_usage_errors_name_the_program_once_and_the_choices():
+    _one_line(_cli("gaits"), "gaits:", "{list,show}")
+    _one_line(_cli("run", "--seconds", "x"), "run: argument --seconds")
+
+
+def test_calibrate_without_a_terminal_says_so_before_anything_moves():
+    _one_line(_cli("calibrate", "--backend", "emulated", "--out", "x.yaml"), "needs a terminal", "--check")
+
+
+@needs_pybullet
+def test_gui_without_a_display_says_what_to_do_instead():
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    _one_line(_cli("run", "--backend", "sim", "--gui", "--seconds", "1", env=env), "needs a display", "--record")
+
+
+def test_calibrate_check_takes_many_files(tmp_path):
+    from stoch_pi.data import shipped_dir
+
+    proc = _cli("calibrate", "--check", shipped_dir("calibration") / "template.yaml", emulated_calibration())
+    assert proc.returncode == 0 and proc.stdout.count("LF_hip") == 2, proc.stderr
+
+
+def test_help_answers():
+    run_help = _cli("run", "--help").stdout
+    for word in ("trot", "gallop", "emulated", "hardware", "--seed", "simulation seed", "real time"):
+        assert word in run_help, word
+    console_help = _cli("console", "--help").stdout
+    for word in ("w walk", "left/right turn", "status", "speed X", "0.3..1.5", '"ok": false'):
+        assert word in console_help, word
+    assert "positional arguments" in _cli("gaits", "show", "--help").stdout
+    assert "gait name" in _cli("gaits", "show", "--help").stdout
+
+
+def test_install_service_dry_run_prints_what_it_would_write(tmp_path):
+    proc = _cli("install-service", "--dry-run", "--root", tmp_path)
+    assert proc.returncode == 0 and "[Service]" in proc.stdout and "backend: hardware" in proc.stdout
+    assert not any(tmp_path.iterdir())  # a dry run writes nothing
+
+
+@needs_pybullet
+def test_a_plain_sim_run_keeps_real_time():
+    cmd = [sys.executable, "-m", "stoch_pi", "run", "--backend", "sim", "--json"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        while "mode stand" not in (line := proc.stderr.readline()):
+            assert line, "the run never ticked"
+        time.sleep(2.0)
+        proc.send_signal(signal.SIGTERM)
+        out, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    summary = json.loads(out.splitlines()[-1])
+    assert summary["seconds"] < 6.0, summary["seconds"]  # lockstep would be tens of seconds ahead
+    assert proc.returncode in (0, 1), err  # 1 only if this shared machine made it overrun: a fault is a fault
+
+
+@needs_pybullet
+def test_a_recording_says_where_it_went_and_stays_out_of_the_loop_time(tmp_path):
+    gif = tmp_path / "run.gif"
+    _one_line(_cli("run", "--backend", "sim", "--record", gif), "--record needs --seconds")
+    proc = _cli("run", "--backend", "sim", "--record", gif, "--seconds", "1.5", "--json")
+    summary = json.loads(proc.stdout.splitlines()[-1])
+    assert proc.returncode == 0 and gif.exists() and f"recording written to {gif.resolve()}" in proc.stderr
+    assert summary["loop"]["compute_us_p99"] < 10_000, summary["loop"]  # rendering is not the loop's own time
+
+
+@pytest.mark.parametrize("text", ["speed_mps", "walk_speed_mps", "distance_m", "pose_move", "auth TOKEN"])
+def test_the_readme_documents_the_names_scripts_read(text):
+    from pathlib import Path
+
+    readme = Path(__file__).resolve().parents[1] / "README.md"
+    assert text in readme.read_text()
