@@ -255,7 +255,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         return 0
     if args.out is None:
         raise InputError("calibrate: give --out FILE (or --check FILE)")
-    for line in calibrate(args.backend, args.out, args.start, args.auto, args.emulated_mounting):
+    for line in calibrate(args.backend, args.out, args.start, args.auto, args.emulated_mounting, args.pace):
         print(line)
     return 0
 
@@ -413,6 +413,12 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument("--from", dest="start", type=Path, help="start from this file (channels, PWM; default the template)")
     k.add_argument("--auto", action="store_true", help="encoder-assisted: sweep and fit, you confirm the direction")
     k.add_argument("--emulated-mounting", type=Path, help="the emulated robot's hidden true calibration (tests)")
+    k.add_argument(
+        "--pace",
+        type=flag("calibrate.pace"),
+        default=1.0,
+        help="emulated only: simulated seconds per wall second (default 1; the tests' simulated person uses 8)",
+    )
     k.set_defaults(func=cmd_calibrate)
 
     c = sub.add_parser(

@@ -70,7 +70,7 @@ MODES = ("walk", "stand", "rest")
 RANGES: dict[str, tuple[float, float, bool]] = {
     "rate_hz": (1.0, 1000.0, False), "seconds": (1e-3, 1e7, False), "deadman_s": (0.05, 3600.0, False),
     "telemetry_max_mb": (1, 4096, True), "output_enable_gpio": (0, 27, True),
-    "seed": (0, 2**32 - 1, True),
+    "seed": (0, 2**32 - 1, True), "calibrate.pace": (0.1, 20.0, False),
     "safety.tilt_limit_deg": (5.0, 80.0, False), "safety.tracking_limit_deg": (2.0, 90.0, False),
     "safety.tracking_window_s": (0.02, 5.0, False), "safety.stale_ticks": (1, 100, True),
     "safety.overrun_limit": (1, 100, True), "safety.frozen_travel_deg": (2.0, 45.0, False),

@@ -21,9 +21,15 @@ class Person:
         self.press, self.screen, self.wait = press, screen, wait
 
     def eyes(self):
-        self.wait(0.35)
-        value = read(self.screen(), r"eyes .*?:\s*([+-]?\d+\.\d+) deg")
-        return float(value)
+        """Look until the joint has stopped moving (two looks agree), as a person would; at most 0.35 s."""
+        last = None
+        for _ in range(7):
+            self.wait(0.05)
+            value = float(read(self.screen(), r"eyes .*?:\s*([+-]?\d+\.\d+) deg"))
+            if value == last:
+                return value
+            last = value
+        return last
 
     def jog_to(self, target):
         self.press("d")  # power the joint (it jumps to its pulse), then see which way a key moves it

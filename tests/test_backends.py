@@ -63,7 +63,7 @@ BLOCKED = "import sys; sys.modules[{mod!r}] = None; from stoch_pi.cli import mai
 @pytest.mark.parametrize(
     ("missing", "argv", "expect"),
     [
-        ("pybullet", ["calibrate", "--backend", "emulated", "--out", "x.yaml"], "backend 'emulated' cannot load"),
+        ("pybullet", ["run", "--backend", "emulated", "--seconds", "1"], "backend 'emulated' cannot load"),
         ("pybullet", ["run", "--backend", "sim", "--seconds", "1"], "backend 'sim' cannot load"),
     ],
 )
@@ -82,3 +82,16 @@ def test_bench_without_the_servo_driver_skips_that_figure():
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0 and "skipped: needs the pi extra" in proc.stdout, proc.stderr
     assert bench_servo_writes(1, 10)["servo_block_i2c_transactions"] == 1  # with the driver: measured
+
+
+def test_the_calibration_tool_finds_its_rig_through_the_registry():
+    """calibrate --backend emulated without pybullet: the registry's one line, not an import traceback."""
+    code = (
+        "import sys; sys.modules['pybullet'] = None\n"
+        "from stoch_pi.calibrate.tool import open_rig\nfrom stoch_pi.calibration import load_calibration\n"
+        "from stoch_pi.data import shipped_dir\nfrom stoch_pi.errors import InputError\n"
+        "try:\n    open_rig('emulated', load_calibration(shipped_dir('calibration') / 'template.yaml'), None)\n"
+        "except InputError as exc:\n    print(exc)\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0 and "backend 'emulated' cannot load" in proc.stdout, proc.stderr

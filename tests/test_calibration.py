@@ -205,8 +205,8 @@ def test_the_encoder_assisted_session_through_a_pty_recovers_it_and_reports_the_
     pid, fd = pty.fork()
     if pid == 0:
         os.environ.update(TERM="xterm", LINES="30", COLUMNS="100")
-        os.execv(sys.executable, [sys.executable, "-m", "stoch_pi", "calibrate", "--backend", "emulated",
-                                  "--auto", "--out", str(out), "--emulated-mounting", str(hidden)])  # fmt: skip
+        args = ["calibrate", "--backend", "emulated", "--auto", "--out", str(out), "--emulated-mounting", str(hidden)]
+        os.execv(sys.executable, [sys.executable, "-m", "stoch_pi", *args, "--pace", "8"])  # 8x: a faster person
     output = b""
 
     def pump(seconds):

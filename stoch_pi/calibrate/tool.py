@@ -47,14 +47,26 @@ def open_rig(backend: str, start: Calibration, mounting: Path | None):
     raise InputError(f"calibrate runs on the hardware or the emulated backend, not {backend!r}")
 
 
-def _loop(stdscr, session: Session) -> None:
+def _loop(stdscr, session: Session, pace: float) -> None:
+    """The screen, refreshed ~50 times a second. A real rig's session moves in wall-clock time; a simulated one
+    in its own control periods, ``pace`` simulated seconds per wall second, so its physics and the session's
+    slew and settle times stay in step whatever the pace."""
     curses.curs_set(0)
     stdscr.timeout(20)
+    rig = session.backend
     last = time.monotonic()
+    owed = 0.0
     while not session.quit:
         now = time.monotonic()
-        session.tick(min(now - last, 0.1))
+        dt = min(now - last, 0.1)
         last = now
+        if rig.simulated_clock:
+            owed += dt * pace
+            while owed >= rig.period:
+                session.tick(rig.period)
+                owed -= rig.period
+        else:
+            session.tick(dt)
         stdscr.erase()
         for row, text in enumerate(session.lines()[: curses.LINES - 1]):
             stdscr.addstr(row, 0, text[: curses.COLS - 1])
@@ -65,10 +77,14 @@ def _loop(stdscr, session: Session) -> None:
         session.handle_key("\n" if key in (10, 13, curses.KEY_ENTER) else chr(key) if 0 <= key < 256 else "")
 
 
-def calibrate(backend: str, out: Path, start_file: Path | None, auto: bool, mounting: Path | None) -> list[str]:
+def calibrate(
+    backend: str, out: Path, start_file: Path | None, auto: bool, mounting: Path | None, pace: float = 1.0
+) -> list[str]:
     from stoch_pi.data import shipped_dir
 
     start = load_calibration(start_file or shipped_dir("calibration") / "template.yaml")
+    if pace != 1.0 and backend != "emulated":
+        raise InputError("--pace applies to --backend emulated only: a real robot moves in real time")
     if not (sys.stdin.isatty() and sys.stdout.isatty()):  # curses needs one; checked before a servo moves
         raise InputError("calibrate is interactive and needs a terminal (ssh -t, or run it in one); "
                          "to validate a file without one: stoch-pi calibrate --check FILE")  # fmt: skip
@@ -80,7 +96,7 @@ def calibrate(backend: str, out: Path, start_file: Path | None, auto: bool, moun
             start_us=[start.joints[j].zero_us for j in robot.JOINTS],
             channels=start.channels,
         )
-        curses.wrapper(_loop, session)
+        curses.wrapper(_loop, session, pace)
     finally:
         rig.close()
     cal = session.calibration(start.frequency_hz, start.reference_clock_hz)  # raises if unfinished
