@@ -6,8 +6,12 @@ skipped where it is not installed (a Pi running only the runtime).
 
 from __future__ import annotations
 
+import itertools
 import platform
+import resource
 import statistics
+import sys
+import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -41,7 +45,8 @@ def bench_gait_eval(library: Path | None, repeats: int) -> dict[str, Any]:
     lib = load_library(path)
     load_s = time.perf_counter() - t0
     gait = next(iter(lib))
-    phases = iter(np.random.default_rng(0).random(10_000_000).tolist())
+    ring = np.random.default_rng(0).random(4096).tolist()  # 32 KB of phases, reused (a 10M list was 510 MB)
+    phases = itertools.cycle(ring)
     return {
         "library_load_ms": round(load_s * 1e3, 2),
         "gait_eval_us": round(_per_call_us(lambda: gait.q(next(phases)), 20_000, repeats), 3),
@@ -80,33 +85,62 @@ def _walking_runtime(library: Path | None, rate_hz: float, realtime: bool, gait:
 
 
 def bench_tick(library: Path | None, repeats: int, ticks: int = 10_000) -> dict[str, Any]:
-    """The tick's own work, no bus I/O: controller (gait eval, blend, turn) + safety + calibration to counts.
-
-    Measured while a gait switch is in progress half of the time, the costlier case (two gaits evaluated).
-    """
+    """``tick_us_*``: the whole ``Runtime.tick`` on the null backend in lockstep, telemetry on (what the Pi pays
+    but the bus I/O: read, inbox, safety checks, controller, limiter, write, observers), walking, with a gait
+    switch in progress about half of the time (two gaits evaluated: the costlier case; the fraction is reported).
+    ``tick_parts_us_p50``: the controller + limiter + calibration-to-counts part alone, on a stale state."""
     from stoch_pi.calibration import load_calibration
+    from stoch_pi.control.telemetry import Telemetry
     from stoch_pi.data import shipped_dir
 
     calibration = load_calibration(shipped_dir("calibration") / "template.yaml")
-    rt = _walking_runtime(library, 200.0, realtime=False)
-    rt.run(3.0)  # soft start done, walking at full amplitude
-    c, safety, backend = rt.controller, rt.safety, rt.backend
-    names = c.library.names()
-    p50s, p99s = [], []
-    samples = np.empty(ticks)
+    with tempfile.TemporaryDirectory() as d:
+        rt = _walking_runtime(library, 200.0, realtime=False)
+        telemetry = Telemetry(Path(d) / "bench.npz", rt.controller.library.names())
+        rt.observers.append(telemetry)
+        rt.run(3.0)  # soft start done, walking at full amplitude
+        c = rt.controller
+        names = c.library.names()
+        whole_p50, whole_p99, parts_p50 = [], [], []
+        samples = np.empty(ticks)
+        blending = switches = 0
+        for _ in range(repeats):
+            blend_ticks = plain_ticks = 0  # after each blend, as many plain ticks as it lasted: half and half
+            for k in range(ticks):
+                if c.status()["blending"]:
+                    blend_ticks += 1
+                elif plain_ticks >= blend_ticks:
+                    switches += 1
+                    c.request_gait(names[switches % len(names)])
+                    blend_ticks = plain_ticks = 0
+                else:
+                    plain_ticks += 1
+                t0 = time.perf_counter()
+                rt.tick()
+                samples[k] = time.perf_counter() - t0
+                blending += c.status()["blending"]
+            whole_p50.append(np.percentile(samples, 50) * 1e6)
+            whole_p99.append(np.percentile(samples, 99) * 1e6)
+        telemetry.close()
+    parts = _walking_runtime(library, 200.0, realtime=False)  # its own loop: its clock must not be rewound
+    parts.run(3.0)
+    c, backend, t = parts.controller, parts.backend, parts.t
+    state = backend.read()
     for r in range(repeats):
-        state = backend.read()
         for k in range(ticks):
             if k % 400 == 0:
                 c.request_gait(names[(k // 400 + r) % len(names)])
-            t = rt.t = rt.t + backend.period
+            t += backend.period
             t0 = time.perf_counter()
-            cmd = safety.limit(c.update(state, t), state, backend.period)
-            calibration.counts(cmd.q)
+            calibration.counts(parts.safety.limit(c.update(state, t), state, backend.period).q)
             samples[k] = time.perf_counter() - t0
-        p50s.append(np.percentile(samples, 50) * 1e6)
-        p99s.append(np.percentile(samples, 99) * 1e6)
-    return {"tick_us_p50": round(statistics.median(p50s), 2), "tick_us_p99": round(statistics.median(p99s), 2)}
+        parts_p50.append(np.percentile(samples, 50) * 1e6)
+    return {
+        "tick_us_p50": round(statistics.median(whole_p50), 2),
+        "tick_us_p99": round(statistics.median(whole_p99), 2),
+        "tick_blend_fraction": round(blending / (ticks * repeats), 2),
+        "tick_parts_us_p50": round(statistics.median(parts_p50), 2),
+    }
 
 
 def bench_jitter(library: Path | None, rate_hz: float, seconds: float) -> dict[str, Any]:
@@ -251,8 +285,10 @@ def run_bench(
 ) -> dict[str, Any]:
     result: dict[str, Any] = {"backend": backend, "machine": platform.machine(), "python": platform.python_version()}
     result["repeats"] = repeats
+    print("bench: gait evaluation and the tick...", file=sys.stderr, flush=True)
     result.update(bench_gait_eval(library, repeats))
     result.update(bench_tick(library, repeats))
+    print("bench: start-up, loop jitter, servo writes...", file=sys.stderr, flush=True)
     result.update(bench_startup(library, repeats))
     result.update(bench_jitter(library, rate_hz, jitter_seconds))
     result.update(bench_servo_writes(repeats))
@@ -261,5 +297,7 @@ def run_bench(
     elif backend != "null":
         raise ValueError(f"bench runs on the null or the emulated backend, not {backend!r}")
     if offline:
+        print("bench: kMP extraction (the 720 000-step log takes a while)...", file=sys.stderr, flush=True)
         result.update(bench_extraction(repeats))
+    result["peak_rss_mb"] = round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)
     return result

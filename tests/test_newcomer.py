@@ -98,3 +98,13 @@ def test_the_readme_documents_the_names_scripts_read(text):
 
     readme = Path(__file__).resolve().parents[1] / "README.md"
     assert text in readme.read_text()
+
+
+def test_the_bench_times_the_whole_tick_and_says_what_it_timed():
+    from stoch_pi.bench import bench_gait_eval, bench_tick
+
+    figures = bench_tick(None, repeats=1, ticks=600)
+    assert set(figures) == {"tick_us_p50", "tick_us_p99", "tick_blend_fraction", "tick_parts_us_p50"}
+    assert 0.35 <= figures["tick_blend_fraction"] <= 0.65  # "half of the ticks inside a blend", measured
+    assert figures["tick_us_p50"] > figures["tick_parts_us_p50"] > 0  # the whole tick costs more than a part
+    assert bench_gait_eval(None, repeats=1)["gait_eval_us"] > 0
