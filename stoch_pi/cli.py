@@ -260,6 +260,21 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_doctor(args: argparse.Namespace) -> int:
+    from stoch_pi.data import emulated_calibration
+    from stoch_pi.doctor import all_passed, run_doctor
+
+    calibration = args.calibration
+    if calibration is None:
+        calibration = emulated_calibration() if args.backend == "emulated" else Path("/etc/stoch-pi/calibration.yaml")
+    checks = run_doctor(args.backend, calibration)
+    for check in checks:
+        print(check.line())
+    ok = all_passed(checks)
+    print("all checks passed" if ok else "some checks FAILED: see the lines marked FAIL")
+    return 0 if ok else 1
+
+
 def cmd_telemetry_plot(args: argparse.Namespace) -> int:
     from stoch_pi.telemetry_plot import plot_telemetry
 
@@ -435,6 +450,13 @@ def build_parser() -> argparse.ArgumentParser:
     i.add_argument("--dry-run", action="store_true", help="print what would be written")
     i.add_argument("--root", type=Path, default=Path("/"), help="install under this root (default /)")
     i.set_defaults(func=cmd_install_service)
+
+    d = sub.add_parser("doctor", help="pre-flight checks before the first walk (nothing moves)")
+    d.add_argument("--backend", default="hardware", choices=["hardware", "emulated"], help="default hardware")
+    d.add_argument(
+        "--calibration", type=Path, help="default /etc/stoch-pi/calibration.yaml (emulated: its own calibration)"
+    )
+    d.set_defaults(func=cmd_doctor)
 
     tel = sub.add_parser("telemetry", help="look at a run's telemetry")
     tsub = tel.add_subparsers(dest="telemetry_command", required=True, parser_class=_Parser, metavar="{plot}")

@@ -1,0 +1,210 @@
+"""``stoch-pi doctor``: the checks a robot owner runs before the first walk, each with a verdict and what to do.
+
+Nothing moves: the PCA9685 is reset (every output off) and read, the IMU and the encoders are only read. The
+same probes run on the ``hardware`` backend (the Pi's buses) and on the ``emulated`` one (the chip emulators),
+so a fault injected into an emulated chip shows here as it would on the robot.
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+import os
+import platform
+import shutil
+import subprocess
+import sys
+from dataclasses import dataclass
+from importlib import metadata
+from pathlib import Path
+
+from stoch_pi import robot
+from stoch_pi.errors import StochError
+
+OK, WARN, FAIL = "ok", "warn", "FAIL"
+UNIT = Path("/etc/systemd/system/stoch-pi.service")
+
+
+@dataclass
+class Check:
+    name: str
+    verdict: str
+    detail: str
+    advice: str = ""
+
+    def line(self) -> str:
+        advice = f"  -> {self.advice}" if self.advice and self.verdict != OK else ""
+        return f"[{self.verdict:>4}] {self.name:<22} {self.detail}{advice}"
+
+
+def _version(dist: str) -> str | None:
+    try:
+        return metadata.version(dist)
+    except metadata.PackageNotFoundError:
+        return None
+
+
+def software(backend: str) -> list[Check]:
+    py = platform.python_version()
+    out = [Check("python", OK if sys.version_info >= (3, 11) else FAIL, py, "stoch-pi needs Python 3.11 or newer")]
+    versions = ", ".join(f"{d} {_version(d)}" for d in ("stoch-pi", "numpy", "pyyaml"))
+    out.append(Check("packages", OK, versions))
+    missing = []
+    for module in ("smbus2", "spidev", "adafruit_pca9685", "board", "busio"):
+        try:
+            importlib.import_module(module)
+        except Exception:  # Blinka raises more than ImportError off a Pi: any failure means "absent"
+            missing.append(module)
+    verdict = OK if not missing else (FAIL if backend == "hardware" else WARN)
+    out.append(
+        Check(
+            "pi extra",
+            verdict,
+            "present" if not missing else f"missing: {', '.join(missing)}",
+            "pip install 'stoch-pi[pi]' (see the README's Raspberry Pi OS section)",
+        )
+    )
+    return out
+
+
+def devices() -> list[Check]:
+    out = []
+    for pattern, what, group in (("i2c-*", "I2C", "i2c"), ("spidev*", "SPI", "spi")):
+        found = sorted(Path("/dev").glob(pattern))
+        if not found:
+            out.append(
+                Check(
+                    f"/dev/{pattern}",
+                    FAIL,
+                    f"no {what} device",
+                    f"enable {what}: sudo raspi-config nonint do_{group} 0, then reboot",
+                )
+            )
+            continue
+        denied = [str(p) for p in found if not os.access(p, os.R_OK | os.W_OK)]
+        out.append(
+            Check(
+                f"/dev/{pattern}",
+                FAIL if denied else OK,
+                ", ".join(map(str, found)),
+                f"no access to {', '.join(denied)}: sudo usermod -aG {group} $USER, then log in again",
+            )
+        )
+    return out
+
+
+def chips(i2c, smbus, spi, calibration) -> list[Check]:
+    """The PCA9685, the IMU and the encoder chain on the given buses (the Pi's, or the emulators')."""
+    from stoch_pi.calibration import prescale_for
+    from stoch_pi.hal.ems22a import EncoderChain
+
+    out = []
+    try:
+        from adafruit_pca9685 import PCA9685
+
+        pca = PCA9685(i2c, address=0x40, reference_clock_speed=int(calibration.reference_clock_hz))
+        pca.frequency = calibration.frequency_hz
+        got = int(pca.prescale_reg)
+        want = prescale_for(calibration.frequency_hz, calibration.reference_clock_hz)
+        out.append(
+            Check(
+                "PCA9685 at 0x40",
+                OK if got == want else WARN,
+                f"answers; PRE_SCALE {got} for {calibration.frequency_hz:g} Hz at "
+                f"{calibration.reference_clock_hz / 1e6:.2f} MHz (expected {want})",
+                "another driver rounds PRE_SCALE otherwise: the runtime follows the chip",
+            )
+        )
+        pca.deinit()
+    except (OSError, ValueError, ImportError) as exc:
+        out.append(Check("PCA9685 at 0x40", FAIL, f"no answer: {exc}", "check its power, SDA/SCL and address"))
+    try:
+        who = smbus.read_byte_data(0x68, 0x75)
+        out.append(
+            Check(
+                "MPU-9150 at 0x68",
+                OK if who == 0x68 else FAIL,
+                f"WHO_AM_I 0x{who:02x}",
+                "an MPU-9150 says 0x68: another chip, or AD0 pulled high (0x69)",
+            )
+        )
+    except OSError as exc:
+        out.append(Check("MPU-9150 at 0x68", FAIL, f"no answer: {exc}", "check its power, SDA/SCL and AD0"))
+    try:
+        counts, valid = EncoderChain(spi, devices=robot.N_JOINTS).read()
+        angles = calibration.encoder_angles(counts)
+        plausible = robot.plausible(angles)
+        bad = [
+            f"{j} {'invalid frame' if not v else f'{math.degrees(a):+.0f} deg'}"
+            for j, v, p, a in zip(robot.JOINTS, valid, plausible, angles, strict=True)
+            if not (v and p)
+        ]
+        out.append(
+            Check(
+                "encoders (8 on SPI)",
+                FAIL if bad else OK,
+                "all frames valid, every angle inside its joint's range" if not bad else "; ".join(bad),
+                "a frame error: the chain's wiring or a magnet; an impossible angle: the calibration's "
+                "encoder_zero_count/direction (stoch-pi calibrate --auto)",
+            )
+        )
+    except StochError as exc:
+        out.append(Check("encoders (8 on SPI)", FAIL, str(exc), "check the SPI wiring and the chain's order"))
+    return out
+
+
+def calibration_check(path: Path | None) -> tuple[list[Check], object | None]:
+    from stoch_pi.calibration import load_calibration
+
+    if path is None or not path.exists():
+        where = "no file given" if path is None else f"{path} does not exist"
+        return [
+            Check("calibration", FAIL, where, "stoch-pi doctor --calibration FILE (make one: stoch-pi calibrate)")
+        ], None
+    try:
+        cal = load_calibration(path)
+    except StochError as exc:
+        return [Check("calibration", FAIL, str(exc), "fix it, or make one: stoch-pi calibrate --out FILE")], None
+    return [Check("calibration", OK, f"{path} passes --check (channels {cal.channels.tolist()})")], cal
+
+
+def service() -> list[Check]:
+    if not UNIT.exists():
+        return [Check("service unit", WARN, f"{UNIT} not installed", "stoch-pi install-service (see --dry-run)")]
+    state = "unknown (no systemctl)"
+    if shutil.which("systemctl"):
+        proc = subprocess.run(["systemctl", "is-active", "stoch-pi"], capture_output=True, text=True, timeout=10)
+        state = proc.stdout.strip() or proc.stderr.strip()
+    return [Check("service unit", OK, f"{UNIT} installed; stoch-pi is {state}")]
+
+
+def run_doctor(backend: str, calibration_path: Path | None, rig=None) -> list[Check]:
+    """Every check, in order. ``rig``: an open emulated backend to probe instead of making one (tests)."""
+    checks = software(backend)
+    cal_checks, cal = calibration_check(calibration_path)
+    if backend == "hardware":
+        checks += devices()
+    checks += cal_checks
+    if cal is not None:
+        if rig is None and backend == "emulated":
+            from stoch_pi.hal.registry import open_backend
+
+            with open_backend("emulated", calibration=cal) as opened:
+                checks += chips(opened.i2c, opened.smbus, opened.spi, cal)
+        elif rig is not None:
+            checks += chips(rig.i2c, rig.smbus, rig.spi, cal)
+        elif not any(c.verdict == FAIL for c in checks):
+            from stoch_pi.hal.hardware import _pi_buses
+
+            i2c, spi, smbus = _pi_buses()
+            try:
+                checks += chips(i2c, smbus, spi, cal)
+            finally:
+                spi.close()
+                smbus.close()
+    checks += service()
+    return checks
+
+
+def all_passed(checks: list[Check]) -> bool:
+    return not any(c.verdict == FAIL for c in checks)

@@ -1,0 +1,61 @@
+"""``stoch-pi doctor`` against the emulated robot: all well, then one fault at a time injected into a chip."""
+
+import subprocess
+import sys
+
+import pytest
+
+from tests.conftest import needs_pybullet
+
+pytestmark = needs_pybullet
+
+
+def test_on_the_emulated_robot_every_check_passes():
+    proc = subprocess.run([sys.executable, "-m", "stoch_pi", "doctor", "--backend", "emulated"], capture_output=True,
+                          text=True, timeout=60)  # fmt: skip
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    for name in ("python", "calibration", "PCA9685 at 0x40", "MPU-9150 at 0x68", "encoders", "service unit"):
+        assert name in proc.stdout
+    assert "[FAIL]" not in proc.stdout and "all checks passed" in proc.stdout
+
+
+def _break_imu(rig):
+    rig.mpu.regs[0x75] = 0x71
+
+
+def _break_encoder(rig):
+    rig.chain[5].corrupt_parity = True
+
+
+def _break_pca(rig):
+    rig.i2c.devices.pop(0x40)
+
+
+@pytest.mark.parametrize(
+    ("inject", "check", "says"),
+    [
+        (_break_imu, "MPU-9150 at 0x68", "WHO_AM_I 0x71"),
+        (_break_encoder, "encoders (8 on SPI)", "LH_knee invalid frame"),
+        (_break_pca, "PCA9685 at 0x40", "no answer"),
+    ],
+)
+def test_an_injected_fault_is_a_fail_with_advice(inject, check, says):
+    from sim_backend.emulated import EmulatedBackend
+    from stoch_pi.data import emulated_calibration
+    from stoch_pi.doctor import FAIL, all_passed, run_doctor
+
+    with EmulatedBackend() as rig:
+        inject(rig)
+        checks = run_doctor("emulated", emulated_calibration(), rig=rig)
+    failed = [c for c in checks if c.verdict == FAIL]
+    assert [c.name for c in failed] == [check] and says in failed[0].detail and failed[0].advice
+    assert not all_passed(checks)
+
+
+def test_a_calibration_for_another_robot_fails_the_encoder_check():
+    from stoch_pi.data import shipped_dir
+
+    proc = subprocess.run([sys.executable, "-m", "stoch_pi", "doctor", "--backend", "emulated", "--calibration",
+                           str(shipped_dir("calibration") / "template.yaml")], capture_output=True, text=True,
+                          timeout=60)  # fmt: skip
+    assert proc.returncode == 1 and "[FAIL] encoders" in proc.stdout and "encoder_zero_count" in proc.stdout
