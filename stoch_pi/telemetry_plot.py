@@ -8,7 +8,10 @@ from pathlib import Path
 import numpy as np
 
 from stoch_pi import robot
+from stoch_pi.control.safety import SafetyConfig
 from stoch_pi.errors import InputError
+
+TRACKING_LIMIT_DEG = SafetyConfig.tracking_limit_deg
 
 
 def _load(path: Path) -> dict[str, np.ndarray]:
@@ -63,25 +66,29 @@ def plot_telemetry(path: str | os.PathLike, out: str | os.PathLike) -> list[Path
     roll, pitch = _rpy(d["imu_quaternion"])
     modes = [str(m) for m in d.get("modes", [])]
     gaits = [str(g) for g in d.get("gaits", [])]
-    fig, axes = plt.subplots(3, 1, figsize=(11, 8), sharex=True)
-    for j in range(robot.N_JOINTS):
-        axes[0].plot(t, err[:, j], lw=0.8, label=robot.JOINTS[j])
-    axes[0].set_ylabel("|measured - commanded| (deg)")
-    axes[0].legend(fontsize=6, ncol=4)
+    fig, axes = plt.subplots(4, 1, figsize=(11, 9.5), sharex=True, height_ratios=[2, 1.5, 0.8, 0.8])
+    for leg in robot.LEGS:  # a leg's worse joint: four readable traces, not eight on top of each other
+        hip, knee = robot.leg_columns(leg)
+        axes[0].plot(t, np.fmax(err[:, hip], err[:, knee]), lw=0.8, label=leg)
+    axes[0].axhline(TRACKING_LIMIT_DEG, color="red", ls="--", lw=1, label=f"fault limit ({TRACKING_LIMIT_DEG:g} deg)")
+    axes[0].set_ylabel("tracking error (deg)\nworse joint of each leg")
+    axes[0].legend(fontsize=7, ncol=5, loc="upper left")
     axes[1].plot(t, roll, label="roll")
     axes[1].plot(t, pitch, label="pitch")
     axes[1].set_ylabel("attitude (deg)")
-    axes[1].legend(fontsize=7)
-    axes[2].step(t, d["mode"], where="post", label="mode")
-    if "gait" in d:
-        axes[2].step(t, d["gait"] + len(modes) + 0.5, where="post", label="gait")
-    ticks = list(range(len(modes))) + [len(modes) + 0.5 + i for i in range(len(gaits))]
-    axes[2].set_yticks(ticks, modes + gaits, fontsize=7)
+    axes[1].legend(fontsize=7, loc="upper left")
+    axes[2].step(t, d["mode"], where="post", color="tab:purple")
+    axes[2].set_yticks(range(len(modes)), modes, fontsize=7)
+    axes[2].set_ylabel("mode")
+    if "gait" in d and gaits:
+        axes[3].step(t, d["gait"], where="post", color="tab:green")
+        axes[3].set_yticks(range(len(gaits)), gaits, fontsize=7)
+    axes[3].set_ylabel("gait")
     if "fault" in d:
         for tf in t[d["fault"] > 0]:
             for ax in axes:
                 ax.axvline(tf, color="red", lw=1.5, alpha=0.7)
-    axes[2].set_xlabel("t (s)")
+    axes[3].set_xlabel("t (s)")
     for ax in axes:
         ax.grid(alpha=0.3)
     fig.suptitle(f"{path.name}: tracking, attitude, mode/gait timeline (red: faults)")
@@ -93,15 +100,25 @@ def plot_telemetry(path: str | os.PathLike, out: str | os.PathLike) -> list[Path
     fig, (a, b) = plt.subplots(1, 2, figsize=(10, 3.5))
     a.hist(d["compute_us"], bins=60)
     a.set_xlabel("tick compute time (us)")
-    a.set_yscale("log")
     periods = np.diff(t) * 1e3
-    b.hist(periods, bins=60)
-    b.set_xlabel("loop period (ms)")
-    b.set_yscale("log")
+    p50, p99 = np.percentile(d["compute_us"], [50, 99])
+    if np.ptp(periods) < 1e-6:  # a simulated clock: every period is exactly 1/rate, there is nothing to plot
+        b.text(0.5, 0.5, f"lockstep run (simulated clock):\nevery period is {periods[0]:.3f} ms exactly",
+               ha="center", va="center", transform=b.transAxes)  # fmt: skip
+        b.set_xticks([])
+        b.set_yticks([])
+        period_text = "lockstep"
+    else:
+        b.hist(periods, bins=60)
+        b.set_xlabel("loop period (ms)")
+        b.set_ylabel("ticks (log scale)")
+        b.set_yscale("log")
+        period_text = f"period p99 {np.percentile(periods, 99):.2f} ms"
+    a.set_ylabel("ticks (log scale)")
+    a.set_yscale("log")
     for ax in (a, b):
         ax.grid(alpha=0.3)
-    p50, p99 = np.percentile(d["compute_us"], [50, 99])
-    fig.suptitle(f"compute p50 {p50:.0f} us, p99 {p99:.0f} us; period p99 {np.percentile(periods, 99):.2f} ms")
+    fig.suptitle(f"compute p50 {p50:.0f} us, p99 {p99:.0f} us; {period_text}")
     fig.tight_layout()
     written.append(out / "timing.png")
     fig.savefig(written[-1], dpi=90)

@@ -22,6 +22,11 @@ def _pyplot():
     return plt
 
 
+def _colors(nc: int) -> list:
+    """One clearly different colour per number of kMPs (a sequential map made 3 and 4 look alike)."""
+    return [f"C{k}" for k in (3, 1, 2, 0, 4, 5, 6, 7)][:nc]
+
+
 def _cycle(gait, n: int) -> np.ndarray:
     return gait.reference_cycle if gait.reference_cycle is not None else gait.q_many(np.arange(n) / n)
 
@@ -53,9 +58,10 @@ def _kmp_figure(plt, lib: GaitLibrary, path: Path) -> Path:
         ax.set_xlabel("phase (cycles)")
         ax.grid(alpha=0.3)
     axes[0][0].set_ylabel("normalised (inf-norm 1)")
-    axes[0][-1].legend(fontsize=7, loc="lower right")
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, fontsize=8, loc="lower center", ncol=len(labels), frameon=False)
     fig.suptitle("Library kMPs, and each gait's own kMPs (PCA of its cycle; sign aligned)")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.08, 1, 1))
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
@@ -67,12 +73,13 @@ def _variance_figure(plt, lib: GaitLibrary, path: Path) -> Path:
     fig, (ax, tab) = plt.subplots(1, 2, figsize=(8, 3.2), gridspec_kw={"width_ratios": [3, 1.3]})
     k = np.arange(1, cv.size + 1)
     kept = k <= lib.kmps.components
-    ax.bar(k[kept], cv[kept], color="tab:blue", label="kept")
-    ax.bar(k[~kept], cv[~kept], color="lightgray", label="dropped")
-    ax.set_ylim(min(80.0, cv.min() - 2), 100.5)
-    ax.set_xlabel("number of kMPs")
+    ax.bar(k[kept], cv[kept], color="tab:blue")
+    ax.bar(k[~kept], cv[~kept], color="lightgray")
+    for i, v in zip(k, cv, strict=True):
+        ax.text(i, v + 1, f"{v:.1f}", ha="center", fontsize=7)
+    ax.set_ylim(0, 110)  # from zero: a bar's height is its share
+    ax.set_xlabel("number of kMPs (blue: kept, grey: dropped)")
     ax.set_ylabel("cumulative variance (%)")
-    ax.legend(loc="lower right")
     ax.grid(alpha=0.3, axis="y")
     tab.axis("off")
     rows = [[f"{i}", f"{v:.1f} %"] for i, v in zip(k, cv, strict=True)][: max(4, lib.kmps.components)]
@@ -93,22 +100,27 @@ def _reconstruction_figure(plt, lib: GaitLibrary, gait, path: Path) -> Path:
     n, nc = lib.kmps.P.shape
     phase = np.arange(n) / n
     ref = _cycle(gait, n)
-    fig, axes = plt.subplots(4, 2, figsize=(9, 9), sharex=True)
-    colors = plt.cm.viridis(np.linspace(0.15, 0.85, nc))
+    fig, axes = plt.subplots(4, 2, figsize=(9, 9.5), sharex=True)
+    colors = _colors(nc)
+    rms = [np.degrees(np.sqrt(np.mean((_partial(lib, gait, k) - ref) ** 2))) for k in range(1, nc + 1)]
     for j, ax in enumerate(axes.ravel()):
         ax.plot(phase, np.degrees(ref[:, j]), "k", lw=2.2, label="original (mean cycle)")
         for k in range(1, nc + 1):
-            ax.plot(phase, np.degrees(_partial(lib, gait, k)[:, j]), color=colors[k - 1], lw=1, label=f"{k} kMP")
+            label = f"{k} kMP{'s' if k > 1 else ''} (RMS {rms[k - 1]:.2f} deg)"
+            ax.plot(phase, np.degrees(_partial(lib, gait, k)[:, j]), color=colors[k - 1], lw=1, label=label)
         ax.set_title(robot.JOINTS[j], fontsize=9)
         ax.grid(alpha=0.3)
     for ax in axes[-1]:
         ax.set_xlabel("phase (cycles)")
     for ax in axes[:, 0]:
         ax.set_ylabel("angle (deg)")
-    axes[0][1].legend(fontsize=7)
-    rms = np.degrees(np.sqrt(np.mean((_partial(lib, gait, nc) - ref) ** 2)))
-    fig.suptitle(f"{gait.name}: joint angles, original vs reconstructed from 1..{nc} kMPs (RMS {rms:.2f} deg)")
-    fig.tight_layout()
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, fontsize=8, loc="lower center", ncol=3, frameon=False)
+    fig.suptitle(
+        f"{gait.name}: joint angles, original vs reconstructed from 1..{nc} kMPs\n"
+        f"(RMS over all joints with {nc} kMPs: {rms[-1]:.2f} deg)"
+    )
+    fig.tight_layout(rect=(0, 0.06, 1, 1))
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
@@ -117,12 +129,18 @@ def _reconstruction_figure(plt, lib: GaitLibrary, gait, path: Path) -> Path:
 def _foot_path_figure(plt, lib: GaitLibrary, gait, path: Path) -> Path:
     n, nc = lib.kmps.P.shape
     ref = _cycle(gait, n)
-    fig, axes = plt.subplots(2, 2, figsize=(9, 5), sharex=True, sharey=True)
-    colors = plt.cm.viridis(np.linspace(0.15, 0.85, nc))
+    fig, axes = plt.subplots(2, 2, figsize=(10, 5.5))
+    colors = _colors(nc)
+    paths = [robot.joints_to_foot_xz(ref[:, c[0]], ref[:, c[1]]) for c in map(robot.leg_columns, robot.LEGS)]
+    xs, zs = 100 * np.concatenate([p[0] for p in paths]), 100 * np.concatenate([p[1] for p in paths])
+    pad = 0.12 * max(np.ptp(xs), np.ptp(zs), 1.0)
     for leg, ax in zip(robot.LEGS, axes.ravel(), strict=True):
         h, kn = robot.leg_columns(leg)
         x, z = robot.joints_to_foot_xz(ref[:, h], ref[:, kn])
         ax.plot(100 * np.append(x, x[0]), 100 * np.append(z, z[0]), "k", lw=2.2, label="original")
+        i = int(np.argmin(z))  # an arrow in stance (the lowest point), pointing along the cycle
+        ax.annotate("", xy=(100 * x[(i + 3) % n], 100 * z[(i + 3) % n]), xytext=(100 * x[i], 100 * z[i]),
+                    arrowprops={"arrowstyle": "-|>", "color": "k", "lw": 1.5})  # fmt: skip
         for k in range(1, nc + 1):
             q = _partial(lib, gait, k)
             x, z = robot.joints_to_foot_xz(q[:, h], q[:, kn])
@@ -134,15 +152,18 @@ def _foot_path_figure(plt, lib: GaitLibrary, gait, path: Path) -> Path:
                 label=f"{k} kMP",
             )
         ax.set_title(leg)
-        ax.set_aspect("equal")
+        ax.set_xlim(xs.min() - pad, xs.max() + pad)
+        ax.set_ylim(zs.min() - pad, zs.max() + pad)
+        ax.set_aspect("equal", adjustable="box")  # true shape, axes no larger than the paths
         ax.grid(alpha=0.3)
     for ax in axes[-1]:
         ax.set_xlabel("x forward (cm)")
     for ax in axes[:, 0]:
         ax.set_ylabel("z up (cm, hip at 0)")
-    axes[0][1].legend(fontsize=7)
-    fig.suptitle(f"{gait.name}: foot end-point paths in the sagittal plane")
-    fig.tight_layout()
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, fontsize=8, loc="lower center", ncol=nc + 1, frameon=False)
+    fig.suptitle(f"{gait.name}: foot end-point paths in the sagittal plane (arrow: the direction of the cycle)")
+    fig.tight_layout(rect=(0, 0.06, 1, 1))
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
