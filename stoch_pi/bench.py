@@ -84,7 +84,7 @@ def _walking_runtime(library: Path | None, rate_hz: float, realtime: bool, gait:
     return rt
 
 
-def bench_tick(library: Path | None, repeats: int, ticks: int = 10_000) -> dict[str, Any]:
+def bench_tick(library: Path | None, repeats: int, ticks: int = 10_000, rate_hz: float = 100.0) -> dict[str, Any]:
     """``tick_us_*``: the whole ``Runtime.tick`` on the null backend in lockstep, telemetry on (what the Pi pays
     but the bus I/O: read, inbox, safety checks, controller, limiter, write, observers), walking, with a gait
     switch in progress about half of the time (two gaits evaluated: the costlier case; the fraction is reported).
@@ -95,7 +95,7 @@ def bench_tick(library: Path | None, repeats: int, ticks: int = 10_000) -> dict[
 
     calibration = load_calibration(shipped_dir("calibration") / "template.yaml")
     with tempfile.TemporaryDirectory() as d:
-        rt = _walking_runtime(library, 200.0, realtime=False)
+        rt = _walking_runtime(library, rate_hz, realtime=False)
         telemetry = Telemetry(Path(d) / "bench.npz", rt.controller.library.names())
         rt.observers.append(telemetry)
         rt.run(3.0)  # soft start done, walking at full amplitude
@@ -122,7 +122,7 @@ def bench_tick(library: Path | None, repeats: int, ticks: int = 10_000) -> dict[
             whole_p50.append(np.percentile(samples, 50) * 1e6)
             whole_p99.append(np.percentile(samples, 99) * 1e6)
         telemetry.close()
-    parts = _walking_runtime(library, 200.0, realtime=False)  # its own loop: its clock must not be rewound
+    parts = _walking_runtime(library, rate_hz, realtime=False)  # its own loop: its clock must not be rewound
     parts.run(3.0)
     c, backend, t = parts.controller, parts.backend, parts.t
     state = backend.read()
@@ -278,7 +278,7 @@ def bench_emulated(library: Path | None, repeats: int, ticks: int = 300) -> dict
 def run_bench(
     library: Path | None = None,
     repeats: int = 5,
-    rate_hz: float = 200.0,
+    rate_hz: float = 100.0,
     jitter_seconds: float = 5.0,
     offline: bool = True,
     backend: str = "null",
@@ -287,7 +287,7 @@ def run_bench(
     result["repeats"] = repeats
     print("bench: gait evaluation and the tick...", file=sys.stderr, flush=True)
     result.update(bench_gait_eval(library, repeats))
-    result.update(bench_tick(library, repeats))
+    result.update(bench_tick(library, repeats, rate_hz=rate_hz))
     print("bench: start-up, loop jitter, servo writes...", file=sys.stderr, flush=True)
     result.update(bench_startup(library, repeats))
     result.update(bench_jitter(library, rate_hz, jitter_seconds))

@@ -468,7 +468,8 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser("bench", help="the runtime's own figures on this machine")
     _library_arg(b)
     b.add_argument("--repeats", type=int, default=5, help="runs per figure; the median is reported")
-    b.add_argument("--rate", type=float, default=200.0, help="loop rate for the jitter figure (default 200 Hz)")
+    b.add_argument("--rate", type=float, default=100.0, help="loop rate of the tick and jitter figures (default "
+                   "100 Hz, as run's)")  # fmt: skip
     b.add_argument("--jitter-seconds", type=float, default=5.0, help="how long to run the real-time loop")
     b.add_argument("--no-offline", action="store_true", help="skip the kMP extraction figures")
     b.add_argument("--backend", default="null", choices=["null", "emulated"], help="emulated adds bus traffic figures")
