@@ -187,7 +187,8 @@ class Telemetry:
         self._written += 1
         pending = self._written - self._collected
         if fault or pending >= self._half:
-            self._flush_now.set()  # a fault's rows reach the disk now; a filling ring is emptied early
+            if not self._flush_now.is_set():  # set() takes a lock: once per wake-up is enough
+                self._flush_now.set()  # a fault's rows reach the disk now; a filling ring is emptied early
             if pending >= self.capacity - 1 and not runtime.clock.realtime:
                 self._append()  # lockstep outruns the writer: wait for it (a real-time loop never waits)
 
