@@ -113,7 +113,8 @@ class Safety:
         if self._n % FROZEN_EVERY == 0:
             if self._prev_enabled and self._cmd_at_change is not None:
                 self._cmd_at_change = np.where(self._changed, self._prev, self._cmd_at_change)
-                self._frozen = np.abs(self._prev - self._cmd_at_change) > self._frozen_travel
+                frozen = np.abs(self._prev - self._cmd_at_change) > self._frozen_travel
+                self._frozen = frozen if frozen.any() else None  # the usual verdict: none, and nothing to apply
             else:
                 self._cmd_at_change = q if self._prev is None else self._prev
                 self._frozen = None
