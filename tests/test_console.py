@@ -358,3 +358,21 @@ def test_status_statistics_are_computed_outside_the_tick(loop):
     assert isinstance(in_tick["loop"], StatsSnapshot)
     reply = handle_line("status", loop)
     assert reply["loop"]["ticks"] > 0 and "period_us_p99" in reply["loop"]
+
+
+def test_a_stopped_loop_is_an_error_reply_not_a_hang(synthetic_library):
+    from stoch_pi.console.tcp import TcpConsole
+    from stoch_pi.control.controller import Controller
+    from stoch_pi.control.loop import Runtime
+    from stoch_pi.hal.null import NullBackend
+
+    idle = Runtime(NullBackend(rate_hz=100.0, realtime=True), Controller(synthetic_library, "trot"))  # never ticks
+    console = TcpConsole(idle, "127.0.0.1", 0).start()
+    try:
+        s, f = _client(console.address[1])
+        t0 = time.monotonic()
+        reply = _ask(f, b"status")
+        assert not reply["ok"] and "did not answer" in reply["error"] and time.monotonic() - t0 < 2.5
+        s.close()
+    finally:
+        console.close()

@@ -63,6 +63,7 @@ def parse_listen(text: str) -> tuple[str, int]:
 
 MAX_OUTBOX = 1 << 14  # bytes of unread replies after which a client's further lines wait
 MAX_INBUF = 8 * MAX_LINE  # bytes of unprocessed input after which a client's socket is not read
+LOOP_TIMEOUT_S = 1.0  # a request the loop has not applied by then is answered with an error
 
 
 @dataclass
@@ -76,6 +77,7 @@ class _Client:
     last_seen: float = 0.0
     closing: bool = False
     pending: object | None = None  # the Request in the loop's inbox
+    pending_since: float = 0.0
     blocked_since: float | None = None  # when the outbox first went over MAX_OUTBOX
     events: int = selectors.EVENT_READ  # what the selector watches for it (0: parked, not registered)
 
@@ -229,6 +231,9 @@ class TcpConsole:
             return
         if client.pending is not None:
             if not client.pending.done.is_set():
+                if time.monotonic() - client.pending_since > LOOP_TIMEOUT_S:  # the loop stopped, or is stuck
+                    client.pending = None
+                    self._reply(client, {"ok": False, "error": "the control loop did not answer in time"})
                 return
             reply = {**(client.pending.reply or {}), "applied_tick": client.pending.applied_tick}
             client.pending = None
@@ -266,6 +271,7 @@ class TcpConsole:
             self._close_after_reply(client)
             return
         client.pending = self.runtime.submit_nowait(in_tick(request), on_done=self._wake)
+        client.pending_since = time.monotonic()
 
     def _close_after_reply(self, client: _Client) -> None:
         client.closing = True

@@ -154,8 +154,9 @@ class Runtime:
         nothing first (the sensor bus may be what failed) and goes straight to the backend's cut."""
         with contextlib.suppress(BaseException):  # a cut is documented never to raise; this guards a broken one
             self.backend.cut()
-        if self.controller.mode is not Mode.FAULT:
-            self.controller.request_mode(Mode.LIMP)  # never raises for LIMP; the controller must know
+        with contextlib.suppress(BaseException):  # the controller must know the outputs are off
+            if self.controller.mode is not Mode.FAULT:
+                self.controller.request_mode(Mode.LIMP)
 
     def request_mode(self, mode: Mode | str) -> None:
         """A mode request from outside the loop (console, service), refused while a fault's cause persists:
