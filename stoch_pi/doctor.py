@@ -93,8 +93,9 @@ def devices() -> list[Check]:
     return out
 
 
-def chips(i2c, smbus, spi, calibration) -> list[Check]:
-    """The PCA9685, the IMU and the encoder chain on the given buses (the Pi's, or the emulators')."""
+def chips(i2c, smbus, spi, calibration, ranges: bool = True) -> list[Check]:
+    """The PCA9685, the IMU and the encoder chain on the given buses (the Pi's, or the emulators'). Without the
+    robot's own calibration (``ranges`` False) the encoders' frames are checked, not their angles."""
     from stoch_pi.calibration import prescale_for
     from stoch_pi.hal.ems22a import EncoderChain
 
@@ -133,7 +134,7 @@ def chips(i2c, smbus, spi, calibration) -> list[Check]:
     try:
         counts, valid = EncoderChain(spi, devices=robot.N_JOINTS).read()
         angles = calibration.encoder_angles(counts)
-        plausible = robot.plausible(angles)
+        plausible = robot.plausible(angles) | (not ranges)
         bad = [
             f"{j} {'invalid frame' if not v else f'{math.degrees(a):+.0f} deg'}"
             for j, v, p, a in zip(robot.JOINTS, valid, plausible, angles, strict=True)
@@ -180,28 +181,31 @@ def service() -> list[Check]:
 
 def run_doctor(backend: str, calibration_path: Path | None, rig=None) -> list[Check]:
     """Every check, in order. ``rig``: an open emulated backend to probe instead of making one (tests)."""
+    from stoch_pi.calibration import load_calibration
+    from stoch_pi.data import shipped_dir
+
     checks = software(backend)
     cal_checks, cal = calibration_check(calibration_path)
     if backend == "hardware":
         checks += devices()
     checks += cal_checks
-    if cal is not None:
-        if rig is None and backend == "emulated":
-            from stoch_pi.hal.registry import open_backend
+    probe = cal or load_calibration(shipped_dir("calibration") / "template.yaml")  # chips answer without one
+    if rig is None and backend == "emulated":
+        from stoch_pi.hal.registry import open_backend
 
-            with open_backend("emulated", calibration=cal) as opened:
-                checks += chips(opened.i2c, opened.smbus, opened.spi, cal)
-        elif rig is not None:
-            checks += chips(rig.i2c, rig.smbus, rig.spi, cal)
-        elif not any(c.verdict == FAIL for c in checks):
-            from stoch_pi.hal.hardware import _pi_buses
+        with open_backend("emulated", calibration=probe) as opened:
+            checks += chips(opened.i2c, opened.smbus, opened.spi, probe, ranges=cal is not None)
+    elif rig is not None:
+        checks += chips(rig.i2c, rig.smbus, rig.spi, probe, ranges=cal is not None)
+    elif not any(c.verdict == FAIL and c.name != "calibration" for c in checks):
+        from stoch_pi.hal.hardware import _pi_buses
 
-            i2c, spi, smbus = _pi_buses()
-            try:
-                checks += chips(i2c, smbus, spi, cal)
-            finally:
-                spi.close()
-                smbus.close()
+        i2c, spi, smbus = _pi_buses()
+        try:
+            checks += chips(i2c, smbus, spi, probe, ranges=cal is not None)
+        finally:
+            spi.close()
+            smbus.close()
     checks += service()
     return checks
 

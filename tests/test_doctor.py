@@ -59,3 +59,12 @@ def test_a_calibration_for_another_robot_fails_the_encoder_check():
                            str(shipped_dir("calibration") / "template.yaml")], capture_output=True, text=True,
                           timeout=60)  # fmt: skip
     assert proc.returncode == 1 and "[FAIL] encoders" in proc.stdout and "encoder_zero_count" in proc.stdout
+
+
+def test_without_a_calibration_the_chips_are_still_probed(tmp_path):
+    from stoch_pi.doctor import FAIL, run_doctor
+
+    checks = run_doctor("emulated", tmp_path / "none.yaml")
+    by_name = {c.name: c for c in checks}
+    assert by_name["calibration"].verdict == FAIL and "does not exist" in by_name["calibration"].detail
+    assert by_name["MPU-9150 at 0x68"].verdict == "ok" and by_name["encoders (8 on SPI)"].verdict == "ok"
