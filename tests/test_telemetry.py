@@ -2,7 +2,6 @@
 checked before anything moves, and never replacing a previous file with nothing."""
 
 import json
-import resource
 import signal
 import subprocess
 import sys
@@ -12,6 +11,7 @@ import numpy as np
 import pytest
 
 from stoch_pi.control.telemetry import Telemetry, partial_path, read_telemetry
+from stoch_pi.soak import rss_mb
 
 
 def _cli(*args, timeout=60):
@@ -110,9 +110,9 @@ def test_memory_stays_flat_over_a_long_run(tmp_path):
     rt = Runtime(NullBackend(rate_hz=200.0), Controller(load_library(default_gait_library()), "trot"), observers=[tel])
     rt.controller.request_mode("walk")
     rt.run(60.0)
-    rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    rss0 = rss_mb()  # resident now, not the peak: an earlier test's peak would hide any growth here
     rt.run(300.0)
-    grown_mb = (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - rss0) / 1024
+    grown_mb = rss_mb() - rss0
     tel.flush()
     assert grown_mb < 8, grown_mb
     assert tel.lapped == 0 and read_telemetry(partial_path(tmp_path / "run.npz"))["t"].size == rt.ticks
