@@ -198,9 +198,9 @@ def run_doctor(backend: str, calibration_path: Path | None, rig=None) -> list[Ch
     elif rig is not None:
         checks += chips(rig.i2c, rig.smbus, rig.spi, probe, ranges=cal is not None)
     elif not any(c.verdict == FAIL and c.name != "calibration" for c in checks):
-        from stoch_pi.hal.hardware import _pi_buses
+        from stoch_pi.hal.hardware import pi_buses
 
-        i2c, spi, smbus = _pi_buses()
+        i2c, spi, smbus = pi_buses()
         try:
             checks += chips(i2c, smbus, spi, probe, ranges=cal is not None)
         finally:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
 import os
 import platform
@@ -9,9 +10,10 @@ import shutil
 import stat
 import sys
 import tempfile
+from collections.abc import Iterator
 from importlib import metadata
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import yaml
 
@@ -117,17 +119,18 @@ def dump_yaml(data: dict[str, Any]) -> str:
     return yaml.dump(data, Dumper=_FlowListDumper, sort_keys=False, width=1 << 16, allow_unicode=True)
 
 
-def write_atomic(path: str | os.PathLike, text: str, header: str = "", backup: bool = False) -> Path:
-    """Write a text file through a temporary file and a rename, so a reader never sees half a file.
-
-    With ``backup`` the previous file, if any, is kept as ``<name>.bak``.
-    """
+@contextlib.contextmanager
+def replaced_atomically(path: str | os.PathLike, backup: bool = False) -> Iterator[BinaryIO]:
+    """A binary file to write that becomes ``path`` by a rename once the block ends without an error, so a
+    reader never sees half a file; on an error (or a kill) ``path`` is untouched. The temporary file is
+    ``.<name>.*.tmp`` beside it (what a kill -9 may leave). With ``backup`` the previous file is kept as
+    ``<name>.bak``."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(header + text)
+        with os.fdopen(fd, "wb") as f:
+            yield f
             f.flush()
             os.fsync(f.fileno())
         os.chmod(tmp, 0o644)  # mkstemp makes it 0600; these are shared data files
@@ -137,7 +140,13 @@ def write_atomic(path: str | os.PathLike, text: str, header: str = "", backup: b
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
-    return path
+
+
+def write_atomic(path: str | os.PathLike, text: str, header: str = "", backup: bool = False) -> Path:
+    """Write a UTF-8 text file atomically (``replaced_atomically``)."""
+    with replaced_atomically(path, backup=backup) as f:
+        f.write((header + text).encode("utf-8"))
+    return Path(path)
 
 
 def _backup(path: Path) -> None:

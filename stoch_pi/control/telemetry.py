@@ -31,7 +31,6 @@ import logging
 import os
 import shutil
 import struct
-import tempfile
 import threading
 from pathlib import Path
 
@@ -41,6 +40,7 @@ from stoch_pi import robot
 from stoch_pi.control.controller import Mode
 from stoch_pi.control.safety import FAULT_KINDS
 from stoch_pi.errors import InputError
+from stoch_pi.fileio import replaced_atomically
 
 log = logging.getLogger("stoch_pi.telemetry")
 MODES = tuple(m.value for m in Mode)
@@ -260,18 +260,8 @@ class Telemetry:
 
 
 def _save_npz(path: Path, data: dict[str, np.ndarray]) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        with open(tmp, "wb") as f:
-            np.savez_compressed(f, **data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with replaced_atomically(path) as f:
+        np.savez_compressed(f, **data)
 
 
 # ---------------------------------------------------------------------------------------------- reading

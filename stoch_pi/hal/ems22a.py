@@ -18,7 +18,7 @@ from collections import Counter
 
 import numpy as np
 
-from stoch_pi.errors import BusError
+from stoch_pi.hal.bus import retry_once
 
 REJECTIONS = ("parity", "not_ready", "cordic_overflow", "magnet_range", "linearity", "chain")
 
@@ -54,6 +54,7 @@ class EncoderChain:
         self.valid = np.zeros(devices, dtype=bool)
         self.rejected: Counter[str] = Counter()
         self.reads = 0
+        self.failures = 0  # transfers that raised
 
     def _frames_from_chain(self) -> list[tuple[int, int]]:
         raw = int.from_bytes(bytes(self.spi.xfer2(self._zeros)), "big")
@@ -72,16 +73,14 @@ class EncoderChain:
             out.append(((raw >> (total - self.lead_bits - 16)) & 0xFFFF, 0))
         return out
 
+    def _count_failure(self) -> None:
+        self.failures += 1
+
     def read(self) -> tuple[np.ndarray, np.ndarray]:
         """Counts (0..1023) and per-device validity for this read."""
         self.reads += 1
-        for attempt in (1, 2):
-            try:
-                frames = self._frames_from_chain() if self.per_chip is None else self._frames_per_chip()
-                break
-            except OSError as exc:
-                if attempt == 2:
-                    raise BusError(f"SPI transfer to the encoders failed twice: {exc}") from exc
+        transfer = self._frames_from_chain if self.per_chip is None else self._frames_per_chip
+        frames = retry_once(transfer, "SPI transfer to the encoders", self._count_failure)
         for k, (frame, dummy) in enumerate(frames):
             problem = "chain" if dummy else frame_problem(frame)
             if problem is None:

@@ -29,7 +29,7 @@ from stoch_pi.hal.pca9685 import ServoBank
 log = logging.getLogger("stoch_pi.hardware")
 
 
-def _pi_buses():
+def pi_buses():
     """The Raspberry Pi's buses (imported here: a PC has none of these)."""
     try:
         import board
@@ -96,7 +96,7 @@ class HardwareBackend(Backend):
         if output_enable is None and output_enable_gpio is not None:
             output_enable = gpio_output_enable(output_enable_gpio)
         if i2c is None or spi is None or smbus is None:
-            i2c, spi, smbus = _pi_buses()
+            i2c, spi, smbus = pi_buses()
         self.i2c, self.spi, self.smbus = i2c, spi, smbus
         cal = self.calibration
         self.servos = ServoBank(

@@ -17,7 +17,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from stoch_pi.errors import BusError, FaultError
+from stoch_pi.errors import FaultError
+from stoch_pi.hal.bus import retry_once
 
 G = 9.80665
 GYRO_RANGES_DPS = {250: (0x00, 131.0), 500: (0x08, 65.5), 1000: (0x10, 32.8), 2000: (0x18, 16.4)}
@@ -84,14 +85,7 @@ class Mpu9150:
 
     def read(self) -> tuple[np.ndarray, np.ndarray, float] | None:
         """(accel m/s^2, gyro rad/s, temperature degC) from one burst, or None if the data are frozen."""
-        for attempt in (1, 2):
-            try:
-                raw = self.bus.read_i2c_block_data(self.address, ACCEL_XOUT_H, 14)
-                break
-            except OSError as exc:
-                self.failures += 1
-                if attempt == 2:
-                    raise BusError(f"MPU-9150 read failed twice: {exc}") from exc
+        raw = retry_once(self._burst, "MPU-9150 read", self._count_failure)
         self._same = self._same + 1 if raw == self._last_raw else 0
         self._last_raw = raw
         if self._same >= FROZEN_SAMPLES:
@@ -101,6 +95,12 @@ class Mpu9150:
         a = self._accel_scale
         w = self._gyro_scale
         return np.array([ax * a, ay * a, az * a]), np.array([gx * w, gy * w, gz * w]), t / 340.0 + 35.0
+
+    def _burst(self) -> list[int]:
+        return self.bus.read_i2c_block_data(self.address, ACCEL_XOUT_H, 14)
+
+    def _count_failure(self) -> None:
+        self.failures += 1
 
     def read_magnetometer(self) -> np.ndarray | None:
         """Field in uT in the accelerometer's axes (mx=HY, my=HX, mz=-HZ), or None (not ready / overflow)."""

@@ -19,7 +19,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from stoch_pi.errors import BusError
+from stoch_pi.hal.bus import retry_once
 
 LED0_ON_L = 0x06
 FULL_OFF = 0x1000
@@ -58,15 +58,15 @@ class ServoBank:
 
     def _send(self) -> None:
         payload = self._header + struct.pack(self._format, *self._shadow.ravel().tolist())
-        for attempt in (1, 2):
-            try:
-                with self.pca.i2c_device as dev:
-                    dev.write(payload)
-                return
-            except OSError as exc:
-                self.write_failures += 1
-                if attempt == 2:
-                    raise BusError(f"PCA9685 write failed twice: {exc}") from exc
+
+        def write() -> None:
+            with self.pca.i2c_device as dev:
+                dev.write(payload)
+
+        retry_once(write, "PCA9685 write", self._count_failure)
+
+    def _count_failure(self) -> None:
+        self.write_failures += 1
 
     def write_counts(self, counts: np.ndarray, enabled: np.ndarray | None = None) -> None:
         """OFF counts (1..4095) per servo, in servo order; ON at 0. Servos not ``enabled`` get full off."""
