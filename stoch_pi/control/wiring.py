@@ -4,8 +4,11 @@ A hip and knee whose channels are swapped each follow the *other* joint's comman
 moderate (10 deg RMS in simulation, under the tracking limit), the robot walks badly and nothing else notices.
 Here, while the robot moves, running (exponentially weighted, ``tau_s``) correlations between every joint's
 measurement and every joint's command are kept; a joint whose measurement follows another joint's command better
-than its own by more than ``margin`` is reported. In simulation over every shipped gait, nominal and with 15 %
-payload, that margin never exceeded 0.12; a swapped LF hip/knee pair gave 0.41 and 0.73.
+than its own by more than ``margin``, and follows it closely (``r >= min_other_r``: a swapped joint tracks the
+other command through an affine map, r ~0.95), for ``persist_s`` in a row, is reported. In simulation over every
+shipped gait, nominal and with 15 % payload, the margin never exceeded 0.12; a swapped LF hip/knee pair gave 0.41
+and 0.73. On randomised robots (servo gains down 33 %) a struggling bound's hind hip briefly reached a margin of
+0.32 with r = 0.59 to another command: hence the last two conditions.
 
 Joints with identical commands (a trot's diagonal pairs) tie, and a tie is not a fault. Commands that hardly
 move (standing) say nothing, so joints whose command moves less than ``min_std_rad`` are not judged. It samples
@@ -27,12 +30,15 @@ class WiringCheck:
         self,
         tau_s: float = 1.0,
         margin: float = 0.3,
+        min_other_r: float = 0.8,
+        persist_s: float = 1.0,
         min_std_rad: float = math.radians(3.0),
         settle_s: float = 1.5,
         sample_s: float = 0.04,
         judge_s: float = 0.25,
     ):
         self.tau_s, self.margin, self.min_std, self.settle_s = tau_s, margin, min_std_rad, settle_s
+        self.min_other_r, self.persist_s = min_other_r, persist_s
         self.sample_s, self.judge_s = sample_s, judge_s
         self.reset()
 
@@ -43,6 +49,7 @@ class WiringCheck:
         self._moving_s = 0.0
         self._since_sample = 0.0
         self._since_judge = 0.0
+        self._suspect_s = np.zeros(n)  # per joint: how long it has looked swapped, without a break
 
     def update(self, command: np.ndarray, measured: np.ndarray, dt: float) -> str | None:
         """Feed one tick (the command that was sent last tick, this tick's measurement); a problem, or None."""
@@ -72,8 +79,11 @@ class WiringCheck:
         r[:, ~judged] = -np.inf
         np.fill_diagonal(r, -np.inf)
         best = r.argmax(axis=1)
-        gap = r[np.arange(robot.N_JOINTS), best] - own
-        bad = np.flatnonzero(judged & (gap > self.margin))
+        other = r[np.arange(robot.N_JOINTS), best]
+        gap = other - own
+        suspect = judged & (gap > self.margin) & (other >= self.min_other_r)
+        self._suspect_s = np.where(suspect, self._suspect_s + self.judge_s, 0.0)
+        bad = np.flatnonzero(self._suspect_s >= self.persist_s)
         if not bad.size:
             return None
         j = int(bad[np.argmax(gap[bad])])
