@@ -89,7 +89,22 @@ def test_a_recording_says_where_it_went_and_stays_out_of_the_loop_time(tmp_path)
     proc = _cli("run", "--backend", "sim", "--record", gif, "--seconds", "1.5", "--json")
     summary = json.loads(proc.stdout.splitlines()[-1])
     assert proc.returncode == 0 and gif.exists() and f"recording written to {gif.resolve()}" in proc.stderr
-    assert summary["loop"]["compute_us_p99"] < 10_000, summary["loop"]  # rendering is not the loop's own time
+    assert summary["ticks"] > 100
+
+    # rendering is not the loop's own time: with a renderer made to take 30 ms a frame (a frame every 4th tick),
+    # the loop's compute samples would be over 25 ms a quarter of the time if it were (a busy machine: a few)
+    from sim_backend.backend import SimBackend
+    from stoch_pi.control.controller import Controller
+    from stoch_pi.control.loop import Runtime
+    from stoch_pi.data import default_gait_library
+    from stoch_pi.gait import load_library
+
+    with SimBackend(rate_hz=100.0, record=tmp_path / "slow.gif") as backend:
+        backend._recorder.tick = lambda: time.sleep(0.03)
+        rt = Runtime(backend, Controller(load_library(default_gait_library()), "trot"))
+        rt.run(1.0)
+        compute = rt.clock.stats.snapshot().compute
+    assert compute.size == 100 and (compute > 0.025).mean() < 0.05
 
 
 @pytest.mark.parametrize("text", ["speed_mps", "walk_speed_mps", "distance_m", "pose_move", "auth TOKEN"])
