@@ -21,15 +21,15 @@ class Person:
         self.press, self.screen, self.wait = press, screen, wait
 
     def eyes(self):
-        """Look until the joint has stopped moving (two looks agree), as a person would; at most 0.35 s."""
-        last = None
-        for _ in range(7):
+        """Look until the joint has stopped moving (three looks over 0.1 s agree), as a person would; at most
+        0.5 s."""
+        looks: list[float] = []
+        for _ in range(10):
             self.wait(0.05)
-            value = float(read(self.screen(), r"eyes .*?:\s*([+-]?\d+\.\d+) deg"))
-            if value == last:
-                return value
-            last = value
-        return last
+            looks.append(float(read(self.screen(), r"eyes .*?:\s*([+-]?\d+\.\d+) deg")))
+            if len(looks) >= 3 and looks[-1] == looks[-2] == looks[-3]:
+                break
+        return looks[-1]
 
     def jog_to(self, target):
         self.press("d")  # power the joint (it jumps to its pulse), then see which way a key moves it

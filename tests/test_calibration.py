@@ -229,11 +229,17 @@ def test_the_encoder_assisted_session_through_a_pty_recovers_it_and_reports_the_
     person = Person(press, lambda: list(screen.display), pump)
     try:
         pump(3.0)
+
+        def shown(text, within=10.0):  # as a person waits for the screen to change (a busy machine is slow)
+            end = time.monotonic() + within
+            while not any(text in line for line in screen.display) and time.monotonic() < end:
+                pump(0.05)
+            return any(text in line for line in screen.display)
+
         for name in robot.JOINTS:
-            assert any(f": {name}" in line for line in screen.display), screen.display
+            assert shown(f": {name}"), screen.display
             person.calibrate_joint(name.split("_")[1], auto=True)
-        pump(0.5)
-        assert any("all joints done" in line for line in screen.display)
+        assert shown("all joints done"), screen.display
         press("q")
         pump(3.0)
         _, status = os.waitpid(pid, 0)

@@ -60,9 +60,12 @@ def loop(synthetic_library):
     """A real-time loop on the null backend, ticking in a thread as the service's would."""
     from stoch_pi.control.controller import Controller
     from stoch_pi.control.loop import Runtime
+    from stoch_pi.control.safety import Safety
     from stoch_pi.hal.null import NullBackend
 
-    rt = Runtime(NullBackend(rate_hz=200.0, realtime=True), Controller(synthetic_library, "trot"))
+    # the console is under test, not the machine: a busy CI machine's late ticks must not become overrun faults
+    safety = Safety(enabled_checks=("tilt", "tracking", "sensor", "wiring"))
+    rt = Runtime(NullBackend(rate_hz=200.0, realtime=True), Controller(synthetic_library, "trot"), safety)
     thread = threading.Thread(target=rt.run, daemon=True)
     thread.start()
     yield rt

@@ -60,8 +60,8 @@ def _loop(stdscr, session: Session, pace: float) -> None:
         now = time.monotonic()
         dt = min(now - last, 0.1)
         last = now
-        if rig.simulated_clock:
-            owed += dt * pace
+        if rig.simulated_clock:  # at most 40 ms of stepping per refresh: a slow machine slows the pace, not the screen
+            owed = min(owed + dt * pace, 0.04 * pace)
             while owed >= rig.period:
                 session.tick(rig.period)
                 owed -= rig.period
