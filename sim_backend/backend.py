@@ -53,6 +53,7 @@ class SimBackend(Backend):
         record: str | Path | None = None,
         payload_kg: float = 0.0,
         on_stand: bool = False,
+        calibration_error_rad: np.ndarray | None = None,
         **_,
     ):
         super().__init__(rate_hz)
@@ -64,6 +65,9 @@ class SimBackend(Backend):
         self.spec = spec or StochSpec()
         self.encoder_counts = encoder_counts
         self.encoder_noise_rad = encoder_noise_rad
+        # a calibration that is off by δ per joint: the true joint sits at (what the runtime believes) + δ
+        self.calibration_error = np.zeros(robot.N_JOINTS) if calibration_error_rad is None else np.asarray(
+            calibration_error_rad, dtype=float)  # fmt: skip
         self._rng = np.random.default_rng(seed)
         if gui and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
             raise InputError("--gui needs a display (none here: no DISPLAY); use --record run.gif to watch headless")
@@ -126,7 +130,7 @@ class SimBackend(Backend):
         self._push = (force, steps - 1) if steps > 1 else None
 
     def write(self, command: Command) -> None:
-        self._target = np.asarray(command.q, dtype=float)
+        self._target = np.asarray(command.q, dtype=float) + self.calibration_error
         self._enabled = bool(command.enabled)
         target = self._target.tolist()
         c, body, ids, dt = self._client, self.body, self.joint_ids, self.dt
@@ -160,7 +164,7 @@ class SimBackend(Backend):
         return self._joint_states()[0]
 
     def read(self) -> State:
-        q = self.true_joint_angles()
+        q = self.true_joint_angles() - self.calibration_error
         if self.encoder_noise_rad:
             q = q + self._rng.normal(0.0, self.encoder_noise_rad, q.shape)
         if self.encoder_counts:

@@ -8,6 +8,7 @@
 4. ``sim_backend.reshape``  each derived gait reshaped until it walks -> gaits/sources/<gait>.yaml
 5. ``stoch-pi kmp extract``  again, with the reshaped derive specs -> gaits/stoch.yaml
 6. every gait walked 10 s in simulation; a gait that falls is left out of the library, and said so.
+7. ``sim_backend.steering``  turning synergies, turning response and speed curve for every gait -> gaits/stoch.yaml
 
 ``--skip-search`` starts from the committed foot path (step 2), for a rebuild that only re-derives.
 """
@@ -53,10 +54,12 @@ def main(argv: list[str] | None = None) -> int:
     out = args.out_dir / "stoch.yaml"
     specs = [arg for g in DERIVED for arg in ("--derive-spec", str(src / f"{g}.yaml"))]
     _run(*extract, "--out", str(out), *specs)
-    return verify(out)
+    verify(out)
+    _run(py, "-m", "sim_backend.steering", str(out), "--out", str(out), "--seed", seed)
+    return 0
 
 
-def verify(path: Path) -> int:
+def verify(path: Path) -> None:
     """Walk every gait 10 s; rewrite the library without the ones that fall."""
     from sim_backend.search import walk_gait
 
@@ -72,7 +75,6 @@ def verify(path: Path) -> int:
         lib.provenance["left_out"] = {name: "fell within 10 s in simulation" for name in fell}
         lib.save(path)
         print(f"left out (fell): {', '.join(fell)}")
-    return 0
 
 
 if __name__ == "__main__":

@@ -70,7 +70,8 @@ class EmulatedBackend(Backend):
         self.mounting = mounting or true_mounting()
         self.sim = SimBackend(rate_hz=rate_hz, realtime=realtime, seed=seed, encoder_counts=None, **sim_options)
         self.pca = PCA9685Chip(oscillator_hz=self.mounting.reference_clock_hz)
-        self.mpu = MPU9150Chip(noise_lsb=(30.0, 3.0), seed=seed)
+        # a zero-rate offset within the datasheet's +-20 deg/s: measured at start by the hardware backend
+        self.mpu = MPU9150Chip(noise_lsb=(30.0, 3.0), seed=seed, gyro_offset_dps=(0.4, -0.7, 1.3))
         self.chain = [EMS22AChip() for _ in robot.JOINTS]
         self.i2c = FakeI2C({0x40: self.pca})
         self.smbus = FakeSMBus({0x68: self.mpu})

@@ -4,7 +4,8 @@ faults, falls and speed per gait. A gait, or a safety check, is judged here, nev
     python -m sim_backend.randomised --trials 20 --seconds 20
 
 Each trial (seeded: trial k of any run is the same robot) draws servo gains kp and kd x0.6..1.4, foot friction
-x0.5..1.0, a payload of 0..0.45 kg (15 % of 3 kg), a start pose +-5 deg per joint and 0.3 deg of encoder noise.
+x0.5..1.0, a payload of 0..0.45 kg (15 % of 3 kg), a calibration off by +-3 deg per joint, a start pose +-5 deg
+per joint and 0.3 deg of encoder noise.
 """
 
 from __future__ import annotations
@@ -29,8 +30,10 @@ def robot(k: int) -> SimBackend:
     rng = np.random.default_rng(1000 + k)
     servo = ServoModel(kp=30.0 * rng.uniform(0.6, 1.4), kd=0.12 * rng.uniform(0.6, 1.4))
     spec = dataclasses.replace(StochSpec(), foot_friction=0.8 * rng.uniform(0.5, 1.0))
-    return SimBackend(rate_hz=100.0, seed=k, servo=servo, spec=spec, payload_kg=rng.uniform(0.0, 0.45),
-                      encoder_noise_rad=np.radians(0.3), initial_q=rng.uniform(-1, 1, 8) * np.radians(5))  # fmt: skip
+    payload, start = rng.uniform(0.0, 0.45), rng.uniform(-1, 1, 8) * np.radians(5)
+    offsets = rng.uniform(-1, 1, 8) * np.radians(3)  # drawn last: the earlier draws stay what they were
+    return SimBackend(rate_hz=100.0, seed=k, servo=servo, spec=spec, payload_kg=payload, initial_q=start,
+                      encoder_noise_rad=np.radians(0.3), calibration_error_rad=offsets)  # fmt: skip
 
 
 def trial(library, gait: str, k: int, seconds: float) -> tuple[list[str], bool, float]:

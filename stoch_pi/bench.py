@@ -71,7 +71,7 @@ def bench_extraction(repeats: int) -> dict[str, Any]:
     return out
 
 
-def _walking_runtime(library: Path | None, rate_hz: float, realtime: bool, gait: str = "trot"):
+def _walking_runtime(library: Path | None, rate_hz: float, realtime: bool, gait: str = "trot", steering=True):
     from stoch_pi.control.controller import Controller, Mode
     from stoch_pi.control.loop import Runtime
     from stoch_pi.data import default_gait_library
@@ -79,53 +79,74 @@ def _walking_runtime(library: Path | None, rate_hz: float, realtime: bool, gait:
     from stoch_pi.hal.null import NullBackend
 
     lib = load_library(library or default_gait_library())
+    if not steering:  # the same library as a stoch-gaits/1 file would load: no turning, nothing steered
+        for g in list(lib):
+            g.turning = None
+            lib.add(g)
     rt = Runtime(NullBackend(rate_hz=rate_hz, realtime=realtime), Controller(lib, gait))
     rt.controller.request_mode(Mode.WALK)
     return rt
 
 
+def _whole_ticks(rt, samples: np.ndarray) -> int:
+    """Time len(samples) whole ticks, starting a gait switch whenever the last one has lasted as long as the
+    plain ticks after it (half the ticks inside a blend); returns how many ticks were blending."""
+    c = rt.controller
+    names = c.library.names()
+    blending = blend_ticks = plain_ticks = 0
+    for k in range(samples.size):
+        if c.status()["blending"]:
+            blend_ticks += 1
+        elif plain_ticks >= blend_ticks:
+            c.request_gait(names[(names.index(c.gait) + 1) % len(names)])
+            blend_ticks = plain_ticks = 0
+        else:
+            plain_ticks += 1
+        t0 = time.perf_counter()
+        rt.tick()
+        samples[k] = time.perf_counter() - t0
+        blending += c.status()["blending"]
+    return blending
+
+
 def bench_tick(library: Path | None, repeats: int, ticks: int = 10_000, rate_hz: float = 100.0) -> dict[str, Any]:
     """``tick_us_*``: the whole ``Runtime.tick`` on the null backend in lockstep, telemetry on (what the Pi pays
-    but the bus I/O: read, inbox, safety checks, controller, limiter, write, observers), walking, with a gait
-    switch in progress about half of the time (two gaits evaluated: the costlier case; the fraction is reported).
+    but the bus I/O: read, inbox, safety checks, controller, steering, limiter, write, observers), walking and
+    turning (a yaw-rate command held: the steered cycle is evaluated every tick), with a gait switch in progress
+    about half of the time (two gaits evaluated: the costlier case; the fraction is reported).
+    ``tick_no_steering_us_p50``: the same, interleaved with it, on the library stripped of its turning synergies.
     ``tick_parts_us_p50``: the controller + limiter + calibration-to-counts part alone, on a stale state."""
     from stoch_pi.calibration import load_calibration
     from stoch_pi.control.telemetry import Telemetry
     from stoch_pi.data import shipped_dir
 
     calibration = load_calibration(shipped_dir("calibration") / "template.yaml")
+    whole: dict[bool, list[np.ndarray]] = {True: [], False: []}
+    blending = 0
     with tempfile.TemporaryDirectory() as d:
-        rt = _walking_runtime(library, rate_hz, realtime=False)
-        telemetry = Telemetry(Path(d) / "bench.npz", rt.controller.library.names())
-        rt.observers.append(telemetry)
-        rt.run(3.0)  # soft start done, walking at full amplitude
-        c = rt.controller
-        names = c.library.names()
-        whole_p50, whole_p99, parts_p50 = [], [], []
+        runs = {}
+        for steering in (True, False):
+            rt = _walking_runtime(library, rate_hz, realtime=False, steering=steering)
+            telemetry = Telemetry(Path(d) / f"bench-{steering}.npz", rt.controller.library.names())
+            rt.observers.append(telemetry)
+            rt.run(3.0)  # soft start done, walking at full amplitude
+            if steering:
+                rt.controller.request_turn(5.0)
+            runs[steering] = (rt, telemetry)
         samples = np.empty(ticks)
-        blending = switches = 0
         for _ in range(repeats):
-            blend_ticks = plain_ticks = 0  # after each blend, as many plain ticks as it lasted: half and half
-            for k in range(ticks):
-                if c.status()["blending"]:
-                    blend_ticks += 1
-                elif plain_ticks >= blend_ticks:
-                    switches += 1
-                    c.request_gait(names[switches % len(names)])
-                    blend_ticks = plain_ticks = 0
-                else:
-                    plain_ticks += 1
-                t0 = time.perf_counter()
-                rt.tick()
-                samples[k] = time.perf_counter() - t0
-                blending += c.status()["blending"]
-            whole_p50.append(np.percentile(samples, 50) * 1e6)
-            whole_p99.append(np.percentile(samples, 99) * 1e6)
-        telemetry.close()
+            for steering, (rt, _) in runs.items():  # side by side: the machine's mood hits both alike
+                n = _whole_ticks(rt, samples)
+                blending += n if steering else 0
+                whole[steering].append(np.percentile(samples, [50, 99]) * 1e6)
+        for _, telemetry in runs.values():
+            telemetry.close()
     parts = _walking_runtime(library, rate_hz, realtime=False)  # its own loop: its clock must not be rewound
     parts.run(3.0)
     c, backend, t = parts.controller, parts.backend, parts.t
+    names = c.library.names()
     state = backend.read()
+    parts_p50 = []
     for r in range(repeats):
         for k in range(ticks):
             if k % 400 == 0:
@@ -135,9 +156,12 @@ def bench_tick(library: Path | None, repeats: int, ticks: int = 10_000, rate_hz:
             calibration.counts(parts.safety.limit(c.update(state, t), state, backend.period).q)
             samples[k] = time.perf_counter() - t0
         parts_p50.append(np.percentile(samples, 50) * 1e6)
+    steered, plain = np.array(whole[True]), np.array(whole[False])
     return {
-        "tick_us_p50": round(statistics.median(whole_p50), 2),
-        "tick_us_p99": round(statistics.median(whole_p99), 2),
+        "tick_us_p50": round(float(np.median(steered[:, 0])), 2),
+        "tick_us_p99": round(float(np.median(steered[:, 1])), 2),
+        "tick_no_steering_us_p50": round(float(np.median(plain[:, 0])), 2),
+        "tick_steering_cost_us_p50": round(float(np.median(steered[:, 0] - plain[:, 0])), 2),
         "tick_blend_fraction": round(blending / (ticks * repeats), 2),
         "tick_parts_us_p50": round(statistics.median(parts_p50), 2),
     }

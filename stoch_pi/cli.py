@@ -55,9 +55,23 @@ def _gait_summary(gait, lib) -> dict:
         "cumulative_variance": lib.kmps.cumulative_variance,
         "phase_offsets": gait.phase_offsets,
         "peak_joint_speed_deg_s": math.degrees(gait.peak_speed()),
+        "turning": None if gait.turning is None else _turning_summary(gait.turning),
+        "speed_curve": None
+        if gait.speed_curve is None
+        else {"frequency_scale": gait.speed_curve.frequency_scale, "speed_mps": gait.speed_curve.speed_mps},
         "provenance": gait.provenance,
         "library_provenance": lib.provenance,
     }
+
+
+def _turning_summary(t) -> dict:
+    synergies = {}
+    for side, ts in (("left", t.left), ("right", t.right)):
+        for knot, k in zip(("arc", "spin"), ts.knots(), strict=True):
+            synergies[f"{side}_{knot}"] = {"S": k.S.tolist(), "frequency_scale": k.frequency_scale}
+    response = {"u": t.response_u, "yaw_rate_deg_s": t.response_yaw_rate_deg_s, "speed_mps": t.response_speed_mps}
+    return {"max_yaw_rate_deg_s": t.max_yaw_rate_deg_s, "response": response, "synergies": synergies,
+            "provenance": t.provenance}  # fmt: skip
 
 
 # ------------------------------------------------------------------------------------------------ gaits
@@ -90,7 +104,23 @@ def cmd_gaits_show(args: argparse.Namespace) -> int:
     print(f"  kMPs            {summary['components']} x {summary['samples']} samples, cumulative variance {cv} %")
     offsets = ", ".join(f"{leg} {v:.2f}" for leg, v in summary["phase_offsets"].items())
     print(f"  phase offsets   {offsets} (cycles)")
-    print(f"  peak joint speed {summary['peak_joint_speed_deg_s']:.0f} deg/s")
+    print(f"  peak joint speed {summary['peak_joint_speed_deg_s']:.0f} deg/s (turning included)")
+    turning, curve = summary["turning"], summary["speed_curve"]
+    if turning is None:
+        print("  turning         none (this gait cannot be steered; see python -m sim_backend.steering)")
+    else:
+        resp = turning["response"]
+        points = zip(resp["u"], resp["yaw_rate_deg_s"], resp["speed_mps"], strict=True)
+        pairs = ", ".join(f"u {u:+.2f}: {w:+.1f} deg/s at {v:.2f} m/s" for u, w, v in points)
+        print(f"  turning         capped at +-{turning['max_yaw_rate_deg_s']:.1f} deg/s; measured {pairs}")
+        for name, k in turning["synergies"].items():
+            rows = [[round(v, 3) for v in row] for row in k["S"]]
+            print(f"  S_{name:<13} {rows} (cadence x{k['frequency_scale']:.2f})")
+    if curve is not None:
+        pairs = ", ".join(
+            f"x{s:.2f}: {v:.2f}" for s, v in zip(curve["frequency_scale"], curve["speed_mps"], strict=True)
+        )
+        print(f"  speed curve     {pairs} m/s (frequency scale: speed)")
     print(f"  provenance      {json.dumps(summary['provenance'])}")
     return 0
 
@@ -188,7 +218,7 @@ def cmd_kmp_report(args: argparse.Namespace) -> int:
 
 
 _RUN_FLAGS = ("backend", "gait", "mode", "seconds", "rate_hz", "library", "calibration", "seed", "record",
-              "telemetry", "listen", "token_file", "deadman_s")  # fmt: skip
+              "telemetry", "listen", "token_file", "deadman_s", "speed", "turn", "course")  # fmt: skip
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -207,7 +237,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     simulated = options.backend in ("sim", "emulated")
     if options.record is not None and options.seconds is None:
         raise InputError("--record needs --seconds: a recording runs lockstep (rendering is slower than real time)")
-    if simulated and not options.realtime and options.record is None and (options.listen or options.seconds is None):
+    endless = options.seconds is None and options.course is None
+    if simulated and not options.realtime and options.record is None and (options.listen or endless):
         # a console, or a person watching a run with no end, needs the robot's own pace: lockstep would race
         options = dataclasses.replace(options, realtime=True)
     setup_logging()
@@ -417,6 +448,10 @@ def build_parser() -> argparse.ArgumentParser:
         "--deadman", dest="deadman_s", type=flag("deadman_s"), help="stop walking after S s without a command"
     )
     r.add_argument("--keyboard", action="store_true", help="drive the robot from this terminal")
+    r.add_argument("--speed", type=flag("speed"), help="initial frequency scale, 0.3..1.5 (default 1)")
+    r.add_argument("--turn", type=flag("turn"), help="initial yaw rate, deg/s, + = left (capped per gait; default 0)")
+    r.add_argument("--course", help="walk a course by velocity and heading only: square:SIDE[:VX] (m, m/s); "
+                   "the run ends when it is done; the summary gives course_closing_error_m (sim)")  # fmt: skip
     _library_arg(r)
     r.add_argument("--json", action="store_true", help="last line: one JSON summary object")
     r.set_defaults(func=cmd_run)

@@ -13,7 +13,8 @@
     token_file: /etc/stoch-pi/token
     deadman_s: 2.0             # in walk, stop if no console command for this long
     safety: {tilt_limit_deg: 40, tracking_limit_deg: 30, tracking_window_s: 0.5, stale_ticks: 5, overrun_limit: 10}
-    controller: {blend_cycles: 1, soft_start_speed_deg_s: 60, turn_gain: 1.0, turn_slowdown: 0.5}
+    controller: {blend_cycles: 1, soft_start_speed_deg_s: 60, heading_gain: 2.0, yaw_feedback_max_deg_s: 15}
+    speed: 1.0                 # initial frequency scale; turn: initial yaw rate, deg/s (+ = left)
 
 Unknown keys and values of the wrong type are refused with the key and the expected form: a typo never
 silently falls back to a default. The effective configuration is logged once at start.
@@ -57,6 +58,9 @@ class RunOptions:
     telemetry_max_mb: int = 64
     output_enable_gpio: int | None = None
     keyboard: bool = False
+    speed: float | None = None  # initial frequency scale
+    turn: float | None = None  # initial yaw-rate command, deg/s
+    course: str | None = None  # e.g. square:2 (stoch_pi.course)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
 
@@ -75,16 +79,19 @@ RANGES: dict[str, tuple[float, float, bool]] = {
     "safety.tracking_window_s": (0.02, 5.0, False), "safety.stale_ticks": (1, 100, True),
     "safety.overrun_limit": (1, 100, True), "safety.frozen_travel_deg": (2.0, 45.0, False),
     "controller.blend_cycles": (0.1, 10.0, False), "controller.soft_start_speed_deg_s": (5.0, 200.0, False),
-    "controller.turn_gain": (0.0, 1.0, False), "controller.turn_slowdown": (0.0, 0.9, False),
-    "controller.speed_rate": (0.01, 5.0, False),
+    "controller.speed_rate": (0.01, 5.0, False), "controller.heading_gain": (0.0, 10.0, False),
+    "controller.yaw_feedback_max_deg_s": (0.0, 60.0, False), "controller.heading_error_max_deg": (1.0, 90.0, False),
+    "speed": (0.3, 1.5, False), "turn": (-360.0, 360.0, False),
 }  # fmt: skip
 _FILE_KEYS = {
     "backend": str, "gait": str, "mode": str, "rate_hz": float, "library": Path, "calibration": Path,
     "telemetry": Path, "listen": str, "token_file": Path, "deadman_s": float, "seed": int, "realtime": bool,
-    "telemetry_max_mb": int, "output_enable_gpio": int,
+    "telemetry_max_mb": int, "output_enable_gpio": int, "speed": float, "turn": float,
 }  # fmt: skip
 _CONTROLLER_KEYS = {"blend_cycles": "blend_cycles", "soft_start_speed_deg_s": "soft_start_speed",
-                    "turn_gain": "turn_gain", "turn_slowdown": "turn_slowdown", "speed_rate": "speed_rate"}  # fmt: skip
+                    "speed_rate": "speed_rate"}  # fmt: skip
+_STEERING_KEYS = {"heading_gain": "heading_gain", "yaw_feedback_max_deg_s": "feedback_max_deg_s",
+                  "heading_error_max_deg": "error_max_deg"}  # fmt: skip
 
 
 def checked(src: str, key: str, value: Any, kind: type = float) -> Any:
@@ -140,7 +147,11 @@ def load_config(path: str | os.PathLike, base: RunOptions | None = None) -> RunO
             setattr(opts, key, checked(src, key, data[key], kind))
     known = [f.name for f in dataclasses.fields(SafetyConfig) if f.name != "max_speed"]
     opts.safety = dataclasses.replace(opts.safety, **_section(src, data, "safety", known))
-    ctrl = _section(src, data, "controller", list(_CONTROLLER_KEYS))
-    values = {_CONTROLLER_KEYS[k]: math.radians(v) if k.endswith("_deg_s") else v for k, v in ctrl.items()}
-    opts.controller = dataclasses.replace(opts.controller, **values)
+    ctrl = _section(src, data, "controller", [*_CONTROLLER_KEYS, *_STEERING_KEYS])
+    values = {_CONTROLLER_KEYS[k]: math.radians(v) if k.endswith("_deg_s") else v
+              for k, v in ctrl.items() if k in _CONTROLLER_KEYS}  # fmt: skip
+    steering = {_STEERING_KEYS[k]: v for k, v in ctrl.items() if k in _STEERING_KEYS}
+    opts.controller = dataclasses.replace(
+        opts.controller, **values, steering=dataclasses.replace(opts.controller.steering, **steering)
+    )
     return opts

@@ -1,8 +1,8 @@
 """The gait library: one set of kMPs and, per gait, a synergy matrix, replayed as q(phase) = P(phase)·S + Z.
 
-File format ``stoch-gaits/1`` (YAML, angles in rad, frequency in Hz, phase in cycles)::
+File format ``stoch-gaits/2`` (YAML, angles in rad, frequency in Hz, phase in cycles, rates in deg/s)::
 
-    format: stoch-gaits/1
+    format: stoch-gaits/2
     joints: [LF_hip, LF_knee, RF_hip, RF_knee, LH_hip, LH_knee, RH_hip, RH_knee]
     kmps:
       samples: N                  # uniform phase grid phase_i = i/N, no duplicate end point
@@ -18,8 +18,21 @@ File format ``stoch-gaits/1`` (YAML, angles in rad, frequency in Hz, phase in cy
         S: [[8 values] x n_c]     # synergy matrix
         Z: [8 values]             # joint offsets (the mean posture)
         reference_cycle: [[8] x N]  # optional: the mean cycle S was fitted to
+        turning:                  # optional (steering): synergies over the same kMPs, found in simulation
+          left:                   # u > 0
+            arc:  {S: [[8] x n_c], frequency_scale: 1.0}  # u = +0.5: turning while walking on
+            spin: {S: [[8] x n_c], frequency_scale: 1.0}  # u = +1: turning on the spot
+          right: {arc: {...}, spin: {...}}                 # u < 0
+          response: {u: [-1 .. 1], yaw_rate_deg_s: [..], speed_mps: [..]}  # measured, speed scale 1
+          max_yaw_rate_deg_s: 20  # turn commands are capped here
+          provenance: {...}
+        speed_curve: {frequency_scale: [..], speed_mps: [..], provenance: {...}}  # optional, measured
         provenance: {...}
     provenance: {...}
+
+Between the synergies the runtime blends linearly and piecewise: S at u = 0, the arc at |u| = 0.5, the spin at
+|u| = 1, with Z unchanged. A blend of two motions inside the joint limits stays inside them, so checking the
+five synergies checks every u. ``stoch-gaits/1`` files (no steering) still load; their gaits cannot be steered.
 
 Loading validates everything and names the file, the gait and the field of the first problem.
 """
@@ -41,7 +54,8 @@ from stoch_pi.fileio import dump_yaml, load_yaml, write_atomic
 from stoch_pi.periodic import PeriodicTable
 from stoch_pi.validate import number, text
 
-FORMAT = "stoch-gaits/1"
+FORMAT = "stoch-gaits/2"
+FORMATS = ("stoch-gaits/1", FORMAT)  # every format this version reads
 MIN_FREQUENCY_HZ = 0.05
 MAX_FREQUENCY_HZ = 10.0
 LIMIT_TOLERANCE_RAD = 1e-6
@@ -65,6 +79,75 @@ class Kmps:
 
 
 @dataclass
+class Synergy:
+    """A synergy matrix over the library's kMPs and the frequency scale the gait cycles at with it."""
+
+    S: np.ndarray
+    frequency_scale: float = 1.0
+
+
+@dataclass
+class TurnSide:
+    """One direction's turning: the arc (|u| = 0.5, turning while still walking on) and the spin (|u| = 1)."""
+
+    arc: Synergy
+    spin: Synergy
+
+    def knots(self) -> tuple[Synergy, Synergy]:
+        return self.arc, self.spin
+
+
+def turn_weights(u: float) -> tuple[float, float]:
+    """How far along the two legs of the turning blend |u| is: straight -> arc, arc -> spin."""
+    a = abs(u)
+    return min(2.0 * a, 1.0), max(2.0 * a - 1.0, 0.0)
+
+
+@dataclass
+class Turning:
+    """A gait's steering: the turning synergies and their measured response (yaw rate and forward speed at
+    turning amounts u, at speed scale 1, as measured: the file keeps it whole).
+
+    The runtime's feed-forward is the secant through the full turns, u = ω / ω(±1): measured responses are
+    flat and noisy at small u (the trot yaws 2 deg/s at u = 0.25 and 14 at u = 1), and inverting them made the
+    loop's gain so high that u swung between full left and full right; the heading feedback does the rest."""
+
+    left: TurnSide
+    right: TurnSide
+    response_u: list[float]
+    response_yaw_rate_deg_s: list[float]
+    response_speed_mps: list[float]
+    max_yaw_rate_deg_s: float
+    provenance: dict[str, Any] = field(default_factory=dict)
+
+    def side(self, u: float) -> TurnSide:
+        return self.left if u >= 0.0 else self.right
+
+    def u_for(self, yaw_rate_deg_s: float) -> float:
+        """The feed-forward turning amount for a yaw rate at speed scale 1, clamped to -1..1."""
+        full = self.response_yaw_rate_deg_s[-1] if yaw_rate_deg_s >= 0.0 else -self.response_yaw_rate_deg_s[0]
+        return max(-1.0, min(1.0, yaw_rate_deg_s / full)) if full > 0.0 else 0.0
+
+    def speed_at(self, u: float) -> float:
+        """Forward speed at turning amount u relative to u = 0 (1 = no slowdown)."""
+        v = float(np.interp(u, self.response_u, self.response_speed_mps))
+        v0 = float(np.interp(0.0, self.response_u, self.response_speed_mps))
+        return v / v0 if v0 > 0 else 0.0
+
+
+@dataclass
+class SpeedCurve:
+    """Measured forward speed against the frequency scale (straight, nominal robot)."""
+
+    frequency_scale: list[float]
+    speed_mps: list[float]
+    provenance: dict[str, Any] = field(default_factory=dict)
+
+    def speed(self, scale: float) -> float:
+        return float(np.interp(scale, self.frequency_scale, self.speed_mps))
+
+
+@dataclass
 class Gait:
     """One gait: a synergy over the library's kMPs, and how fast to cycle it."""
 
@@ -75,13 +158,28 @@ class Gait:
     phase_offsets: dict[str, float]
     description: str = ""
     reference_cycle: np.ndarray | None = None
+    turning: Turning | None = None
+    speed_curve: SpeedCurve | None = None
     provenance: dict[str, Any] = field(default_factory=dict)
     table: PeriodicTable | None = field(default=None, repr=False, compare=False)
     peak_rate_per_cycle: float = field(default=0.0, repr=False, compare=False)  # max |dq/dphase|, set with table
+    # [Q, arc_L - Q, spin_L - arc_L, arc_R - Q, spin_R - arc_R]: one lookup gives every turning synergy
+    steer_table: PeriodicTable | None = field(default=None, repr=False, compare=False)
+    steer_peak_rate_per_cycle: float = field(default=0.0, repr=False, compare=False)  # includes frequency scale
 
     def q(self, phase: float) -> np.ndarray:
         """Joint angles (rad, joint order) at one phase (cycles)."""
         return self.table(phase)
+
+    def q_steered(self, phase: float, u: float) -> np.ndarray:
+        """Joint angles at one phase, turning by u in -1..1 (+ = left): one table lookup for all five
+        synergies, then the blend."""
+        y = self.steer_table(phase).reshape(5, 8)
+        if u == 0.0:
+            return y[0]
+        m = 2.0 * u if u > 0.0 else -2.0 * u  # turn_weights, inlined: this runs every tick
+        a, b = (m, 0.0) if m <= 1.0 else (1.0, m - 1.0)
+        return np.dot((1.0, a, b, 0.0, 0.0) if u > 0.0 else (1.0, 0.0, 0.0, a, b), y)
 
     def dq_dphase(self, phase: float) -> np.ndarray:
         """Joint angle rate per cycle at one phase; multiply by the frequency for rad/s."""
@@ -92,8 +190,17 @@ class Gait:
         return self.table.many(phases)
 
     def peak_speed(self) -> float:
-        """The largest joint speed (rad/s) this gait commands at its own frequency."""
-        return self.peak_rate_per_cycle * self.frequency_hz
+        """The largest joint speed (rad/s) this gait commands at its own frequency, turning included (a
+        blend of two motions is never faster than the faster of them)."""
+        return max(self.peak_rate_per_cycle, self.steer_peak_rate_per_cycle) * self.frequency_hz
+
+    def frequency_factor(self, u: float) -> float:
+        """How much faster (or slower) the gait cycles while turning by u."""
+        if self.turning is None or u == 0.0:
+            return 1.0
+        side = self.turning.side(u)
+        a, b = turn_weights(u)
+        return 1.0 + a * (side.arc.frequency_scale - 1.0) + b * (side.spin.frequency_scale - side.arc.frequency_scale)
 
 
 def reconstruct(P: np.ndarray, S: np.ndarray, Z: np.ndarray) -> np.ndarray:
@@ -164,6 +271,12 @@ def _rows(a: np.ndarray) -> list:
     return [[_num(v) for v in row] for row in a]
 
 
+def as_stored(a: np.ndarray) -> np.ndarray:
+    """``a`` at the precision the file keeps (9 significant digits). Measure what will be stored: the simulated
+    gaits are chaotic enough that a synergy rounded to 9 digits turned 12.3 deg/s where the unrounded one 9.7."""
+    return np.array(_rows(a)).reshape(np.shape(a))
+
+
 def _gait_to_dict(g: Gait) -> dict[str, Any]:
     d: dict[str, Any] = {
         "description": g.description,
@@ -174,6 +287,22 @@ def _gait_to_dict(g: Gait) -> dict[str, Any]:
     }
     if g.reference_cycle is not None:
         d["reference_cycle"] = _rows(g.reference_cycle)
+    if g.turning is not None:
+        t = g.turning
+        d["turning"] = {
+            **{side: {knot: {"S": _rows(k.S), "frequency_scale": _num(k.frequency_scale)}
+                      for knot, k in (("arc", ts.arc), ("spin", ts.spin))}
+               for side, ts in (("left", t.left), ("right", t.right))},
+            "response": {"u": [_num(v) for v in t.response_u],
+                         "yaw_rate_deg_s": [_num(v) for v in t.response_yaw_rate_deg_s],
+                         "speed_mps": [_num(v) for v in t.response_speed_mps]},
+            "max_yaw_rate_deg_s": _num(t.max_yaw_rate_deg_s),
+            "provenance": t.provenance,
+        }  # fmt: skip
+    if g.speed_curve is not None:
+        c = g.speed_curve
+        d["speed_curve"] = {"frequency_scale": [_num(v) for v in c.frequency_scale],
+                            "speed_mps": [_num(v) for v in c.speed_mps], "provenance": c.provenance}  # fmt: skip
     d["provenance"] = g.provenance
     return d
 
@@ -182,8 +311,22 @@ def build_table(gait: Gait, P: np.ndarray) -> None:
     """Precompute the gait's per-tick evaluator from the kMPs (done once, at load). An absurd synergy may
     overflow here; the motion check then refuses it by name, so numpy's own warnings would only be noise."""
     with np.errstate(over="ignore", invalid="ignore"):
-        gait.table = PeriodicTable(reconstruct(P, gait.S, gait.Z))
+        Q = reconstruct(P, gait.S, gait.Z)
+        gait.table = PeriodicTable(Q)
         gait.peak_rate_per_cycle = float(np.abs(gait.table.knot_slopes()).max())
+        gait.steer_table, gait.steer_peak_rate_per_cycle = None, 0.0
+        if gait.turning is not None:
+            left, right = gait.turning.left, gait.turning.right
+            steps = [P @ (left.arc.S - gait.S), P @ (left.spin.S - left.arc.S),
+                     P @ (right.arc.S - gait.S), P @ (right.spin.S - right.arc.S)]  # fmt: skip
+            gait.steer_table = PeriodicTable(np.hstack([Q, *steps]))
+            slopes = gait.steer_table.knot_slopes().reshape(-1, 5, 8)
+            peaks = []  # each synergy's own peak rate at its own cadence; a blend is never faster than both ends
+            for i, side in ((1, left), (3, right)):
+                arc, spin = slopes[:, 0] + slopes[:, i], slopes[:, 0] + slopes[:, i] + slopes[:, i + 1]
+                scale = max(1.0, side.arc.frequency_scale, side.spin.frequency_scale)
+                peaks += [float(np.abs(arc).max()) * scale, float(np.abs(spin).max()) * scale]
+            gait.steer_peak_rate_per_cycle = max(peaks)
 
 
 # ---------------------------------------------------------------------------------------------- loading
@@ -193,8 +336,8 @@ def load_library(path: str | os.PathLike) -> GaitLibrary:
     """Load and validate a gait library; every problem is one InputError naming file, gait and field."""
     src = str(path)
     data = load_yaml(path, "gait library")
-    if data.get("format") != FORMAT:
-        raise field_error(src, "format", f"expected {FORMAT!r}, got {data.get('format')!r}")
+    if data.get("format") not in FORMATS:
+        raise field_error(src, "format", f"expected one of {', '.join(FORMATS)}, got {data.get('format')!r}")
     order = _joint_order(src, data.get("joints"))
     kmps = _parse_kmps(src, data.get("kmps"))
     gaits_raw = data.get("gaits")
@@ -279,15 +422,92 @@ def _parse_gait(src: str, name: str, raw: Any, kmps: Kmps, order: np.ndarray) ->
         phase_offsets={leg: float(offsets[leg]) for leg in robot.LEGS},
         description=text(src, f"{where}.description", raw.get("description", "")),
         reference_cycle=ref,
+        turning=_parse_turning(src, f"{where}.turning", raw.get("turning"), kmps, order),
+        speed_curve=_parse_speed_curve(src, f"{where}.speed_curve", raw.get("speed_curve")),
         provenance=_mapping(raw.get("provenance")),
     )
 
 
+def _increasing(src: str, where: str, raw: Any, lo: float, hi: float) -> list[float]:
+    a = _matrix(src, where, raw, (None,))
+    if not (2 <= a.size <= 64 and np.all(np.diff(a) > 0) and a[0] >= lo and a[-1] <= hi):
+        raise field_error(src, where, f"expected 2..64 strictly increasing values in {lo:g}..{hi:g}")
+    return [float(v) for v in a]
+
+
+def _parse_turning(src: str, where: str, raw: Any, kmps: Kmps, order: np.ndarray) -> Turning | None:
+    if raw is None:
+        return None
+    if not isinstance(raw, dict):
+        raise field_error(src, where, "expected a mapping with left, right, response, max_yaw_rate_deg_s")
+    sides = {}
+    for side in ("left", "right"):
+        ts = raw.get(side)
+        if not isinstance(ts, dict):
+            raise field_error(src, f"{where}.{side}", "expected a mapping with arc and spin")
+        knots = []
+        for knot in ("arc", "spin"):
+            at = f"{where}.{side}.{knot}"
+            k = ts.get(knot)
+            if not isinstance(k, dict):
+                raise field_error(src, at, "expected a mapping with S and frequency_scale")
+            S = _matrix(src, f"{at}.S", k.get("S"), (kmps.components, robot.N_JOINTS))[:, order]
+            knots.append(
+                Synergy(S, float(number(src, f"{at}.frequency_scale", k.get("frequency_scale", 1.0), 0.3, 1.5)))
+            )
+        sides[side] = TurnSide(*knots)
+    resp = raw.get("response")
+    if not isinstance(resp, dict):
+        raise field_error(src, f"{where}.response", "expected a mapping with u, yaw_rate_deg_s, speed_mps")
+    u = _increasing(src, f"{where}.response.u", resp.get("u"), -1.0, 1.0)
+    if u[0] != -1.0 or u[-1] != 1.0 or 0.0 not in u:
+        raise field_error(src, f"{where}.response.u", "must run from -1 to 1 through 0")
+    yaw = _matrix(src, f"{where}.response.yaw_rate_deg_s", resp.get("yaw_rate_deg_s"), (len(u),))
+    speed = _matrix(src, f"{where}.response.speed_mps", resp.get("speed_mps"), (len(u),))
+    if not (np.all(np.abs(yaw) <= 360.0) and np.all(np.abs(speed) <= 5.0)):
+        raise field_error(src, f"{where}.response", "yaw rates must be within -360..360 deg/s, speeds within -5..5 m/s")
+    yaw = [float(v) for v in yaw]
+    limit = min(yaw[-1], -yaw[0])
+    cap = number(src, f"{where}.max_yaw_rate_deg_s", raw.get("max_yaw_rate_deg_s"), 0.0, max(limit, 0.0))
+    return Turning(sides["left"], sides["right"], u, yaw, [float(v) for v in speed], float(cap),
+                   _mapping(raw.get("provenance")))  # fmt: skip
+
+
+def _parse_speed_curve(src: str, where: str, raw: Any) -> SpeedCurve | None:
+    if raw is None:
+        return None
+    if not isinstance(raw, dict):
+        raise field_error(src, where, "expected a mapping with frequency_scale and speed_mps")
+    scale = _increasing(src, f"{where}.frequency_scale", raw.get("frequency_scale"), 0.1, 3.0)
+    speed = _matrix(src, f"{where}.speed_mps", raw.get("speed_mps"), (len(scale),))
+    if not np.all(np.abs(speed) <= 5.0):
+        raise field_error(src, f"{where}.speed_mps", "speeds must be within -5..5 m/s")
+    return SpeedCurve(scale, [float(v) for v in speed], _mapping(raw.get("provenance")))
+
+
 def _check_gait_motion(gait: Gait, src: str) -> None:
-    """The whole reconstructed cycle must stay in the joint limits and under the joint speed limit."""
-    q = gait.table.knots()
-    if not (np.isfinite(q).all() and math.isfinite(gait.peak_rate_per_cycle)):
-        raise field_error(src, f"gaits.{gait.name}.S", "the reconstruction P·S + Z overflows (NaN or infinite angles)")
+    """The whole reconstructed cycle, and each turning synergy's, must stay in the joint limits and under the
+    joint speed limit."""
+    _check_cycle(gait.table.knots(), gait.peak_rate_per_cycle, src, f"gaits.{gait.name}.S")
+    if gait.steer_table is not None:
+        y = gait.steer_table.knots().reshape(-1, 5, 8)
+        for side, i in (("left", 1), ("right", 3)):
+            where = f"gaits.{gait.name}.turning.{side}"
+            _check_cycle(y[:, 0] + y[:, i], gait.steer_peak_rate_per_cycle, src, f"{where}.arc.S")
+            _check_cycle(y[:, 0] + y[:, i] + y[:, i + 1], gait.steer_peak_rate_per_cycle, src, f"{where}.spin.S")
+    speed = gait.peak_speed()
+    if not speed <= robot.MAX_JOINT_SPEED_RAD_S:
+        raise field_error(
+            src,
+            f"gaits.{gait.name}.frequency_hz",
+            f"at {gait.frequency_hz:g} Hz the gait needs {math.degrees(speed):.0f} deg/s (turning included); "
+            f"the servos allow {math.degrees(robot.MAX_JOINT_SPEED_RAD_S):.0f} deg/s",
+        )
+
+
+def _check_cycle(q: np.ndarray, peak_rate: float, src: str, where: str) -> None:
+    if not (np.isfinite(q).all() and math.isfinite(peak_rate)):
+        raise field_error(src, where, "the reconstruction P·S + Z overflows (NaN or infinite angles)")
     inside = (q >= robot.LOWER_LIMITS - LIMIT_TOLERANCE_RAD) & (q <= robot.UPPER_LIMITS + LIMIT_TOLERANCE_RAD)
     bad = np.flatnonzero(~inside.all(axis=0))  # written so that NaN fails it
     if bad.size:
@@ -296,15 +516,7 @@ def _check_gait_motion(gait: Gait, src: str) -> None:
         got = math.degrees(q[:, j].min()), math.degrees(q[:, j].max())
         raise field_error(
             src,
-            f"gaits.{gait.name}.S",
+            where,
             f"joint {robot.JOINTS[j]} reaches {got[0]:.1f}..{got[1]:.1f} deg over the cycle; "
             f"allowed {lo:.0f}..{hi:.0f} deg",
-        )
-    speed = gait.peak_speed()
-    if not speed <= robot.MAX_JOINT_SPEED_RAD_S:
-        raise field_error(
-            src,
-            f"gaits.{gait.name}.frequency_hz",
-            f"at {gait.frequency_hz:g} Hz the gait needs {math.degrees(speed):.0f} deg/s; "
-            f"the servos allow {math.degrees(robot.MAX_JOINT_SPEED_RAD_S):.0f} deg/s",
         )

@@ -20,7 +20,9 @@ from stoch_pi.control.loop import Runtime
 from stoch_pi.control.odometry import TruthTracker
 from stoch_pi.control.safety import Safety
 from stoch_pi.control.telemetry import Telemetry
+from stoch_pi.course import CourseDriver, closing_error, parse_course
 from stoch_pi.data import default_gait_library
+from stoch_pi.errors import InputError
 from stoch_pi.gait import load_library
 from stoch_pi.hal.registry import open_backend
 from stoch_pi.service import Notifier
@@ -34,26 +36,39 @@ STOP_SIGNALS = (signal.SIGTERM, signal.SIGINT, signal.SIGHUP, signal.SIGQUIT)
 
 
 class WalkTimer:
-    """Observer: the time spent walking and the distance covered meanwhile (ground truth, where known)."""
+    """Observer: the time spent walking, the IMU's yaw rate and the heading error meanwhile, and the distance
+    covered (ground truth, where known)."""
 
     def __init__(self, tracker: TruthTracker | None):
         self.tracker = tracker
         self.walk_s = 0.0
         self.walk_distance = 0.0
+        self.yaw_rate_sum = 0.0
+        self.heading_error_max = 0.0
+        self._walk_ticks = 0
         self._d_prev = 0.0
         self.first_tick: float | None = None
 
     def __call__(self, runtime: Runtime, state, command) -> None:
         if self.first_tick is None:
             self.first_tick = time.monotonic()
+        c = runtime.controller
+        walking = c.mode is Mode.WALK
+        if walking:
+            self.walk_s += runtime.backend.period
+            self._walk_ticks += 1
+            self.yaw_rate_sum += c.steering.yaw_rate_deg_s
+            self.heading_error_max = max(self.heading_error_max, abs(c.steering.error_deg))
         if self.tracker is None:
             return
         self.tracker.after_tick()
         d = self.tracker.distance()
-        if runtime.controller.mode is Mode.WALK:
-            self.walk_s += runtime.backend.period
+        if walking:
             self.walk_distance += d - self._d_prev
         self._d_prev = d
+
+    def yaw_rate(self) -> float:
+        return self.yaw_rate_sum / self._walk_ticks if self._walk_ticks else 0.0
 
 
 class FaultLogger:
@@ -98,24 +113,33 @@ def run(options: RunOptions) -> dict:
         check_bind(host, token)
         console_args = (host, port, token)
     controller = Controller(library, options.gait, options.controller)
+    if options.speed is not None:
+        controller.request_speed(options.speed)
+    if options.turn is not None:  # a gait that cannot turn refuses it here, before anything moves
+        controller.request_turn(options.turn)
+    course = CourseDriver(*parse_course(options.course)) if options.course else None
+    if course is not None and course.vx is not None and not course.vx <= controller.fastest_mps():
+        raise InputError(f"--course: VX must be at most {controller.fastest_mps():.2f} m/s for {options.gait}")
+    if course is not None:
+        controller.require_steering()  # the course needs the gait's speed curve and turning
     telemetry = None
     if options.telemetry:  # the path is checked (and the stream opened) before anything moves
         telemetry = Telemetry(options.telemetry, library.names(), max_bytes=options.telemetry_max_mb << 20)
     notifier = Notifier()
     log.info("starting: %s", options.summary())
     try:
-        return _run(options, library, controller, notifier, telemetry, console_args)
+        return _run(options, library, controller, notifier, telemetry, console_args, course)
     finally:
         if telemetry is not None:
             telemetry.close()  # after the backend is closed; a run with no ticks leaves the old file alone
 
 
-def _run(options: RunOptions, library, controller, notifier, telemetry, console_args) -> dict:
+def _run(options: RunOptions, library, controller, notifier, telemetry, console_args, course) -> dict:
     console = None
     with open_backend(options.backend, **_backend_options(options)) as backend:
         truth = TruthTracker(backend) if backend.ground_truth() is not None else None
         timer = WalkTimer(truth)
-        observers = [timer, FaultLogger(), notifier] + ([telemetry] if telemetry else [])
+        observers = [timer, FaultLogger(), notifier] + [o for o in (course, telemetry) if o is not None]
         runtime = Runtime(backend, controller, Safety(options.safety), observers=observers)
         stop = runtime.stop_requested
         previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in STOP_SIGNALS}
@@ -132,7 +156,7 @@ def _run(options: RunOptions, library, controller, notifier, telemetry, console_
 
                 keyboard = threading.Thread(target=run_in_process, args=(runtime,), name="keyboard", daemon=True)
                 keyboard.start()
-            runtime.run(options.seconds)
+            runtime.run(options.seconds, until=None if course is None else _course_over(course))
             ran_s = runtime.t + backend.period
             notifier.stopping()
             log.info("stopping: rest, then limp")
@@ -154,6 +178,8 @@ def _run(options: RunOptions, library, controller, notifier, telemetry, console_
             "faults": runtime.safety.status(),
             "loop": stats,
             "first_tick_monotonic": timer.first_tick,
+            "yaw_rate_deg_s": round(timer.yaw_rate(), 3),
+            "heading_error_deg_max": round(timer.heading_error_max, 3),
         }
         if telemetry is not None:
             summary["telemetry"] = str(options.telemetry)
@@ -168,4 +194,21 @@ def _run(options: RunOptions, library, controller, notifier, telemetry, console_
             }
         else:
             summary |= {"distance_m": None, "speed_mps": None, "yaw_drift_deg": None, "fell": None}
+        if course is not None:
+            summary["course_done"] = course.done
+            summary["course_closing_error_m"] = (
+                round(closing_error(truth.start_xy, truth.last.position[:2]), 4) if truth is not None else None
+            )
         return summary
+
+
+def _course_over(course: CourseDriver):
+    """The run ends one second after the course stood still at its end."""
+    end: list[float] = []
+
+    def over(runtime: Runtime) -> bool:
+        if course.done and not end:
+            end.append(runtime.t + 1.0)
+        return bool(end) and runtime.t >= end[0]
+
+    return over

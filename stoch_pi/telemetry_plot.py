@@ -66,7 +66,9 @@ def plot_telemetry(path: str | os.PathLike, out: str | os.PathLike) -> list[Path
     roll, pitch = _rpy(d["imu_quaternion"])
     modes = [str(m) for m in d.get("modes", [])]
     gaits = [str(g) for g in d.get("gaits", [])]
-    fig, axes = plt.subplots(4, 1, figsize=(11, 9.5), sharex=True, height_ratios=[2, 1.5, 0.8, 0.8])
+    steer = "yaw_rate" in d  # older telemetry has no steering columns
+    ratios = [2, 1.5, 1.5, 0.8, 0.8] if steer else [2, 1.5, 0.8, 0.8]
+    fig, axes = plt.subplots(len(ratios), 1, figsize=(11, 9.5 + 2 * steer), sharex=True, height_ratios=ratios)
     for leg in robot.LEGS:  # a leg's worse joint: four readable traces, not eight on top of each other
         hip, knee = robot.leg_columns(leg)
         axes[0].plot(t, np.fmax(err[:, hip], err[:, knee]), lw=0.8, label=leg)
@@ -77,21 +79,29 @@ def plot_telemetry(path: str | os.PathLike, out: str | os.PathLike) -> list[Path
     axes[1].plot(t, pitch, label="pitch")
     axes[1].set_ylabel("attitude (deg)")
     axes[1].legend(fontsize=7, loc="upper left")
-    axes[2].step(t, d["mode"], where="post", color="tab:purple")
-    axes[2].set_yticks(range(len(modes)), modes, fontsize=7)
-    axes[2].set_ylabel("mode")
+    if steer:
+        ax = axes[2]
+        ax.plot(t, d["yaw_rate_command"], lw=1.2, color="black", label="yaw rate commanded (deg/s)")
+        ax.plot(t, d["yaw_rate"], lw=0.8, label="yaw rate measured (deg/s)")
+        ax.plot(t, d["heading_error"], lw=0.8, label="heading error (deg)")
+        ax.set_ylabel("steering")
+        ax.legend(fontsize=7, ncol=3, loc="upper left")
+    mode_ax, gait_ax = axes[-2], axes[-1]
+    mode_ax.step(t, d["mode"], where="post", color="tab:purple")
+    mode_ax.set_yticks(range(len(modes)), modes, fontsize=7)
+    mode_ax.set_ylabel("mode")
     if "gait" in d and gaits:
-        axes[3].step(t, d["gait"], where="post", color="tab:green")
-        axes[3].set_yticks(range(len(gaits)), gaits, fontsize=7)
-    axes[3].set_ylabel("gait")
+        gait_ax.step(t, d["gait"], where="post", color="tab:green")
+        gait_ax.set_yticks(range(len(gaits)), gaits, fontsize=7)
+    gait_ax.set_ylabel("gait")
     if "fault" in d:
         for tf in t[d["fault"] > 0]:
             for ax in axes:
                 ax.axvline(tf, color="red", lw=1.5, alpha=0.7)
-    axes[3].set_xlabel("t (s)")
+    gait_ax.set_xlabel("t (s)")
     for ax in axes:
         ax.grid(alpha=0.3)
-    fig.suptitle(f"{path.name}: tracking, attitude, mode/gait timeline (red: faults)")
+    fig.suptitle(f"{path.name}: tracking, attitude, {'steering, ' if steer else ''}mode/gait timeline (red: faults)")
     fig.tight_layout()
     written.append(out / "timeline.png")
     fig.savefig(written[-1], dpi=90)

@@ -33,3 +33,30 @@ def synthetic_library():
     log = check_log(s.t, s.q, list(robot.JOINTS), "synthetic")
     derive = [DeriveSpec.canonical(g) for g in ("walk", "bound")]
     return extract_library(log, derive=derive).library
+
+
+def with_test_steering(library, response=(-12.0, -5.0, 0.0, 6.0, 13.0)):
+    """A copy of ``library`` whose gaits have turning synergies and a speed curve: made-up numbers for unit tests
+    of the steering maths (the shipped library's come from ``sim_backend.steering``)."""
+    import copy
+
+    from stoch_pi.gait import GaitLibrary, SpeedCurve, Synergy, Turning, TurnSide
+
+    lib = GaitLibrary(library.kmps, {}, source="<test>")
+    for gait in library:
+        g = copy.copy(gait)
+        sides = []
+        for inside in ("L", "R"):
+            hips = np.array([j.startswith(inside) and j.endswith("hip") for j in robot.JOINTS])
+            sides.append(
+                TurnSide(Synergy(g.S * np.where(hips, 0.5, 1.0), 1.0), Synergy(g.S * np.where(hips, -1.0, 1.0), 0.9))
+            )
+        g.turning = Turning(*sides, [-1.0, -0.5, 0.0, 0.5, 1.0], list(response), [0.02, 0.2, 0.4, 0.2, 0.02], 10.0)
+        g.speed_curve = SpeedCurve([0.5, 1.0, 1.2], [0.2, 0.4, 0.45])
+        lib.add(g)
+    return lib
+
+
+@pytest.fixture(scope="session")
+def steerable_library(synthetic_library):
+    return with_test_steering(synthetic_library)

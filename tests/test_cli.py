@@ -100,3 +100,15 @@ def test_unknown_gait_and_a_log_of_the_wrong_shape_exit_2(extracted, tmp_path):
 def test_every_subcommand_has_help():
     for args in (["--help"], ["gaits", "list", "--help"], ["kmp", "extract", "--help"], ["bench", "--help"]):
         assert run(*args).stdout.startswith("usage: stoch-pi")
+
+
+def test_gaits_show_gives_every_shipped_gait_its_steering():
+    for gait in ("trot", "walk", "pace", "bound", "gallop"):
+        shown = json.loads(run("gaits", "show", gait, "--json").stdout.splitlines()[-1])
+        turning = shown["turning"]
+        assert set(turning["synergies"]) == {"left_arc", "left_spin", "right_arc", "right_spin"}
+        assert turning["response"]["u"][0] == -1.0 and turning["max_yaw_rate_deg_s"] > 0
+        assert len(shown["speed_curve"]["speed_mps"]) == len(shown["speed_curve"]["frequency_scale"]) >= 2
+        assert "sim_backend.steering" in turning["provenance"]["command"]
+    text = run("gaits", "show", "trot").stdout
+    assert "capped at" in text and "S_left_spin" in text and "speed curve" in text

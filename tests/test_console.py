@@ -37,7 +37,11 @@ def test_parsing_is_total_any_bytes_give_a_request_or_one_input_error(data):
         ("speed fast", "needs a number"),
         ("speed 9", "must be in"),
         ("speed nan", "must be in"),
-        ("turn -1.5", "must be in"),
+        ("turn -400", "must be in"),
+        ("turn inf", "must be in"),
+        ("vel 0.3", "two arguments"),
+        ("vel -0.1 0", "vel VX must be in"),
+        ("vel 0.2 nan", "vel WZ must be in"),
         ("walk now", "takes no argument"),
         ("gait ../../etc", "bad gait name"),
         (b"\xff\xfe", "ASCII"),
@@ -52,7 +56,8 @@ def test_bad_lines_are_refused_with_a_reason(line, match):
 def test_good_lines_parse():
     assert parse("  Speed 1.2 ").argument == 1.2
     assert parse("gait bound").argument == "bound"
-    assert parse("turn -0.5").argument == -0.5
+    assert parse("turn -12.5").argument == -12.5
+    assert parse("vel 0.3 -10").argument == (0.3, -10.0)
 
 
 @pytest.fixture

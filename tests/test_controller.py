@@ -107,25 +107,23 @@ def test_limp_turns_the_outputs_off(synthetic_library):
     assert rt.backend.enabled is False
 
 
-def test_turning_scales_left_and_right_hip_excursions(synthetic_library):
-    rt, _ = _walking(synthetic_library)
-    lib = synthetic_library["trot"]
-    rt.controller.request_turn(1.0)
-    rt.run(2.0)
-    state = rt.backend.read()
-    q = rt.controller.update(state, rt.t + 1.0 / RATE).q
-    plain = lib.q(rt.controller.phase)
-    g = rt.controller.config.turn_gain
-    for j, name in enumerate(robot.JOINTS):
-        expect = {"LF_hip": 1 - g, "LH_hip": 1 - g}.get(name, 1.0)  # left turn: the left (inside) hips shrink
-        assert q[j] - lib.Z[j] == pytest.approx(expect * (plain[j] - lib.Z[j]), abs=1e-9)
+def test_turning_replays_the_steered_cycle_at_the_steering_u(steerable_library):
+    rt, _ = _walking(steerable_library)
+    gait = steerable_library["trot"]
+    c = rt.controller
+    c.steering.open_loop_u = 0.7
+    rt.run(0.5)
+    q = c.update(rt.backend.read(), rt.t + 1.0 / RATE).q
+    assert np.allclose(q, gait.q_steered(c.phase, 0.7), atol=1e-9)
+    assert not np.allclose(q, gait.q(c.phase), atol=1e-3)
 
 
 @pytest.mark.parametrize(
     ("call", "match"),
     [
         (lambda c: c.request_speed(9.0), "speed must be"),
-        (lambda c: c.request_turn(-2.0), "turn must be"),
+        (lambda c: c.request_turn(float("nan")), "turn must be"),
+        (lambda c: c.request_turn(5.0), "no turning synergies"),
         (lambda c: c.request_gait("moonwalk"), "no gait named"),
         (lambda c: c.request_mode("fault"), "safety layer"),
     ],

@@ -175,3 +175,43 @@ def test_an_imu_frozen_at_level_while_the_robot_is_shoved_over_is_a_fault():
         rt.run(1.0)
         assert rt.safety.faults and rt.safety.faults[0].kind == "sensor", rt.safety.faults
         assert "IMU" in rt.safety.faults[0].detail and rt.backend.hardware.imu.frozen > 0
+
+
+def test_the_gyro_offset_is_measured_at_start_and_taken_out():
+    """The emulated MPU-9150 has a zero-rate offset, as a real one does; held still, the heading must not creep."""
+    from sim_backend.emulated import EmulatedBackend
+
+    with EmulatedBackend() as backend:
+        offset = np.degrees(backend.hardware.gyro_bias)
+        assert offset == pytest.approx(backend.mpu.gyro_offset_dps, abs=0.05)
+        rates = [np.degrees(backend.read().imu.gyro) for _ in range(100)]
+    assert np.abs(np.mean(rates, axis=0)).max() < 0.05  # what the steering integrates: no offset left
+
+
+def test_heading_hold_through_the_real_imu_driver_keeps_the_true_heading():
+    """The steering holds the IMU's heading; with the gyro offset left in, the true heading would turn 1.3 deg/s
+    (26 deg in 20 s) while the IMU's stood still. Scored on the simulator's ground truth."""
+    import math
+
+    from sim_backend.emulated import EmulatedBackend
+    from stoch_pi.control.controller import Controller, Mode
+    from stoch_pi.control.loop import Runtime
+    from stoch_pi.control.odometry import TruthTracker
+    from stoch_pi.data import default_gait_library
+    from stoch_pi.gait import load_library
+
+    backend = EmulatedBackend()
+    truth = TruthTracker(backend.sim)
+    worst = []
+
+    def observe(*_):
+        truth.after_tick()
+        worst.append(abs(math.degrees(truth.yaw_unwrapped)))
+
+    rt = Runtime(backend, Controller(load_library(default_gait_library()), "walk"), observers=[observe])
+    rt.controller.request_mode(Mode.WALK)
+    rt.controller.request_turn(0.0)
+    with backend:
+        rt.run(20.0)
+    assert not truth.fell and rt.safety.faults == []
+    assert max(worst) < 10.0, max(worst)

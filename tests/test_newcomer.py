@@ -52,7 +52,7 @@ def test_help_answers():
     for word in ("trot", "gallop", "emulated", "hardware", "--seed", "simulation seed", "real time"):
         assert word in run_help, word
     console_help = _cli("console", "--help").stdout
-    for word in ("w walk", "left/right turn", "status", "speed X", "0.3..1.5", '"ok": false'):
+    for word in ("w walk", "left/right yaw rate", "vel VX WZ", "status", "speed X", "0.3..1.5", '"ok": false'):
         assert word in console_help, word
     assert "positional arguments" in _cli("gaits", "show", "--help").stdout
     assert "gait name" in _cli("gaits", "show", "--help").stdout
@@ -119,7 +119,8 @@ def test_the_bench_times_the_whole_tick_and_says_what_it_timed():
     from stoch_pi.bench import bench_gait_eval, bench_tick
 
     figures = bench_tick(None, repeats=1, ticks=600)
-    assert set(figures) == {"tick_us_p50", "tick_us_p99", "tick_blend_fraction", "tick_parts_us_p50"}
+    assert set(figures) == {"tick_us_p50", "tick_us_p99", "tick_no_steering_us_p50", "tick_steering_cost_us_p50",
+                            "tick_blend_fraction", "tick_parts_us_p50"}  # fmt: skip
     assert 0.35 <= figures["tick_blend_fraction"] <= 0.65  # "half of the ticks inside a blend", measured
     assert figures["tick_us_p50"] > figures["tick_parts_us_p50"] > 0  # the whole tick costs more than a part
     assert bench_gait_eval(None, repeats=1)["gait_eval_us"] > 0

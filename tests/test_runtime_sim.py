@@ -38,9 +38,10 @@ def _walk_up(rt):
     rt.run(1.0)
 
 
-@pytest.mark.parametrize("turn", [0.0, 0.5])
+@pytest.mark.parametrize("turn", [0.0, 8.0])
 def test_switching_trot_bound_walk_trot_while_walking(turn):
-    """The controller's blend itself is continuous (checked before the limiter, which would clamp any jump)."""
+    """The controller's blend itself is continuous (checked before the limiter, which would clamp any jump),
+    with a yaw-rate command held through every switch."""
     from stoch_pi import robot
 
     rt, truth, cmds = _runtime()
@@ -55,22 +56,43 @@ def test_switching_trot_bound_walk_trot_while_walking(turn):
     step = np.abs(np.diff(q, axis=0)).max()
     assert step <= robot.MAX_JOINT_SPEED_RAD_S / rt.backend.rate_hz + 1e-9  # continuous, never above 461 deg/s
     assert rt.safety.faults == []
-    assert truth.distance() > (2.0 if turn == 0 else 1.0)  # turning, less of it is along the start heading
+    if turn == 0:
+        assert truth.distance() > 1.5 and abs(math.degrees(truth.yaw_unwrapped)) < 10.0  # on, and on heading
+    else:
+        assert math.degrees(truth.yaw_unwrapped) > 30.0  # it kept turning left through the switches
 
 
-@pytest.mark.parametrize("turn", [1.0, -1.0])
-def test_turning_yaws_the_robot_in_the_commanded_direction(turn):
-    """In the walk (the trot of this model does not turn reliably: its loaded feet slip; see the notes)."""
+@pytest.mark.parametrize("command", [5.0, -5.0, "max", "-max"])
+def test_the_walk_tracks_a_yaw_rate_command_in_both_directions(command):
+    """Steady state (5..11 s after the command, given with walk) within 20 %. The walk, since the trot of this
+    library does not steer evenly (its left turn reaches half of +5 deg/s): see the steering bench."""
+    from stoch_pi.control.controller import Mode
+
     rt, truth, _ = _runtime(gait="walk")
+    cap = rt.controller.library["walk"].turning.max_yaw_rate_deg_s
+    command = {"max": cap, "-max": -cap}.get(command, command)
     with rt.backend:
-        _walk_up(rt)
-        rt.controller.request_turn(turn)
-        rt.run(2.0)  # turn ramps in
+        rt.controller.request_mode(Mode.WALK)
+        assert rt.controller.request_turn(command) == command
+        rt.run(5.0)
         yaw0 = truth.yaw_unwrapped
         rt.run(6.0)
         rate = math.degrees(truth.yaw_unwrapped - yaw0) / 6.0
-    assert not truth.fell
-    assert math.copysign(1.0, rate) == math.copysign(1.0, turn) and abs(rate) > 2.0, rate
+    assert not truth.fell and rt.safety.faults == []
+    assert abs(rate - command) < 0.2 * abs(command), rate
+
+
+def test_turn_0_holds_the_walks_heading_for_30_s():
+    from stoch_pi.control.controller import Mode
+
+    rt, truth, _ = _runtime(gait="walk")
+    worst = []
+    rt.observers.append(lambda r, s, c: worst.append(abs(math.degrees(truth.yaw_unwrapped))))
+    with rt.backend:
+        rt.controller.request_mode(Mode.WALK)
+        rt.controller.request_turn(0.0)
+        rt.run(31.0)
+    assert not truth.fell and rt.safety.faults == [] and max(worst) <= 5.0, max(worst)
 
 
 def test_soft_start_from_a_random_pose_respects_the_rate_limit():

@@ -71,8 +71,10 @@ class _FakeRuntime:
         from stoch_pi.hal.base import Command, State, level_imu
 
         self.t = 0.0
-        self.controller = type("C", (), {"phase": 0.0, "gait": "trot"})()
         from stoch_pi.control.controller import Mode
+        from stoch_pi.control.steering import Steering
+
+        self.controller = type("C", (), {"phase": 0.0, "gait": "trot", "steering": Steering()})()
 
         self.controller.mode = Mode.WALK
         self.safety = Safety()

@@ -14,7 +14,6 @@ DMP, self-test, filter dynamics (the DLPF setting is stored, not applied).
 
 from __future__ import annotations
 
-import math
 import struct
 from dataclasses import dataclass, field
 
@@ -34,9 +33,11 @@ def _i16(x: float) -> int:
 
 
 class MPU9150Chip:
-    def __init__(self, address: int = 0x68, noise_lsb: tuple[float, float] = (0.0, 0.0), seed: int = 0):
+    def __init__(self, address: int = 0x68, noise_lsb: tuple[float, float] = (0.0, 0.0), seed: int = 0,
+                 gyro_offset_dps: tuple[float, float, float] = (0.0, 0.0, 0.0)):  # fmt: skip
         self.address = address
         self.noise_lsb = noise_lsb  # (accel, gyro) RMS, LSB
+        self.gyro_offset_dps = np.asarray(gyro_offset_dps, dtype=float)  # zero-rate output: a real chip's is not 0
         self.frozen = False
         self._rng = np.random.default_rng(seed)
         self.regs = bytearray(128)
@@ -74,7 +75,8 @@ class MPU9150Chip:
         a_noise = self._rng.normal(0.0, na, 3) if na else np.zeros(3)
         g_noise = self._rng.normal(0.0, ng, 3) if ng else np.zeros(3)
         a = [_i16(v / G * self.accel_scale() + n) for v, n in zip(self.accel, a_noise, strict=True)]
-        w = [_i16(math.degrees(v) * self.gyro_scale() + n) for v, n in zip(self.gyro, g_noise, strict=True)]
+        rate_dps = np.degrees(self.gyro) + self.gyro_offset_dps
+        w = [_i16(v * self.gyro_scale() + n) for v, n in zip(rate_dps, g_noise, strict=True)]
         t = _i16((self.temperature_c - 35.0) * 340.0)
         self.regs[ACCEL_XOUT_H : ACCEL_XOUT_H + 14] = struct.pack(">7h", *a, t, *w)
 

@@ -1,6 +1,9 @@
 """The keyboard console: a small curses screen that speaks the console protocol.
 
-    w walk   s stop (stand)   r rest   l limp   1..9 gait   up/down speed   left/right turn   c centre   q quit
+    w walk   s stop (stand)   r rest   l limp   1..9 gait   q quit
+    up/down forward speed +-0.05 m/s   left/right yaw rate +-5 deg/s   c straight on (yaw rate 0)
+
+The arrows send ``vel VX WZ`` (a velocity command, from the last one); the gait picks its cadence and turning.
 
 ``stoch-pi console HOST:PORT`` drives a running service over TCP; ``stoch-pi run ... --keyboard`` drives the
 loop in the same process. Either way every key becomes one protocol line, so the keyboard can do nothing the
@@ -16,8 +19,8 @@ from collections.abc import Callable
 
 from stoch_pi.errors import InputError
 
-SPEED_STEP = 0.1
-TURN_STEP = 0.25
+VX_STEP_MPS = 0.05
+WZ_STEP_DEG_S = 5.0
 
 
 class TcpLink:
@@ -51,28 +54,30 @@ def _status_line(status: dict) -> str:
     fault = f"  FAULT {status['fault']}" if status.get("fault") else ""
     return (
         f"mode {status.get('mode'):<6} gait {status.get('gait'):<7} speed {status.get('speed'):.2f} "
-        f"turn {status.get('turn'):+.2f} phase {status.get('phase'):.2f}  ticks {loop.get('ticks')} "
+        f"turn {_turn(status.get('turn'))} (yaw {status.get('yaw_rate_deg_s'):+.1f}) deg/s "
+        f"phase {status.get('phase'):.2f}  ticks {loop.get('ticks')} "
         f"overruns {loop.get('overruns')}{fault}"
     )
 
 
-def key_to_line(key: int, gaits: list[str], speed: float, turn: float) -> str | None:
-    """The protocol line a key stands for (None: not a command key)."""
+def _turn(turn: float | None) -> str:
+    return "off" if turn is None else f"{turn:+.1f}"
+
+
+def key_to_line(key: int, gaits: list[str], vel: tuple[float, float]) -> str | None:
+    """The protocol line a key stands for (None: not a command key); ``vel`` is the last velocity command."""
     simple = {ord("w"): "walk", ord("s"): "stop", ord(" "): "stop", ord("r"): "rest", ord("l"): "limp"}
     if key in simple:
         return simple[key]
     if ord("1") <= key <= ord("9") and key - ord("1") < len(gaits):
         return f"gait {gaits[key - ord('1')]}"
-    if key == curses.KEY_UP:
-        return f"speed {speed + SPEED_STEP:.2f}"
-    if key == curses.KEY_DOWN:
-        return f"speed {speed - SPEED_STEP:.2f}"
-    if key == curses.KEY_LEFT:
-        return f"turn {min(1.0, turn + TURN_STEP):.2f}"
-    if key == curses.KEY_RIGHT:
-        return f"turn {max(-1.0, turn - TURN_STEP):.2f}"
+    vx, wz = vel
+    step = {curses.KEY_UP: (VX_STEP_MPS, 0.0), curses.KEY_DOWN: (-VX_STEP_MPS, 0.0),
+            curses.KEY_LEFT: (0.0, WZ_STEP_DEG_S), curses.KEY_RIGHT: (0.0, -WZ_STEP_DEG_S)}.get(key)  # fmt: skip
+    if step is not None:
+        return f"vel {max(0.0, vx + step[0]):.2f} {wz + step[1]:.1f}"
     if key == ord("c"):
-        return "turn 0"
+        return f"vel {vx:.2f} 0"
     return None
 
 
@@ -85,7 +90,7 @@ def _screen(stdscr, send: Callable[[str], dict]) -> None:
     while True:
         status = send("status")
         stdscr.erase()
-        stdscr.addstr(0, 0, "stoch-pi  w walk  s stop  r rest  l limp  arrows speed/turn  c centre  q quit")
+        stdscr.addstr(0, 0, "stoch-pi  w walk  s stop  r rest  l limp  arrows vel/turn  c straight  q quit")
         stdscr.addstr(1, 0, "gaits: " + "  ".join(f"{i + 1} {g}" for i, g in enumerate(gaits)))
         stdscr.addstr(3, 0, _status_line(status)[: curses.COLS - 1])
         stdscr.addstr(4, 0, last[: curses.COLS - 1])
@@ -93,7 +98,7 @@ def _screen(stdscr, send: Callable[[str], dict]) -> None:
         key = stdscr.getch()
         if key in (ord("q"), 27):
             return
-        line = key_to_line(key, gaits, status.get("speed_target", 1.0), status.get("turn", 0.0))
+        line = key_to_line(key, gaits, status.get("vel") or (0.0, status.get("turn") or 0.0))
         if line is not None:
             reply = send(line)
             last = f"> {line}: " + ("ok" if reply.get("ok") else reply.get("error", "?"))

@@ -5,13 +5,15 @@ range) parses to either a Request or a one-line error, and an error changes noth
 the control loop at its next tick (``Runtime.submit``); the reply carries the tick that applied them.
 
     auth TOKEN        first line on a non-loopback console (within 2 s, or the connection is closed)
-    status            mode, gait, phase, speed, turn, faults, loop statistics, uptime
+    status            mode, gait, phase, speed, turn, yaw rate, heading error, faults, loop statistics, uptime
     gait NAME         switch gait (blended over one cycle); `help` lists the names
     speed X           frequency scale 0.3..1.5 (1 = the gait's own frequency; `help` gives the range)
-    turn X            -1..1, + = left (counter-clockwise)
-    stand | stop      stop walking, finish in the stand pose
+    turn W            yaw rate, deg/s, + = left (counter-clockwise); capped at the gait's maximum (the reply
+                      says what it was set to); `turn 0` holds the heading the robot has now
+    vel VX WZ         forward speed m/s (0..the gait's fastest) and yaw rate deg/s; `vel 0 0` stands still
+    stand | stop      stop walking, finish in the stand pose (speed and turn reset)
     walk              walk (soft start first if the servos are off)
-    rest              crouch and hold
+    rest              crouch and hold (speed and turn reset)
     limp              servo outputs off (always accepted, even during a fault)
     ping              keep the deadman alive
     help              this list, the gait names and the speed range
@@ -29,17 +31,19 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from stoch_pi.control.clock import StatsSnapshot
+from stoch_pi.control.controller import MAX_TURN_DEG_S
 from stoch_pi.errors import InputError
 
 MAX_LINE = 256
-COMMANDS = ("status", "gait", "speed", "turn", "stand", "stop", "walk", "rest", "limp", "ping", "help", "quit")
+COMMANDS = ("status", "gait", "speed", "turn", "vel", "stand", "stop", "walk", "rest", "limp", "ping", "help", "quit")
+MAX_VX_MPS = 5.0  # parse-level bound; the gait's own fastest speed is checked when the command is applied
 _NO_ARGS = {"status", "stand", "stop", "walk", "rest", "limp", "ping", "help", "quit"}
 
 
 @dataclass(frozen=True)
 class Request:
     command: str
-    argument: str | float | None = None
+    argument: str | float | tuple[float, float] | None = None
 
 
 def _number(text: str, name: str, lo: float, hi: float) -> float:
@@ -76,6 +80,11 @@ def parse(line: bytes | str, speed_range: tuple[float, float] = (0.3, 1.5)) -> R
         if args:
             raise InputError(f"{name} takes no argument")
         return Request(name)
+    if name == "vel":
+        if len(args) != 2:
+            raise InputError("vel takes two arguments: VX (m/s) and WZ (deg/s)")
+        return Request("vel", (_number(args[0], "vel VX", 0.0, MAX_VX_MPS),
+                               _number(args[1], "vel WZ", -MAX_TURN_DEG_S, MAX_TURN_DEG_S)))  # fmt: skip
     if len(args) != 1:
         raise InputError(f"{name} takes exactly one argument")
     if name == "gait":
@@ -84,7 +93,7 @@ def parse(line: bytes | str, speed_range: tuple[float, float] = (0.3, 1.5)) -> R
         return Request("gait", args[0])
     if name == "speed":
         return Request("speed", _number(args[0], "speed", *speed_range))
-    return Request("turn", _number(args[0], "turn", -1.0, 1.0))
+    return Request("turn", _number(args[0], "turn", -MAX_TURN_DEG_S, MAX_TURN_DEG_S))
 
 
 def help_text() -> str:
@@ -108,17 +117,20 @@ def apply(request: Request, runtime) -> dict:
         return {"ok": True, "help": help_text(), "gaits": c.library.names(), "speed_range": c.config.speed_range}
     if cmd == "ping":
         return {"ok": True, "pong": True}
+    extra: dict = {}
     if cmd == "gait":
         c.request_gait(request.argument)
     elif cmd == "speed":
         c.request_speed(request.argument)
     elif cmd == "turn":
-        c.request_turn(request.argument)
+        extra = {"turn": c.request_turn(request.argument)}
+    elif cmd == "vel":
+        extra = c.request_velocity(*request.argument)
     elif cmd in ("stand", "stop"):
         runtime.request_mode(Mode.STAND)
     elif cmd in ("walk", "rest", "limp"):
         runtime.request_mode(Mode(cmd))
-    return {"ok": True, "command": cmd, "mode": str(c.mode), "gait": c.gait}
+    return {"ok": True, "command": cmd, "mode": str(c.mode), "gait": c.gait, **extra}
 
 
 def in_tick(request: Request) -> Callable[[object], dict]:

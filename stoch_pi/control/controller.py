@@ -1,6 +1,6 @@
 """The gait controller: phase oscillator, gait blending, speed and turn, and the robot's modes.
 
-q(t) = Z_mix + a(t) · T(turn) · (Q_mix(phase) - Z_mix), with
+q(t) = Z_mix + a(t) · (Q_mix(phase, u) - Z_mix), with
 
 * phase: integrated frequency, so it is continuous under any change of gait or speed;
 * Q_mix, Z_mix: a weighted sum of gaits. Q = P·S + Z is linear in S and Z, so blending the gaits' outputs is
@@ -9,10 +9,10 @@ q(t) = Z_mix + a(t) · T(turn) · (Q_mix(phase) - Z_mix), with
   current mix; a switch takes ``blend_cycles`` gait cycles;
 * a: the gait amplitude, 0 in ``stand`` (the gait's mean posture Z) and 1 in ``walk``, moved along a smoothstep,
   so starting and stopping walking are smooth and ``stop`` finishes in the stand pose;
-* T(turn): turning by modulating the left/right synergy: the hip excursion of the legs on the inside of the
-  turn is scaled by (1 - g·|turn|), turn in [-1, 1] (+ = left, counter-clockwise). Only the inside shrinks:
-  in simulation, growing the outside strides made the loaded front foot on that side slip instead of turning,
-  and so did turning at full cadence: the gait slows by ``turn_slowdown``·|turn| while it turns.
+* u: the turning amount in [-1, 1] (+ = left, counter-clockwise), which blends each gait's synergy toward its
+  left or right turning synergy (``gait.Turning``, found in simulation by ``sim_backend.steering``); the
+  ``Steering`` loop sets it every tick from the yaw-rate command and the IMU's heading. ``vel VX WZ`` picks the
+  frequency scale and yaw rate that give both, from the gait's measured speed curve and turning response.
 
 Modes: ``limp`` (outputs off), ``stand``, ``walk``, ``rest`` (crouched, powered), ``fault`` (the safety layer's
 action). Leaving ``limp`` (power-on included) is a *soft start*: from the measured pose the joints move to the
@@ -22,12 +22,13 @@ stand pose along a smoothstep whose peak speed is ``soft_start_speed``: servos n
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import StrEnum
 
 import numpy as np
 
 from stoch_pi import robot
+from stoch_pi.control.steering import Steering, SteeringConfig, approach
 from stoch_pi.errors import InputError
 from stoch_pi.gait import Gait, GaitLibrary
 from stoch_pi.hal.base import Command, State
@@ -49,10 +50,8 @@ class ControllerConfig:
     soft_start_speed: float = math.radians(60.0)  # peak joint speed of soft start and rest moves
     speed_range: tuple[float, float] = (0.3, 1.5)  # frequency scale accepted by `speed`
     speed_rate: float = 0.5  # frequency scale change per second
-    turn_gain: float = 1.0  # at full turn the inside legs' hips stop swinging (they step in place)
-    turn_slowdown: float = 0.5  # and the gait cycles at half its frequency (faster, the feet slip instead)
-    turn_rate: float = 1.0  # turn change per second
     rest_r_m: float = 0.155  # crouched pose: feet under the hips at this radius
+    steering: SteeringConfig = field(default_factory=SteeringConfig)
 
 
 def smoothstep(u: float) -> float:
@@ -83,8 +82,7 @@ def rest_pose(r: float) -> np.ndarray:
     return np.tile([float(hip), float(knee)], len(robot.LEGS))
 
 
-_LEFT_HIPS = np.array([j in ("LF_hip", "LH_hip") for j in robot.JOINTS])
-_RIGHT_HIPS = np.array([j in ("RF_hip", "RH_hip") for j in robot.JOINTS])
+MAX_TURN_DEG_S = 360.0  # a yaw-rate command beyond this is a typo, not a request (gaits cap far lower)
 
 
 class Controller:
@@ -101,7 +99,8 @@ class Controller:
         self._amp_u = 0.0  # 0 = stand, 1 = walk (a = smoothstep(u))
         self.speed = self.speed_target = 1.0
         self._speed_cap = math.inf
-        self.turn = self.turn_target = 0.0
+        self.steering = Steering(self.config.steering)
+        self.velocity: tuple[float, float] | None = None  # the last `vel` command, while it stands
         self._move: PoseMove | None = None
         self._pending: np.ndarray | None = None  # goal of a move that starts on the next tick
         self._walk_after_move = False
@@ -131,17 +130,77 @@ class Controller:
         if isinstance(scale, bool) or not (isinstance(scale, (int, float)) and lo <= scale <= hi):
             raise InputError(f"speed must be a frequency scale in {lo}..{hi}, got {scale}")
         self.speed_target = float(scale)
+        self.velocity = None
 
-    def request_turn(self, turn: float) -> None:
-        if isinstance(turn, bool) or not (isinstance(turn, (int, float)) and -1.0 <= turn <= 1.0):
-            raise InputError(f"turn must be in -1..1 (+ = left), got {turn}")
-        self.turn_target = float(turn)
+    def require_steering(self) -> Gait:
+        gait = self.library[self._blend_to]
+        if gait.turning is None or gait.speed_curve is None:
+            raise InputError(
+                f"gait {gait.name!r} has no turning synergies or speed curve (an old library?); "
+                "add them with: python -m sim_backend.steering LIBRARY --out LIBRARY"
+            )
+        return gait
+
+    def request_turn(self, yaw_rate_deg_s: float) -> float:
+        """Yaw rate in deg/s (+ = left); capped at what the gait can do. Returns the rate it was set to."""
+        if isinstance(yaw_rate_deg_s, bool) or not (
+            isinstance(yaw_rate_deg_s, (int, float)) and -MAX_TURN_DEG_S <= yaw_rate_deg_s <= MAX_TURN_DEG_S
+        ):
+            raise InputError(
+                f"turn must be a yaw rate in -{MAX_TURN_DEG_S:g}..{MAX_TURN_DEG_S:g} deg/s, got {yaw_rate_deg_s}"
+            )
+        if yaw_rate_deg_s == 0.0:  # holding the heading needs no synergy; a gait without them just walks
+            self.steering.command(0.0)
+            return 0.0
+        cap = self.require_steering().turning.max_yaw_rate_deg_s
+        rate = max(-cap, min(cap, float(yaw_rate_deg_s)))
+        self.steering.command(rate)
+        self.velocity = None
+        return rate
+
+    def fastest_mps(self) -> float:
+        """The forward speed ``vel`` accepts at most: the gait's speed curve at the fastest cadence allowed."""
+        gait = self.require_steering()
+        return gait.speed_curve.speed(min(self.config.speed_range[1], self.max_speed_scale()))
+
+    def request_velocity(self, vx_mps: float, wz_deg_s: float) -> dict:
+        """Forward speed and yaw rate: the frequency scale and turning that give both, from the gait's measured
+        speed curve and turning response (open loop for the speed; the yaw rate is then tracked on the IMU).
+        ``vel 0 0`` stands still."""
+        gait = self.require_steering()
+        lo, hi = self.config.speed_range
+        hi = min(hi, self.max_speed_scale())
+        curve, turning = gait.speed_curve, gait.turning
+        v_max = self.fastest_mps()
+        if isinstance(vx_mps, bool) or not (isinstance(vx_mps, (int, float)) and 0.0 <= vx_mps <= v_max):
+            raise InputError(f"vel: forward speed must be in 0..{v_max:.2f} m/s for {gait.name}, got {vx_mps}")
+        if vx_mps == 0.0 and wz_deg_s == 0.0:
+            if self.mode is Mode.WALK:
+                self.request_mode(Mode.STAND)
+            self.request_turn(0.0)
+            self.speed_target = 1.0
+            return {"speed": 1.0, "turn": 0.0, "expected_vx_mps": 0.0}
+        wz = self.request_turn(wz_deg_s)
+        best = None
+        for s in np.linspace(lo, hi, 49):
+            u = turning.u_for(wz / s)
+            reach = abs(wz / s) <= max(turning.response_yaw_rate_deg_s[-1], -turning.response_yaw_rate_deg_s[0])
+            forward = curve.speed(s) * turning.speed_at(u)
+            cost = abs(forward - vx_mps) + (0.0 if reach else 1.0) + 0.01 * abs(s - 1.0)
+            if best is None or cost < best[0]:
+                best = (cost, float(s), forward)
+        _, self.speed_target, forward = best
+        self.velocity = (float(vx_mps), wz)
+        return {"speed": round(self.speed_target, 3), "turn": wz, "expected_vx_mps": round(forward, 3)}
 
     def request_mode(self, mode: Mode | str) -> None:
         mode = Mode(mode)
         if mode is Mode.FAULT:
             raise InputError("fault is entered by the safety layer, not by request")
         self.fault_reason = ""
+        if mode is not Mode.WALK:  # a later walk must not resume an old turn or speed
+            self.steering.reset()
+            self.speed_target, self.velocity = 1.0, None
         if mode is Mode.LIMP:
             self.mode, self._move, self._pending = Mode.LIMP, None, None
         elif mode is Mode.REST:
@@ -157,6 +216,8 @@ class Controller:
         """The safety layer's call: crouch into the rest pose and hold it, or (``limp``) cut the outputs."""
         self.fault_reason = reason
         self._fault_limp = limp
+        self.steering.reset()
+        self.speed_target, self.velocity = 1.0, None
         if limp:
             self.mode, self._move, self._pending = Mode.FAULT, None, None
         else:
@@ -191,10 +252,6 @@ class Controller:
         peak = max(self.library.gaits[g].peak_speed() for g in self._mix)
         return robot.MAX_JOINT_SPEED_RAD_S / peak
 
-    @staticmethod
-    def _approach(value: float, target: float, step: float) -> float:
-        return target if abs(target - value) <= step else value + math.copysign(step, target - value)
-
     # --------------------------------------------------------------------------------------- update
 
     def update(self, state: State, t: float) -> Command:
@@ -211,18 +268,20 @@ class Controller:
             self._move = PoseMove(start, self._pending, t, cfg.soft_start_speed)
             self._pending = None
         mix = self._weights()
-        self.turn = self._approach(self.turn, self.turn_target, cfg.turn_rate * dt)
         if self._blend_from is not None or self.speed != self.speed_target or self.speed > self._speed_cap:
             self._speed_cap = self.max_speed_scale()
-            self.speed = self._approach(self.speed, min(self.speed_target, self._speed_cap), cfg.speed_rate * dt)
-        slow = 1.0 - cfg.turn_slowdown * abs(self.turn)
+            self.speed = approach(self.speed, min(self.speed_target, self._speed_cap), cfg.speed_rate * dt)
         gaits = self.library.gaits
-        base = (
-            sum(w * gaits[g].frequency_hz for g, w in mix.items())
-            if len(mix) > 1
-            else gaits[self._blend_to].frequency_hz
-        )
-        frequency = base * self.speed * slow
+        target = gaits[self._blend_to]
+        steering = self.steering
+        steering.sense(state.imu, dt)
+        walking = self.mode is Mode.WALK and self._move is None
+        u = steering.update(target, self.speed, walking, state.imu.valid, dt)
+        if len(mix) > 1:
+            base = sum(w * gaits[g].frequency_hz * gaits[g].frequency_factor(u) for g, w in mix.items())
+        else:
+            base = target.frequency_hz * target.frequency_factor(u)
+        frequency = base * self.speed
         self.cycles += frequency * dt
         self.phase = self.cycles % 1.0
 
@@ -243,24 +302,20 @@ class Controller:
 
         # stand and walk: the gait, faded by the amplitude
         target_u = 1.0 if self.mode is Mode.WALK else 0.0
-        self._amp_u = self._approach(self._amp_u, target_u, dt / cfg.amplitude_s)
+        self._amp_u = approach(self._amp_u, target_u, dt / cfg.amplitude_s)
         a = smoothstep(self._amp_u)
         if len(mix) == 1:  # the usual tick: one gait, no blend
-            gait: Gait = self.library.gaits[next(iter(mix))]
+            gait: Gait = gaits[next(iter(mix))]
             Z = gait.Z
-            d = gait.q(self.phase) - Z
+            d = (gait.q(self.phase) if gait.steer_table is None else gait.q_steered(self.phase, u)) - Z
         else:
             Z = np.zeros(robot.N_JOINTS)
             Q = np.zeros(robot.N_JOINTS)
             for g, w in mix.items():
-                gait = self.library.gaits[g]
+                gait = gaits[g]
                 Z = Z + w * gait.Z
-                Q += w * gait.q(self.phase)
+                Q += w * (gait.q(self.phase) if gait.steer_table is None else gait.q_steered(self.phase, u))
             d = Q - Z
-        if self.turn > 0.0:  # shorten the strides on the inside of the turn only
-            d[_LEFT_HIPS] *= 1.0 - cfg.turn_gain * self.turn
-        elif self.turn < 0.0:
-            d[_RIGHT_HIPS] *= 1.0 + cfg.turn_gain * self.turn
         return self._out(Z + a * d, True)
 
     def _out(self, q: np.ndarray, enabled: bool) -> Command:
@@ -276,7 +331,11 @@ class Controller:
             "phase": round(self.phase, 4),
             "speed": round(self.speed, 3),
             "speed_target": self.speed_target,
-            "turn": round(self.turn, 3),
+            "vel": self.velocity,
+            "turn": round(self.steering.command_deg_s, 2) if self.steering.active else None,  # yaw-rate command
+            "turn_u": round(self.steering.u, 3),  # the turning amount it takes now
+            "yaw_rate_deg_s": round(self.steering.yaw_rate_deg_s, 2),  # measured (IMU, low-passed)
+            "heading_error_deg": round(self.steering.error_deg, 2),
             "fault": self.fault_reason or None,
             "pose_move": self._move is not None or self._pending is not None,  # soft start, rest: not walking
         }

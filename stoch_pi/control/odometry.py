@@ -18,6 +18,7 @@ class TruthTracker:
         self.backend = backend
         gt = backend.ground_truth()
         self._start = gt.position.copy()
+        self.start_xy = self._start[:2].copy()
         self._heading = np.array([math.cos(gt.yaw), math.sin(gt.yaw)])
         self._yaw_prev = gt.yaw
         self.yaw_unwrapped = 0.0

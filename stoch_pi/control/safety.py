@@ -7,7 +7,9 @@ outputs stay off, so a servo never jumps at power-on.
 
 What counts as a valid reading (the rest is invalid data, whatever the backend said):
 a joint angle inside the mechanical range (``robot.plausible``: an encoder zero off by half a turn reads 180 deg),
-and not *frozen* (a reading that has not changed by a single bit while its command moved ``frozen_travel_deg``).
+and not *frozen* (a reading that has not changed by a single bit for FROZEN_LOOKS looks, 0.2 s at 100 Hz, while
+its command moved ``frozen_travel_deg``: a leg pressed against the ground can stall for a few ticks, a dead
+encoder stays put).
 
 Faults and their actions (each recorded with time, kind and detail; a fault fires once and again only after
 its condition has cleared):
@@ -43,6 +45,8 @@ FAULT_KINDS = ("tilt", "tracking", "sensor", "overrun", "wiring", "bus")
 TILT_HYSTERESIS_DEG = 5.0
 KEEP_FAULTS = 100
 FROZEN_EVERY = 5  # ticks between two looks for a frozen reading
+FROZEN_LOOKS = 4  # looks in a row without a change before a reading counts as frozen (a turning trot's loaded
+# hip stalled for 50 ms in simulation, and the single look it took then made it a sensor fault)
 
 
 @dataclass
@@ -94,6 +98,7 @@ class Safety:
         self._t_prev: float | None = None
         self._n = 0
         self._frozen: np.ndarray | None = None
+        self._still_looks = np.zeros(robot.N_JOINTS, dtype=np.int64)  # per joint: looks in a row with no change
         self._changed = np.zeros(robot.N_JOINTS, dtype=bool)  # per joint: its reading changed since the last look
         self._cos_tilt_clear = math.cos(math.radians(self.config.tilt_limit_deg - TILT_HYSTERESIS_DEG))
         self._tracking_limit = math.radians(self.config.tracking_limit_deg)
@@ -113,10 +118,14 @@ class Safety:
         if self._n % FROZEN_EVERY == 0:
             if self._prev_enabled and self._cmd_at_change is not None:
                 self._cmd_at_change = np.where(self._changed, self._prev, self._cmd_at_change)
-                frozen = np.abs(self._prev - self._cmd_at_change) > self._frozen_travel
+                self._still_looks = np.where(self._changed, 0, self._still_looks + 1)
+                frozen = (np.abs(self._prev - self._cmd_at_change) > self._frozen_travel) & (
+                    self._still_looks >= FROZEN_LOOKS
+                )
                 self._frozen = frozen if frozen.any() else None  # the usual verdict: none, and nothing to apply
             else:
                 self._cmd_at_change = q if self._prev is None else self._prev
+                self._still_looks[:] = 0
                 self._frozen = None
             self._changed[:] = False
         if self._frozen is not None:

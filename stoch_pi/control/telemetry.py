@@ -20,7 +20,9 @@ and their widths, the label arrays), then float64 rows; a torn last row is ignor
 File keys: ``t`` (s), ``q`` (measured joint angles, rad: what ``stoch-pi kmp extract`` reads, as the paper's
 experimental kMPs), ``q_commanded``, ``enabled``, ``phase``, ``mode`` and ``gait`` (indices into ``modes`` and
 ``gaits``), ``imu_quaternion`` (w, x, y, z), ``imu_gyro``, ``imu_accel``, ``fault`` (0 none, else 1 + index into
-``fault_kinds``), ``compute_us``, ``joints``, ``lapped`` (rows the writer missed), ``dropped`` (rows not written).
+``fault_kinds``), ``compute_us``, ``yaw_rate_command`` and ``yaw_rate`` (deg/s: the steering's command and the
+measured, low-passed IMU rate), ``heading_error`` (deg), ``turn_u`` (the turning amount), ``joints``, ``lapped``
+(rows the writer missed), ``dropped`` (rows not written).
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from __future__ import annotations
 import datetime as _dt
 import json
 import logging
+import math
 import os
 import shutil
 import struct
@@ -51,6 +54,7 @@ INT_KEYS = ("enabled", "mode", "gait", "fault")
 COLUMNS: dict[str, int] = {  # name -> width, in row order
     "t": 1, "q": 8, "q_commanded": 8, "enabled": 1, "phase": 1, "mode": 1, "gait": 1,
     "imu_quaternion": 4, "imu_gyro": 3, "imu_accel": 3, "fault": 1, "compute_us": 1,
+    "yaw_rate_command": 1, "yaw_rate": 1, "heading_error": 1, "turn_u": 1,
 }  # fmt: skip
 WIDTH = sum(COLUMNS.values())
 
@@ -85,6 +89,7 @@ class Telemetry:
         for name, n in COLUMNS.items():
             self._slices[name] = slice(i, i + n)
             i += n
+        self._steering = slice(self._slices["yaw_rate_command"].start, self._slices["turn_u"].stop)  # adjacent
         self.capacity = capacity
         self._half = capacity // 2
         self.max_bytes = max_bytes
@@ -184,6 +189,8 @@ class Telemetry:
             fault = 1 + FAULT_KINDS.index(safety.faults[-1].kind)
         row[s["fault"]] = fault
         row[s["compute_us"]] = runtime.clock.stats.last_compute() * 1e6
+        st = c.steering  # four adjacent columns in one write; the command is NaN while the gait walks open loop
+        row[self._steering] = (st.command_deg_s if st.active else math.nan, st.yaw_rate_deg_s, st.error_deg, st.u)
         self._written += 1
         pending = self._written - self._collected
         if fault or pending >= self._half:

@@ -4,7 +4,9 @@ On a Pi the buses are Blinka's ``busio.I2C`` (PCA9685), ``spidev.SpiDev`` on SPI
 (encoders, daisy-chained in joint order: the first device on the chain is LF_hip) and ``smbus2.SMBus(1)``
 (IMU). Tests and the ``emulated`` backend pass emulated buses instead; the code path is the same.
 
-read():  one SPI transfer (8 encoders) -> calibration -> joint angles; one 14-byte I2C burst -> Madgwick filter
+At open, half a second of IMU samples measures the gyro's zero-rate offset (the robot starts limp and still).
+read():  one SPI transfer (8 encoders) -> calibration -> joint angles; one 14-byte I2C burst -> gyro offset
+         taken out -> Madgwick filter
 write(): calibration -> pulse (us, clamped to each servo's safe range) -> counts -> one I2C block write
 """
 
@@ -27,6 +29,8 @@ from stoch_pi.hal.mpu9150 import Mpu9150
 from stoch_pi.hal.pca9685 import ServoBank
 
 log = logging.getLogger("stoch_pi.hardware")
+GYRO_BIAS_SAMPLES = 50  # half a second at 100 Hz, before the first tick
+GYRO_STILL_DPS = 0.5  # sample spread (std) above which the robot was moving: the datasheet's noise is ~0.05
 
 
 def pi_buses():
@@ -108,7 +112,8 @@ class HardwareBackend(Backend):
                         cal.prescale)  # fmt: skip
             self.calibration = cal.at_prescale(self.servos.prescale)
         self.encoders = EncoderChain(spi, devices=robot.N_JOINTS, lead_bits=lead_bits)
-        self.imu = Mpu9150(smbus, sample_rate_hz=max(rate_hz, 100.0), sleep=sleep)
+        self.imu_rate_hz = max(rate_hz, 100.0)
+        self.imu = Mpu9150(smbus, sample_rate_hz=self.imu_rate_hz, sleep=sleep)
         self.filter = MadgwickIMU()
         self._time = time_fn
         self._t0 = time_fn()
@@ -118,7 +123,27 @@ class HardwareBackend(Backend):
         first = self.imu.read()
         if first is not None:
             self.filter.reset_from_accel(first[0])
+        self.gyro_bias = self._measure_gyro_bias(sleep)
         self._read_encoders()
+
+    def _measure_gyro_bias(self, sleep: Callable[[float], None]) -> np.ndarray:
+        """The gyro's zero-rate offset, averaged over GYRO_BIAS_SAMPLES while the robot is still (it starts
+        limp): the heading is the integrated gyro, so an offset of 1 deg/s would turn a held heading 1 deg/s.
+        A robot that moves meanwhile keeps a zero offset, and says so."""
+        samples = []
+        for _ in range(GYRO_BIAS_SAMPLES):
+            sample = self.imu.read()
+            if sample is not None:
+                samples.append(sample[1])
+            sleep(1.0 / self.imu_rate_hz)
+        if len(samples) < GYRO_BIAS_SAMPLES // 2:
+            log.warning("gyro offset not measured (the IMU gave %d of %d samples)", len(samples), GYRO_BIAS_SAMPLES)
+            return np.zeros(3)
+        g = np.array(samples)
+        if np.degrees(g.std(axis=0)).max() > GYRO_STILL_DPS:
+            log.warning("gyro offset not measured: the robot moved while it was measured; the heading will drift")
+            return np.zeros(3)
+        return g.mean(axis=0)
 
     def _read_encoders(self) -> np.ndarray:
         counts, valid = self.encoders.read()
@@ -136,6 +161,7 @@ class HardwareBackend(Backend):
             imu = ImuSample(self._imu_last.quaternion, self._imu_last.gyro, self._imu_last.accel, valid=False)
         else:
             accel, gyro, _ = sample
+            gyro = gyro - self.gyro_bias
             imu = ImuSample(self.filter.update(gyro, accel, dt), gyro, accel, valid=True)
             self._imu_last = imu
         return State(t=t, q=self._q.copy(), q_valid=valid, imu=imu)

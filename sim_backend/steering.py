@@ -1,0 +1,270 @@
+"""Give every gait of a library what the runtime needs to steer it, found against the simulated Stoch.
+
+    python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --seed 0
+
+1. Turning synergies, per gait and direction, by cross-entropy search: each column of S is scaled
+   (S_turn[:, j] = k_j·S[:, j]: the same kMPs, reweighted per joint) and the gait cycles at a frequency scale
+   of its own while it turns. Two per direction, searched in turn: the *arc* (|u| = 0.5), the most yaw that
+   keeps at least half the straight speed, judged at u = 0.5 and 0.25; then the *spin* (|u| = 1), the most yaw
+   on the spot, judged at u = 1 and 0.75. Every candidate is walked through the runtime with u held open loop,
+   on the nominal robot and on randomised ones, and scores the yaw rate it reaches in the wanted direction at
+   both of its points (the runtime inverts the response, so it should grow with |u|), less penalties for
+   losing speed (arc) or moving (spin), foot slip and falls. The right turn starts from the left one's mirror.
+2. The turning response: yaw rate and forward speed at u = -1 .. 1 in quarters (nominal, speed scale 1, u held).
+3. The speed curve: forward speed with the heading held (``turn 0``: how ``vel`` and a course walk) at frequency
+   scales up to the servo speed limit (nominal). ``--measure-only`` redoes 2 and 3 on the synergies a library has.
+
+Every walk is the runtime's own (soft start, fade in, controller, safety), measured after it settles.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import multiprocessing as mp
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from sim_backend.search import INFEASIBLE, Scored, cross_entropy
+from stoch_pi import robot
+from stoch_pi.errors import InputError
+from stoch_pi.fileio import invoked_command, provenance
+from stoch_pi.gait import Gait, GaitLibrary, SpeedCurve, Synergy, Turning, TurnSide, as_stored, load_library
+
+SETTLE_S = 2.5  # soft start and fade-in are over, the gait has found its rhythm
+RESPONSE_U = (-1.0, -0.75, -0.5, -0.25, 0.0, 0.25, 0.5, 0.75, 1.0)
+SPEED_CURVE_POINTS = 10
+YAW_CAP_FRACTION = 0.8  # commands are capped a margin below the nominal response, for feedback to work in
+MIRROR = [robot.JOINTS.index(j.replace("L", "#").replace("R", "L").replace("#", "R")) for j in robot.JOINTS]
+
+
+@dataclass
+class Walked:
+    yaw_rate_deg_s: float
+    forward_mps: float  # along the body's heading, averaged: the speed of a robot that walks an arc
+    slip_mps: float
+    fell: bool
+
+
+def walk(library: GaitLibrary, gait: str, u: float | None, seconds: float, speed: float = 1.0, backend=None,
+         yaw_rate_deg_s: float | None = None, config=None, settle_s: float = SETTLE_S) -> Walked:  # fmt: skip
+    """Walk ``gait`` with the turning amount held at ``u`` (open loop) or, with ``yaw_rate_deg_s``, the closed
+    loop tracking that command; measured from ``settle_s`` on."""
+    from sim_backend.backend import SimBackend
+    from sim_backend.evaluate import GaitMetrics
+    from stoch_pi.control.controller import Controller, Mode
+    from stoch_pi.control.loop import Runtime
+
+    b = backend or SimBackend()
+    metrics = GaitMetrics(b, settle_s=settle_s)
+    acc = {"forward": 0.0, "n": 0, "yaw0": None}
+
+    def observe(rt, state, command):
+        metrics.after_tick(command.q)
+        if metrics.t >= settle_s:
+            gt = metrics.last
+            if acc["yaw0"] is None:
+                acc["yaw0"], acc["t0"] = metrics.yaw_unwrapped, metrics.t
+            acc["forward"] += float(gt.velocity[0] * math.cos(gt.yaw) + gt.velocity[1] * math.sin(gt.yaw))
+            acc["n"] += 1
+
+    controller = Controller(library, gait, config)
+    controller.steering.open_loop_u = u
+    rt = Runtime(b, controller, observers=[observe])
+    controller.request_mode(Mode.WALK)
+    controller.request_speed(speed)
+    if yaw_rate_deg_s is not None:
+        controller.request_turn(yaw_rate_deg_s)
+    with b:
+        rt.run(seconds, until=lambda r: metrics.fell)
+    span = metrics.t - acc.get("t0", metrics.t)
+    yaw = math.degrees(metrics.yaw_unwrapped - acc["yaw0"]) / span if span > 0 else 0.0
+    return Walked(yaw, acc["forward"] / max(acc["n"], 1), metrics.summary().foot_slip_mps, metrics.fell)
+
+
+def with_turning(library: GaitLibrary, gait: Gait, left: TurnSide, right: TurnSide, response=None,
+                 cap: float = 0.0, prov: dict | None = None) -> GaitLibrary:  # fmt: skip
+    """A one-gait library: ``gait`` with these turning synergies (validated like a loaded gait)."""
+    u, yaw, speed = response or (list(RESPONSE_U), list(RESPONSE_U), [1.0] * len(RESPONSE_U))
+    turned = Gait(gait.name, gait.S, gait.Z, gait.frequency_hz, gait.phase_offsets, gait.description,
+                  gait.reference_cycle, Turning(left, right, u, yaw, speed, cap, prov or {}), gait.speed_curve,
+                  gait.provenance)  # fmt: skip
+    lib = GaitLibrary(library.kmps, {}, source=library.source)
+    lib.add(turned)
+    return lib
+
+
+@dataclass
+class TurnProblem:
+    """Search one synergy (``knot``: arc or spin) of one direction's turning for one gait."""
+
+    library: GaitLibrary
+    gait: str
+    direction: float  # +1 left, -1 right
+    knot: str
+    seconds: float
+    robots: tuple[int, ...]  # randomised robot numbers (sim_backend.randomised), beside the nominal one
+    start_x: np.ndarray
+    arc: Synergy | None = None  # searching the spin: the arc found before it
+    straight_mps: tuple[float, ...] = ()  # the gait's own speed on each robot (an arc must keep half of it)
+
+    def __post_init__(self):
+        lo = 0.0 if self.knot == "arc" else -1.5  # an arc keeps every stroke's direction
+        self.lower = np.array([lo] * robot.N_JOINTS + [0.5])
+        self.upper = np.array([1.5] * robot.N_JOINTS + [1.2])
+
+    def start(self) -> np.ndarray:
+        return self.start_x
+
+    def synergy(self, x: np.ndarray) -> Synergy:
+        return Synergy(self.library[self.gait].S * x[None, : robot.N_JOINTS], float(x[-1]))
+
+    def evaluate(self, x: np.ndarray) -> Scored:
+        from sim_backend.backend import SimBackend
+        from sim_backend.randomised import robot as randomised_robot
+
+        new = self.synergy(x)
+        side = TurnSide(new, new) if self.knot == "arc" else TurnSide(self.arc, new)
+        try:
+            lib = with_turning(self.library, self.library[self.gait], side, side)
+        except InputError as exc:
+            return Scored(INFEASIBLE, None, [str(exc)])
+        points = (0.5, 0.25) if self.knot == "arc" else (1.0, 0.75)
+        scores, nominal = [], None
+        for k, straight in zip((None, *self.robots), self.straight_mps, strict=True):
+            runs = [walk(lib, self.gait, u * self.direction, self.seconds,
+                         backend=SimBackend() if k is None else randomised_robot(k)) for u in points]  # fmt: skip
+            yaw = [self.direction * r.yaw_rate_deg_s for r in runs]
+            score = yaw[0] + 0.5 * min(yaw)
+            if self.knot == "arc":
+                score -= sum(40.0 * max(0.0, 0.5 * straight - r.forward_mps) for r in runs)
+            else:
+                score -= 40.0 * max(0.0, abs(runs[0].forward_mps) - 0.05)
+            score -= sum(20.0 * max(0.0, r.slip_mps - 0.15) + 30.0 * r.fell for r in runs)
+            scores.append(score)
+            if k is None:
+                nominal = {
+                    f"u{u:g}": {"yaw_rate_deg_s": round(r.yaw_rate_deg_s, 2), "forward_mps": round(r.forward_mps, 3)}
+                    for u, r in zip(points, runs, strict=True)
+                }
+        return Scored(float(np.mean(scores)), nominal, [])
+
+
+def _walk_job(job) -> Walked:
+    library, gait, u, seconds, speed, hold = job
+    return walk(library, gait, u, seconds, speed, yaw_rate_deg_s=0.0 if hold else None)
+
+
+def _mirrored(x: np.ndarray) -> np.ndarray:
+    return np.concatenate([x[: robot.N_JOINTS][MIRROR], x[-1:]])
+
+
+def search_turning(library: GaitLibrary, name: str, args, workers: int, log=print) -> tuple[TurnSide, TurnSide, dict]:
+    """The four synergies of one gait's turning (left arc, left spin, right arc, right spin), and a record."""
+    from sim_backend.backend import SimBackend
+    from sim_backend.randomised import robot as randomised_robot
+
+    t0 = time.monotonic()
+    gait = library[name]
+    plain = with_turning(library, gait, *[TurnSide(Synergy(gait.S), Synergy(gait.S))] * 2)
+    straight = tuple(walk(plain, name, 0.0, args.seconds, backend=SimBackend() if k is None else randomised_robot(k))
+                     .forward_mps for k in (None, *args.robots))  # fmt: skip
+    hips = np.array([j.endswith("hip") for j in robot.JOINTS])
+    sides, found, left_x = {}, {}, {}
+    for direction, side in ((1.0, "left"), (-1.0, "right")):
+        iterations = args.iterations if side == "left" else max(2, args.iterations // 2)
+        knots = {}
+        for knot in ("arc", "spin"):
+            if side == "right":
+                start = _mirrored(left_x[knot])
+            elif knot == "arc":
+                start = np.ones(robot.N_JOINTS + 1)
+            else:  # the spin starts from the arc with the inside hips stroking backwards
+                inside = np.array([j.startswith("L") for j in robot.JOINTS])
+                start = left_x["arc"].copy()
+                start[: robot.N_JOINTS][hips & inside] = -1.0
+            problem = TurnProblem(library, name, direction, knot, args.seconds, tuple(args.robots), start,
+                                  knots.get("arc"), straight)  # fmt: skip
+            x, scored = cross_entropy(problem, iterations, args.population, args.elites, args.seed, workers,
+                                      log=lambda m, s=side, k=knot: log(f"{name} {s} {k}: {m}"))  # fmt: skip
+            knots[knot], found[f"{side}_{knot}"] = problem.synergy(x), scored.summary
+            if side == "left":
+                left_x[knot] = x
+        sides[side] = TurnSide(knots["arc"], knots["spin"])
+    prov = provenance(invoked_command(), args.seed, search_wall_s=round(time.monotonic() - t0, 1),
+                      method=f"cross-entropy, {args.iterations} iterations x {args.population}, {args.elites} elites, "
+                             f"nominal + randomised robots {list(args.robots)}, {args.seconds:g} s walks",
+                      search_best=found)  # fmt: skip
+    return sides["left"], sides["right"], prov
+
+
+def measure(library: GaitLibrary, name: str, left: TurnSide, right: TurnSide, prov: dict, args, workers: int,
+            log=print) -> Gait:  # fmt: skip
+    """The gait with these synergies, its turning response (open loop, u held) and its speed curve (heading held:
+    the speed ``vel`` and a course will get), all nominal, over ``args.measure_seconds`` each."""
+    gait = library[name]
+    left, right = (
+        TurnSide(*(Synergy(as_stored(k.S), float(as_stored(np.array([k.frequency_scale]))[0])) for k in side.knots()))
+        for side in (left, right)
+    )  # what the file will hold
+    lib = with_turning(library, gait, left, right)
+    with mp.get_context("fork").Pool(workers) as pool:
+        resp = pool.map(_walk_job, [(lib, name, u, args.measure_seconds, 1.0, False) for u in RESPONSE_U])
+        yaw = [round(r.yaw_rate_deg_s, 3) for r in resp]
+        cap = round(YAW_CAP_FRACTION * max(0.0, min(yaw[-1], -yaw[0])), 2)
+        response = (list(RESPONSE_U), yaw, [round(r.forward_mps, 4) for r in resp])
+        fell = [u for u, r in zip(RESPONSE_U, resp, strict=True) if r.fell]
+        prov = {**prov, "response": provenance(invoked_command(), args.seed, horizon_s=args.measure_seconds,
+                                               measured_from_s=SETTLE_S, robot="nominal", fell=fell)}  # fmt: skip
+        lib = with_turning(library, gait, left, right, response, cap, prov)
+        hi = min(1.5, robot.MAX_JOINT_SPEED_RAD_S / lib[name].peak_speed())
+        scales = [round(float(s), 3) for s in np.linspace(0.5, hi, SPEED_CURVE_POINTS)]
+        straight = pool.map(_walk_job, [(lib, name, None, args.measure_seconds, s, True) for s in scales])
+    turned = lib[name]
+    how = provenance(invoked_command(), args.seed, horizon_s=args.measure_seconds, measured_from_s=SETTLE_S,
+                     robot="nominal", steering="turn 0")  # fmt: skip
+    turned.speed_curve = SpeedCurve(scales, [round(r.forward_mps, 4) for r in straight], how)
+    log(f"{name}: response {dict(zip(RESPONSE_U, yaw, strict=True))} deg/s, cap {cap:.1f}; "
+        f"speed curve {dict(zip(scales, turned.speed_curve.speed_mps, strict=True))}")  # fmt: skip
+    return turned
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m sim_backend.steering", description=__doc__.split("\n\n")[0])
+    p.add_argument("library", help="gait library to add steering to")
+    p.add_argument("--out", required=True, help="where to write the library with steering")
+    p.add_argument("--gaits", default="", help="comma-separated (default: every gait)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--iterations", type=int, default=8, help="per synergy, left (the right turn gets half)")
+    p.add_argument("--population", type=int, default=20)
+    p.add_argument("--elites", type=int, default=5)
+    p.add_argument("--seconds", type=float, default=8.0, help="horizon of every search walk (default 8 s)")
+    p.add_argument("--measure-seconds", type=float, default=20.0, help="horizon of the response and speed walks")
+    p.add_argument("--robots", type=lambda s: [int(v) for v in s.split(",") if v], default=[100],
+                   help="randomised robots every candidate also walks (default 100)")  # fmt: skip
+    p.add_argument("--workers", type=int, default=max(1, mp.cpu_count()))
+    p.add_argument("--measure-only", action="store_true",
+                   help="keep each gait's turning synergies, measure its response and speed curve again")  # fmt: skip
+    args = p.parse_args(argv)
+    library = load_library(args.library)
+    names = [g for g in args.gaits.split(",") if g] or library.names()
+    for name in names:
+        gait = library[name]
+        if args.measure_only:
+            if gait.turning is None:
+                raise SystemExit(f"{args.library}: {name} has no turning synergies to measure")
+            t = gait.turning
+            prov = {k: v for k, v in t.provenance.items() if k != "response"}
+            left, right = t.left, t.right
+        else:
+            left, right, prov = search_turning(library, name, args, args.workers)
+        library.add(measure(library, name, left, right, prov, args, args.workers))
+        library.save(args.out)  # after each gait: a long build keeps what it has found
+    print(f"{args.out}: steering for {', '.join(names)}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

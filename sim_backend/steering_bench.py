@@ -1,0 +1,144 @@
+"""How well the shipped gaits steer, in simulation, through the whole runtime: the figures of the steering work.
+
+    python -m sim_backend.steering_bench tracking            # yaw-rate command -> achieved, every gait, nominal
+    python -m sim_backend.steering_bench hold --trials 20    # heading hold: 30 s nominal and on randomised robots
+    python -m sim_backend.steering_bench course --trials 10  # square:2 closing error, nominal and randomised
+
+Heading error is the true heading's largest deviation from the one walking started with (ground truth), while
+walking with ``turn 0`` (and, to compare, open loop: no steering). Randomised robots are
+``sim_backend.randomised``'s (seeded: trial k is the same robot in every run). Results are Markdown tables.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import multiprocessing as mp
+
+import numpy as np
+
+from sim_backend.backend import SimBackend
+from sim_backend.randomised import robot as randomised_robot
+from sim_backend.steering import walk
+from stoch_pi.control.controller import Controller, Mode
+from stoch_pi.control.loop import Runtime
+from stoch_pi.control.odometry import TruthTracker
+from stoch_pi.course import CourseDriver, closing_error, parse_course
+from stoch_pi.data import default_gait_library
+from stoch_pi.gait import load_library
+
+TRACK_SECONDS = 6.0
+TRACK_SETTLE_S = 5.0  # the command is given with walk; the first seconds of walking close its initial lag
+
+
+def _library():
+    return load_library(default_gait_library())
+
+
+def _track(job):
+    gait, command = job
+    lib = _library()
+    w = walk(lib, gait, None, TRACK_SETTLE_S + TRACK_SECONDS, yaw_rate_deg_s=command, settle_s=TRACK_SETTLE_S)
+    return gait, command, w
+
+
+def _hold(job):
+    gait, k, seconds, hold = job
+    backend = SimBackend() if k is None else randomised_robot(k)
+    truth = TruthTracker(backend)
+    controller = Controller(_library(), gait)
+    worst, start = 0.0, []
+
+    def observe(rt, state, command):
+        nonlocal worst
+        truth.after_tick()
+        if controller.mode is Mode.WALK and not controller.status()["pose_move"]:
+            if not start:
+                start.append(truth.yaw_unwrapped)
+            worst = max(worst, abs(math.degrees(truth.yaw_unwrapped - start[0])))
+
+    rt = Runtime(backend, controller, observers=[observe])
+    controller.request_mode(Mode.WALK)
+    if hold:
+        controller.request_turn(0.0)
+    with backend:
+        rt.run(seconds, until=lambda r: truth.fell)
+    return gait, k, worst, truth.distance() / seconds, truth.fell, [f.kind for f in rt.safety.faults]
+
+
+def _course(job):
+    gait, k, spec = job
+    backend = SimBackend() if k is None else randomised_robot(k)
+    truth = TruthTracker(backend)
+    course = CourseDriver(*parse_course(spec))
+    controller = Controller(_library(), gait)
+    rt = Runtime(backend, controller, observers=[lambda *_: truth.after_tick(), course])
+    controller.request_mode(Mode.WALK)
+    with backend:
+        rt.run(180.0, until=lambda r: course.done or truth.fell)
+        rt.run(1.0)
+    return gait, k, closing_error(truth.start_xy, truth.last.position[:2]), course.done, truth.fell, truth.t
+
+
+def tracking(args, pool) -> None:
+    lib = _library()
+    jobs = []
+    for gait in args.gaits or lib.names():
+        cap = lib[gait].turning.max_yaw_rate_deg_s
+        jobs += [(gait, float(c)) for c in (5, -5, 10, -10, cap, -cap) if abs(c) <= cap + 1e-9]
+    window = f"{TRACK_SETTLE_S:g}..{TRACK_SETTLE_S + TRACK_SECONDS:g} s"
+    print(f"| gait | command deg/s | achieved deg/s (mean over {window}) | error | forward m/s | fell |")
+    print("|---|---|---|---|---|---|")
+    for gait, command, w in pool.imap(_track, jobs):
+        err = abs(w.yaw_rate_deg_s - command) / abs(command)
+        cells = [gait, f"{command:+.1f}", f"{w.yaw_rate_deg_s:+.2f}", f"{100 * err:.0f} %", f"{w.forward_mps:.3f}"]
+        print("| " + " | ".join([*cells, str(w.fell)]) + " |", flush=True)
+
+
+def hold(args, pool) -> None:
+    lib = _library()
+    print(f"| gait | steering | nominal max heading error ({args.seconds:g} s) | randomised median | worst "
+          f"({args.trials} trials) | speed nominal / randomised median m/s | falls | faults |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|---|")
+    for gait in args.gaits or lib.names():
+        for hold in (True, False):
+            rows = pool.map(_hold, [(gait, k, args.seconds, hold) for k in (None, *range(args.trials))])
+            nominal, rand = rows[0], rows[1:]
+            errs = [r[2] for r in rand]
+            faults = sorted({f for r in rows for f in r[5]})
+            speed = np.median([r[3] for r in rand])
+            print(f"| {gait} | {'turn 0' if hold else 'off'} | {nominal[2]:.1f} deg | {np.median(errs):.1f} deg | "
+                  f"{max(errs):.1f} deg | {nominal[3]:.2f} / {speed:.2f} | {sum(r[4] for r in rows)} | "
+                  f"{faults or 'none'} |", flush=True)  # fmt: skip
+
+
+def course(args, pool) -> None:
+    lib = _library()
+    print(
+        f"| gait | course | nominal closing error | randomised median | worst ({args.trials} trials) | done | falls |"
+    )
+    print("|---|---|---|---|---|---|---|")
+    for gait in args.gaits or ["trot"]:
+        lib[gait]
+        rows = pool.map(_course, [(gait, k, args.course) for k in (None, *range(args.trials))])
+        rand = [r[2] for r in rows[1:]] or [float("nan")]
+        print(f"| {gait} | {args.course} | {rows[0][2]:.2f} m | {np.median(rand):.2f} m | {max(rand):.2f} m | "
+              f"{sum(r[3] for r in rows)}/{len(rows)} | {sum(r[4] for r in rows)} |", flush=True)  # fmt: skip
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m sim_backend.steering_bench", description=__doc__.split("\n\n")[0])
+    p.add_argument("figure", choices=["tracking", "hold", "course"])
+    p.add_argument("--gaits", type=lambda s: [g for g in s.split(",") if g], default=[])
+    p.add_argument("--trials", type=int, default=20, help="randomised robots (hold, course)")
+    p.add_argument("--seconds", type=float, default=30.0, help="heading-hold horizon")
+    p.add_argument("--course", default="square:2", help="course spec (see stoch-pi run --help)")
+    p.add_argument("--workers", type=int, default=max(1, mp.cpu_count()))
+    args = p.parse_args(argv)
+    with mp.get_context("fork").Pool(args.workers) as pool:
+        {"tracking": tracking, "hold": hold, "course": course}[args.figure](args, pool)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

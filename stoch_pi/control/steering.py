@@ -1,0 +1,144 @@
+"""Steering: a yaw-rate command tracked closed loop on the IMU by modulating the gait's turning synergy.
+
+Steering is on from the first yaw-rate command (``turn``, ``vel``, ``--turn``) until ``stop``, ``rest``, ``limp``
+or a fault; before that, and after, the gait walks open loop (u = 0), as it was shipped. The command ω_c (deg/s,
++ = left) moves a heading reference ψ_r, so ``turn 0`` holds the heading the robot had when the command came.
+Each walking tick, with ψ the IMU's heading (the orientation filter's yaw, low-passed; on the MPU-9150 without
+magnetometer fusion that is the gyro's z rate, its offset measured at start, integrated) and s the speed scale:
+
+    e   = wrap(ψ_r - ψ)              heading error; ψ_r is held within ±``error_max`` of ψ (bounded, no windup)
+    e'  = e less a ±``deadband``      small errors are left alone: every change of u costs a gait some rhythm
+    b  += k_i·e'·dt, |b| <= F/2      the gait's own bias (every real robot veers a little), learnt slowly
+    ω_d = ω_c + clamp(k·e' + b, ±F)  the yaw rate to ask of the gait: command plus bounded feedback
+    u   = ω_d / (s·ω(±1))            the turning amount: the secant of the gait's measured response (see Turning)
+
+and u moves at most ``u_rate`` per second (rate limited). With the IMU invalid the feedback is off: u follows the
+command alone (open loop) and ψ_r keeps integrating it; after five invalid ticks the safety layer's ``sensor``
+fault crouches the robot and the steering resets. Outside ``walk`` (or on a gait without turning synergies)
+u is 0 and ψ_r follows ψ, so a command given before walking holds the heading walking starts with.
+
+The measured yaw rate (gyro about the world's vertical, low-passed over ~one gait cycle) is reported in the
+status and the telemetry; it is not fed back: within a cycle the trot's yaw swings by more than the commands.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from stoch_pi.gait import Gait
+from stoch_pi.hal.base import ImuSample
+
+
+@dataclass
+class SteeringConfig:
+    heading_gain: float = 2.0  # 1/s: a 5 deg error asks for 10 deg/s more
+    bias_gain: float = 0.5  # 1/s^2: the integral of the error, so a veering gait holds its heading exactly
+    feedback_max_deg_s: float = 15.0  # the feedback's share of the yaw rate, at most
+    error_max_deg: float = 30.0  # the reference is dragged along beyond this error
+    u_rate: float = 2.0  # turning amount change per second (full left to full right in 1 s)
+    rate_filter_s: float = 0.3  # low-pass of the measured yaw rate
+    heading_filter_s: float = 0.5  # low-pass of the heading: the gait's own yaw swing within a cycle is not drift
+    deadband_deg: float = 1.5  # errors this small are left alone: every change of u costs a gait some rhythm
+
+
+def yaw_of(q) -> float:
+    """Heading (rad) of a body-to-world quaternion (w, x, y, z)."""
+    return _yaw(*np.asarray(q, dtype=float).tolist())
+
+
+def _yaw(w: float, x: float, y: float, z: float) -> float:
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+class Steering:
+    def __init__(self, config: SteeringConfig | None = None):
+        self.config = config or SteeringConfig()
+        self.active = False  # a yaw-rate command is in force
+        self.command_deg_s = 0.0
+        self.u = 0.0
+        self.open_loop_u: float | None = None  # set: u is held here, no feedback (measuring a gait's response)
+        self.heading: float | None = None  # ψ, unwrapped and low-passed (rad)
+        self.reference: float | None = None  # ψ_r (rad)
+        self.error_deg = 0.0
+        self.bias_deg_s = 0.0  # the integral term
+        self.yaw_rate_deg_s = 0.0  # measured, low-passed
+        self._yaw_prev: float | None = None
+
+    def command(self, yaw_rate_deg_s: float) -> None:
+        """A new yaw-rate command; ending a turn (0 after a rate) holds the heading the robot has now."""
+        if (not self.active or self.command_deg_s != 0.0) and yaw_rate_deg_s == 0.0:
+            self.reference = self.heading
+        self.command_deg_s = float(yaw_rate_deg_s)
+        self.active = True
+
+    def finish_turn(self) -> None:
+        """End a turn at its reference (where the robot should be by now), not where it is: for turning by an
+        angle, such as a course's corners."""
+        self.command_deg_s = 0.0
+
+    def reset(self) -> None:
+        """Forget the command: open loop again (u returns to 0 at the rate limit)."""
+        self.command_deg_s, self.reference, self.error_deg, self.bias_deg_s = 0.0, None, 0.0, 0.0
+        self.active = False
+
+    def sense(self, imu: ImuSample, dt: float) -> None:
+        """Every tick: heading (unwrapped) and measured yaw rate from a valid IMU sample."""
+        if not imu.valid:
+            return
+        w, x, y, z = imu.quaternion.tolist()  # plain floats: numpy scalars cost ~10x more per operation
+        yaw = _yaw(w, x, y, z)
+        if self._yaw_prev is None:
+            self.heading = self._unwrapped = yaw
+        else:
+            self._unwrapped += _wrap(yaw - self._yaw_prev)
+            tau = self.config.heading_filter_s
+            h = min(1.0, dt / tau) if tau > 0 else 1.0
+            self.heading += h * (self._unwrapped - self.heading)
+        self._yaw_prev = yaw
+        gx, gy, gz = imu.gyro.tolist()  # body rates; world z is the third row of R times them
+        rate = 2.0 * (x * z - w * y) * gx + 2.0 * (y * z + w * x) * gy + (1.0 - 2.0 * (x * x + y * y)) * gz
+        tau = self.config.rate_filter_s
+        a = min(1.0, dt / tau) if tau > 0 else 1.0
+        self.yaw_rate_deg_s += a * (math.degrees(rate) - self.yaw_rate_deg_s)
+
+    def update(self, gait: Gait, speed: float, walking: bool, imu_valid: bool, dt: float) -> float:
+        """The turning amount u in -1..1 for this tick."""
+        cfg = self.config
+        if self.open_loop_u is not None:
+            self.u = self.open_loop_u
+            return self.u
+        if not (walking and self.active) or gait.turning is None or self.heading is None:
+            self.reference, self.error_deg = self.heading, 0.0
+            self.u = approach(self.u, 0.0, cfg.u_rate * dt)
+            return self.u
+        if self.reference is None:
+            self.reference = self.heading
+        self.reference += math.radians(self.command_deg_s) * dt
+        desired = self.command_deg_s
+        if imu_valid:
+            e_max = math.radians(cfg.error_max_deg)
+            error = self.reference - self.heading
+            if abs(error) > e_max:
+                self.reference = self.heading + math.copysign(e_max, error)
+                error = math.copysign(e_max, error)
+            self.error_deg = e = math.degrees(error)
+            e = e - cfg.deadband_deg if e > cfg.deadband_deg else e + cfg.deadband_deg if e < -cfg.deadband_deg else 0.0
+            b_max = 0.5 * cfg.feedback_max_deg_s
+            self.bias_deg_s = max(-b_max, min(b_max, self.bias_deg_s + cfg.bias_gain * e * dt))
+            fb = cfg.heading_gain * e + self.bias_deg_s
+            desired += max(-cfg.feedback_max_deg_s, min(cfg.feedback_max_deg_s, fb))
+        target = gait.turning.u_for(desired / max(speed, 1e-3))
+        self.u = approach(self.u, target, cfg.u_rate * dt)
+        return self.u
+
+
+def approach(value: float, target: float, step: float) -> float:
+    """``value`` moved toward ``target`` by at most ``step``: every rate limit in the controller."""
+    return target if abs(target - value) <= step else value + math.copysign(step, target - value)

@@ -1,0 +1,229 @@
+"""Steering: the turning synergies in the library, the closed loop on the IMU's heading (against a plant made of
+the gait's own response, injected time), the yaw-rate and velocity commands, and their resets."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from stoch_pi.control.controller import Controller, Mode
+from stoch_pi.control.loop import Runtime
+from stoch_pi.control.steering import Steering, SteeringConfig, yaw_of
+from stoch_pi.errors import InputError
+from stoch_pi.gait import load_library
+from stoch_pi.hal.base import ImuSample
+from stoch_pi.hal.null import NullBackend
+
+DT = 0.01
+
+
+def imu_at(yaw: float, rate: float = 0.0, valid: bool = True) -> ImuSample:
+    return ImuSample(np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]), np.array([0.0, 0.0, rate]),
+                     np.array([0.0, 0.0, 9.81]), valid)  # fmt: skip
+
+
+def plant(gait, steering: Steering, seconds: float, bias_deg_s: float = 0.0, gain: float = 1.0, speed: float = 1.0,
+          valid=lambda t: True, yaw0: float = 0.0):  # fmt: skip
+    """A robot whose yaw rate is its gait's measured response at the turning amount it is given (times ``gain``,
+    plus ``bias``): the steering loop alone, exact and with injected time. Returns heading (deg) and u per tick."""
+    yaw, headings, us = yaw0, [], []
+    resp = gait.turning
+    for k in range(round(seconds / DT)):
+        t = k * DT
+        rate = math.radians(gain * speed * float(np.interp(steering.u, resp.response_u, resp.response_yaw_rate_deg_s))
+                            + bias_deg_s)  # fmt: skip
+        steering.sense(imu_at(yaw, rate, valid(t)), DT)
+        steering.update(gait, speed, True, valid(t), DT)
+        yaw += rate * DT
+        headings.append(math.degrees(yaw))
+        us.append(steering.u)
+    return np.array(headings), np.array(us)
+
+
+def test_the_steered_cycle_blends_straight_arc_and_spin_piecewise(steerable_library):
+    g = steerable_library["trot"]
+    P = steerable_library.kmps.P
+    for phase in (0.0, 0.125, 0.625):
+        assert np.allclose(g.q_steered(phase, 0.0), g.q(phase), atol=1e-12)
+        for sign in (1.0, -1.0):
+            arc, spin = g.q_steered(phase, 0.5 * sign), g.q_steered(phase, sign)
+            assert np.allclose(g.q_steered(phase, 0.2 * sign), 0.6 * g.q(phase) + 0.4 * arc, atol=1e-9)
+            assert np.allclose(g.q_steered(phase, 0.8 * sign), 0.4 * arc + 0.6 * spin, atol=1e-9)
+        i = round(phase * P.shape[0])  # on a sample: exactly P·S + Z of each synergy
+        left = g.turning.left
+        assert np.allclose(g.q_steered(phase, 0.5), P[i] @ left.arc.S + g.Z, atol=1e-9)
+        assert np.allclose(g.q_steered(phase, 1.0), P[i] @ left.spin.S + g.Z, atol=1e-9)
+
+
+def test_the_frequency_follows_the_blend(steerable_library):
+    g = steerable_library["trot"]  # arc 1.0, spin 0.9
+    assert g.frequency_factor(0.0) == 1.0 and g.frequency_factor(0.5) == 1.0
+    assert g.frequency_factor(-0.75) == pytest.approx(0.95) and g.frequency_factor(1.0) == pytest.approx(0.9)
+
+
+def test_the_feed_forward_is_the_secant_through_the_full_turns(steerable_library):
+    t = steerable_library["trot"].turning  # measured -12 at u = -1, +13 at u = +1
+    assert t.u_for(0.0) == 0.0 and t.u_for(6.5) == pytest.approx(0.5) and t.u_for(-3.0) == pytest.approx(-0.25)
+    assert t.u_for(1e9) == 1.0 and t.u_for(-1e9) == -1.0
+
+
+@pytest.mark.parametrize("bias", [-3.0, 0.0, 3.0])  # deg/s: 4x the veer of a randomised robot
+@pytest.mark.parametrize("gain", [0.6, 1.0, 1.4])
+def test_turn_0_holds_the_heading_against_a_bias_and_a_wrong_model(steerable_library, bias, gain):
+    gait = steerable_library["trot"]
+    steering = Steering()
+    steering.command(0.0)
+    headings, _ = plant(gait, steering, 30.0, bias_deg_s=bias, gain=gain, yaw0=math.radians(40.0))
+    assert np.abs(headings - 40.0).max() < 5.0  # the heading it had when it started...
+    assert abs(headings[-1] - 40.0) <= SteeringConfig().deadband_deg + 0.5  # ...and back inside the deadband
+
+
+@pytest.mark.parametrize("command", [-7.0, -4.0, 4.0, 7.0])
+@pytest.mark.parametrize("gain", [0.8, 1.3])  # within reach: 0.8 x 12 deg/s - 1 of bias
+def test_a_yaw_rate_is_tracked_on_average_however_wrong_the_response(steerable_library, command, gain):
+    steering = Steering()
+    steering.command(command)
+    headings, _ = plant(steerable_library["trot"], steering, 8.0, bias_deg_s=1.0, gain=gain)
+    rate = (headings[-1] - headings[200]) / 6.0
+    assert rate == pytest.approx(command, rel=0.05)
+
+
+def test_without_a_command_the_gait_walks_open_loop_as_shipped(steerable_library):
+    steering = Steering()
+    headings, us = plant(steerable_library["trot"], steering, 5.0, bias_deg_s=3.0)
+    assert not us.any() and headings[-1] == pytest.approx(15.0, abs=0.1)  # it veers, untouched
+    steering.command(0.0)
+    assert steering.active and steering.reference == pytest.approx(steering.heading)  # holds from here
+
+
+def test_turn_0_after_a_turn_holds_where_the_robot_is_then(steerable_library):
+    steering = Steering()
+    steering.command(10.0)
+    gait = steerable_library["trot"]
+    plant(gait, steering, 3.0, gain=0.5)  # lags its reference
+    steering.command(0.0)
+    assert steering.reference == pytest.approx(steering.heading)
+
+
+@settings(max_examples=60, deadline=None)
+@given(error=st.floats(-1e6, 1e6), command=st.floats(-30, 30))
+def test_the_feedback_is_bounded_and_u_is_rate_limited(steerable_library, error, command):
+    cfg = SteeringConfig()
+    steering = Steering(cfg)
+    gait = steerable_library["trot"]
+    steering.sense(imu_at(0.0), DT)
+    steering.update(gait, 1.0, True, True, DT)
+    steering.reference = math.radians(error)  # however far off the reference is
+    steering.command(command)
+    lo, hi = (gait.turning.u_for(command + d) for d in (-cfg.feedback_max_deg_s, cfg.feedback_max_deg_s))
+    for _ in range(300):  # the robot never moves: the error grows as far as it is allowed to
+        u0 = steering.u
+        steering.update(gait, 1.0, True, True, DT)
+        assert abs(steering.error_deg) <= cfg.error_max_deg + 1e-9
+        assert abs(steering.u - u0) <= cfg.u_rate * DT + 1e-12
+    assert lo - 1e-9 <= steering.u <= hi + 1e-9  # the feedback asks for at most F deg/s beyond the command
+
+
+def test_with_the_imu_invalid_the_feedback_is_off_and_u_follows_the_command(steerable_library):
+    gait = steerable_library["trot"]
+    steering = Steering()
+    steering.command(6.0)
+    plant(gait, steering, 2.0, bias_deg_s=-8.0, valid=lambda t: t < 1.0)  # invalid for the last second
+    assert steering.u == pytest.approx(gait.turning.u_for(6.0))  # the feed-forward alone
+
+
+def test_yaw_of_a_quaternion():
+    for yaw in (-3.0, -0.5, 0.0, 1.2, 3.1):
+        assert yaw_of(imu_at(yaw).quaternion) == pytest.approx(yaw)
+
+
+def test_turn_is_capped_at_the_gait_maximum_and_said_so(steerable_library):
+    c = Controller(steerable_library, "trot")
+    assert c.request_turn(50.0) == c.library["trot"].turning.max_yaw_rate_deg_s
+    assert c.request_turn(-4.0) == -4.0
+    with pytest.raises(InputError, match="yaw rate"):
+        c.request_turn(float("nan"))
+
+
+def test_a_gait_without_turning_synergies_refuses_turn_and_vel_clearly(synthetic_library):
+    c = Controller(synthetic_library, "trot")
+    for call in (lambda: c.request_turn(5.0), lambda: c.request_velocity(0.2, 0.0)):
+        with pytest.raises(InputError, match="no turning synergies"):
+            call()
+    assert c.request_turn(0.0) == 0.0  # holding a heading needs nothing
+
+
+def _walking(lib, gait="trot"):
+    rt = Runtime(NullBackend(rate_hz=100.0), Controller(lib, gait))
+    rt.controller.request_mode(Mode.WALK)
+    rt.run(until=lambda r: r.controller.mode is Mode.WALK and not r.controller.status()["pose_move"])
+    return rt
+
+
+@pytest.mark.parametrize("mode", ["stop", "rest", "limp"])
+def test_speed_and_turn_reset_on_stop_rest_and_limp(steerable_library, mode):
+    rt = _walking(steerable_library)
+    c = rt.controller
+    c.request_speed(1.2)
+    c.request_turn(8.0)
+    c.request_mode(Mode.STAND if mode == "stop" else Mode(mode))
+    rt.run(1.0)
+    c.request_mode(Mode.WALK)
+    rt.run(1.0)
+    assert c.speed_target == 1.0 and not c.steering.active and c.status()["vel"] is None
+    assert c.status()["turn"] is None  # open loop again
+
+
+def test_vel_picks_a_cadence_from_the_speed_curve_and_vel_0_0_stands(steerable_library):
+    rt = _walking(steerable_library)
+    c = rt.controller
+    reply = c.request_velocity(0.4, 0.0)
+    assert reply["speed"] == pytest.approx(1.0, abs=0.05) and reply["expected_vx_mps"] == pytest.approx(0.4, abs=0.01)
+    reply = c.request_velocity(0.1, 0.0)
+    assert reply["speed"] < 0.6
+    reply = c.request_velocity(0.0, 8.0)  # on the spot: the turn takes most of the stride
+    assert reply["turn"] == 8.0 and reply["expected_vx_mps"] < 0.1
+    with pytest.raises(InputError, match=r"forward speed must be in 0\.\.0\.4"):
+        c.request_velocity(3.0, 0.0)
+    c.request_velocity(0.0, 0.0)
+    assert c.mode is Mode.STAND
+
+
+def test_an_old_format_library_still_loads_and_cannot_be_steered(tmp_path, synthetic_library):
+    path = synthetic_library.save(tmp_path / "v2.yaml")
+    old = tmp_path / "v1.yaml"
+    old.write_text(path.read_text().replace("format: stoch-gaits/2", "format: stoch-gaits/1"))
+    lib = load_library(old)
+    assert all(g.turning is None for g in lib)
+
+
+def test_turning_synergies_survive_a_save_and_load(tmp_path, steerable_library):
+    lib = load_library(steerable_library.save(tmp_path / "lib.yaml"))
+    a, b = steerable_library["trot"], lib["trot"]
+    assert np.allclose(a.turning.left.spin.S, b.turning.left.spin.S) and b.turning.response_yaw_rate_deg_s[-1] == 13.0
+    assert b.speed_curve.speed(1.0) == pytest.approx(0.4)
+
+
+@pytest.mark.parametrize(
+    ("edit", "field"),
+    [
+        (lambda t: t["response"].__setitem__("yaw_rate_deg_s", [-5, 0, float("nan"), 6, 13]), "turning.response.yaw"),
+        (lambda t: t.__setitem__("max_yaw_rate_deg_s", 40), "turning.max_yaw_rate_deg_s"),
+        (lambda t: t["left"]["spin"].__setitem__("S", [[1.0] * 8]), "turning.left.spin.S"),
+        (lambda t: t["left"]["arc"].__setitem__("S", [[9.0] * 8] * 4), "turning.left.arc.S"),
+        (lambda t: t["right"]["spin"].__setitem__("frequency_scale", float("nan")), "turning.right.spin.frequency_sc"),
+        (lambda t: t["right"].pop("arc"), "turning.right.arc"),
+        (lambda t: t["response"].__setitem__("u", [-1, 0.5, 1]), "turning.response"),
+    ],
+)
+def test_a_bad_turning_field_is_refused_by_name(tmp_path, steerable_library, edit, field):
+    from stoch_pi.fileio import dump_yaml
+
+    data = steerable_library.to_dict()
+    edit(data["gaits"]["trot"]["turning"])
+    path = tmp_path / "bad.yaml"
+    path.write_text(dump_yaml(data))
+    with pytest.raises(InputError, match=f"gaits.trot.{field}"):
+        load_library(path)
