@@ -118,10 +118,10 @@ def run(options: RunOptions) -> dict:
     if options.turn is not None:  # a gait that cannot turn refuses it here, before anything moves
         controller.request_turn(options.turn)
     course = CourseDriver(*parse_course(options.course)) if options.course else None
-    if course is not None and course.vx is not None and not course.vx <= controller.fastest_mps():
-        raise InputError(f"--course: VX must be at most {controller.fastest_mps():.2f} m/s for {options.gait}")
     if course is not None:
         controller.require_steering()  # the course needs the gait's speed curve and turning
+        if course.vx is not None and not course.vx <= controller.fastest_mps():
+            raise InputError(f"--course: VX must be at most {controller.fastest_mps():.2f} m/s for {options.gait}")
     telemetry = None
     if options.telemetry:  # the path is checked (and the stream opened) before anything moves
         telemetry = Telemetry(options.telemetry, library.names(), max_bytes=options.telemetry_max_mb << 20)

@@ -27,9 +27,27 @@ def _run(*args):
     return subprocess.run([sys.executable, "-m", "stoch_pi", "run", *args], capture_output=True, text=True)
 
 
-def test_a_bad_course_moves_nothing_and_exits_2():
-    proc = _run("--backend", "null", "--course", "square:-1", "--json")
-    assert proc.returncode == 2 and "--course" in proc.stderr and "Traceback" not in proc.stderr
+@pytest.mark.parametrize(
+    ("args", "says"),
+    [
+        (("--course", "square:-1"), "--course"),
+        (("--course", "square:2:1.9"), "VX must be at most"),
+        (("--turn", "1000"), "--turn"),
+        (("--turn", "nan"), "--turn"),
+        (("--speed", "3"), "--speed"),
+    ],
+)
+def test_a_bad_initial_command_moves_nothing_and_exits_2(args, says):
+    proc = _run("--backend", "null", "--seconds", "0.1", *args, "--json")
+    assert proc.returncode == 2 and says in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
+
+
+def test_an_initial_turn_on_a_robot_that_cannot_turn_keeps_its_heading_error_bounded():
+    """The null backend's IMU never turns: the reference runs ahead at the capped rate and is held 30 deg away."""
+    proc = _run("--backend", "null", "--seconds", "6", "--turn", "-50", "--json")
+    summary = json.loads(proc.stdout.splitlines()[-1])
+    assert proc.returncode == 0, proc.stderr
+    assert summary["heading_error_deg_max"] == pytest.approx(30.0) and summary["yaw_rate_deg_s"] == 0.0
 
 
 @needs_pybullet

@@ -150,10 +150,10 @@ class Controller:
                 f"turn must be a yaw rate in -{MAX_TURN_DEG_S:g}..{MAX_TURN_DEG_S:g} deg/s, got {yaw_rate_deg_s}"
             )
         if yaw_rate_deg_s == 0.0:  # holding the heading needs no synergy; a gait without them just walks
-            self.steering.command(0.0)
-            return 0.0
-        cap = self.require_steering().turning.max_yaw_rate_deg_s
-        rate = max(-cap, min(cap, float(yaw_rate_deg_s)))
+            rate = 0.0
+        else:
+            cap = self.require_steering().turning.max_yaw_rate_deg_s
+            rate = max(-cap, min(cap, float(yaw_rate_deg_s)))
         self.steering.command(rate)
         self.velocity = None
         return rate
@@ -248,7 +248,8 @@ class Controller:
         return mix
 
     def max_speed_scale(self) -> float:
-        """The frequency scale at which the mixed gait reaches the servo speed limit (turning only slows joints)."""
+        """The frequency scale at which the mixed gait reaches the servo speed limit, turning synergies included
+        (so a turn can start at any cadence without outrunning the servos)."""
         peak = max(self.library.gaits[g].peak_speed() for g in self._mix)
         return robot.MAX_JOINT_SPEED_RAD_S / peak
 
