@@ -171,6 +171,8 @@ def cmd_kmp_extract(args: argparse.Namespace) -> int:
         f"{args.out}: {ex.cycles.cycles.shape[0]} cycles ({ex.cycles.rejected} rejected), "
         f"{ex.library.kmps.components} kMPs explaining {cv} %, gaits: {', '.join(ex.library.names())}"
     )
+    found = ", ".join(f"{leg} {v:.2f}" for leg, v in ex.estimated_offsets.items())
+    print(f"footfall phases read from the log: {found} (cycles); the {args.gait_name}'s are {ex.offsets_from}'s")
     return 0
 
 
@@ -400,7 +402,8 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument("--components", type=int, default=4, help="kMPs to keep (default 4, as the paper)")
     k.add_argument("--out", type=Path, required=True, help="gait library YAML to write")
     k.add_argument("--gait-name", default="trot", help="name of the logged gait (default trot)")
-    k.add_argument("--source-offsets", help="footfall phases of the logged gait, e.g. LF=0,RF=0.5,LH=0.5,RH=0")
+    k.add_argument("--source-offsets", help="footfall phases of the logged gait, e.g. LF=0,RF=0.5,LH=0.5,RH=0 "
+                   "(default: the canonical ones of --gait-name, else read from the log; both printed)")  # fmt: skip
     k.add_argument("--derive", default="", help="comma-separated derived gaits: walk,pace,bound,gallop,pronk")
     k.add_argument(
         "--derive-spec",

@@ -102,6 +102,16 @@ def test_every_subcommand_has_help():
         assert run(*args).stdout.startswith("usage: stoch-pi")
 
 
+def test_extract_reads_the_footfall_phases_of_a_gait_it_has_no_name_for(extracted):
+    d, _, proc = extracted
+    assert "footfall phases read from the log: LF 0.00" in proc.stdout and "trot's are canonical's" in proc.stdout
+    out = d / "other.yaml"
+    proc = run("kmp", "extract", d / "log.npz", "--gait-name", "amble", "--out", out)
+    assert "the amble's are the log's" in proc.stdout
+    shown = json.loads(run("gaits", "show", "amble", "--library", out, "--json").stdout.splitlines()[-1])
+    assert shown["phase_offsets"]["LF"] == 0.0 and len(set(shown["phase_offsets"].values())) > 1
+
+
 def test_gaits_show_gives_every_shipped_gait_its_steering():
     for gait in ("trot", "walk", "pace", "bound", "gallop"):
         shown = json.loads(run("gaits", "show", gait, "--json").stdout.splitlines()[-1])

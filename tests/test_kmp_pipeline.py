@@ -123,3 +123,27 @@ def test_the_one_hour_log_extracts(benchmark=None):
     s = synthetic_log(steps=720_000, rate_hz=200.0, seed=1)
     ex = extract_library(_log(s))
     assert ex.cycles.cycles.shape[0] > 4000 and ex.fit.cumulative_variance[3] > 0.999
+
+
+def test_footfall_phases_are_read_from_the_log(synth):
+    """Each hip's delay behind LF's at the fundamental, against the synthetic log's own S (sin and cos rows)."""
+    from stoch_pi.kmp.derive import footfall_phases
+
+    ex = extract_library(_log(synth), gait_name="unknown-gait")
+    hips = {leg: robot.leg_columns(leg)[0] for leg in robot.LEGS}
+    angle = {leg: np.arctan2(-synth.S[0, j], synth.S[1, j]) for leg, j in hips.items()}  # a·sin + b·cos
+    for leg in robot.LEGS:
+        want = ((angle["LF"] - angle[leg]) / (2 * np.pi)) % 1.0
+        got = ex.estimated_offsets[leg]
+        assert abs(((got - want + 0.5) % 1.0) - 0.5) <= 0.006, (leg, got, want)
+    assert ex.offsets_from == "the log" and ex.library["unknown-gait"].phase_offsets == ex.estimated_offsets
+    # a cycle rephased to a gait's offsets reads back as them, against the same cycle with every leg in phase
+    # (the synthetic legs have phases of their own: a random S)
+    canonical = CANONICAL_PHASE_OFFSETS
+    cycle = extract_library(_log(synth)).library["trot"].reference_cycle
+    base = footfall_phases(rephase(cycle, canonical["trot"], canonical["pronk"]))
+    for gait, offsets in canonical.items():
+        found = footfall_phases(rephase(cycle, canonical["trot"], offsets))
+        for leg in robot.LEGS:
+            shift = (found[leg] - base[leg]) % 1.0
+            assert abs(((shift - offsets[leg] + 0.5) % 1.0) - 0.5) <= 0.011, (gait, leg, found, base)

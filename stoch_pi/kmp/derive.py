@@ -28,6 +28,15 @@ CANONICAL_PHASE_OFFSETS: dict[str, dict[str, float]] = {
 }
 
 
+def footfall_phases(cycle: np.ndarray) -> dict[str, float]:
+    """Each leg's footfall phase in a logged mean cycle (N, 8), LF = 0: the delay of the leg's hip behind LF's
+    at the cycle's fundamental, where a gait's stroke lives (q_leg(phase) = q_LF(phase - phi) delays the
+    first harmonic's angle by 2π·phi). Rounded to 0.01 cycle: a log says no more than that."""
+    first = np.fft.rfft(np.asarray(cycle, dtype=float), axis=0)[1]
+    angle = {leg: float(np.angle(first[robot.leg_columns(leg)[0]])) for leg in robot.LEGS}
+    return {leg: round(((angle["LF"] - angle[leg]) / (2 * np.pi)) % 1.0, 2) % 1.0 for leg in robot.LEGS}
+
+
 @dataclass
 class DeriveSpec:
     """How to derive one gait from the source cycle."""

@@ -7,10 +7,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from stoch_pi import robot
-from stoch_pi.errors import InputError
 from stoch_pi.gait import Gait, GaitLibrary, Kmps, build_table
 from stoch_pi.kmp.cycles import CycleSet, segment_cycles
-from stoch_pi.kmp.derive import CANONICAL_PHASE_OFFSETS, DeriveSpec, derive_cycle
+from stoch_pi.kmp.derive import CANONICAL_PHASE_OFFSETS, DeriveSpec, derive_cycle, footfall_phases
 from stoch_pi.kmp.log import JointLog
 from stoch_pi.kmp.pca import KmpFit, principal_kmps, synergy
 
@@ -23,6 +22,8 @@ class Extraction:
     library: GaitLibrary
     fit: KmpFit
     cycles: CycleSet
+    estimated_offsets: dict[str, float]  # the footfall phases read from the log (footfall_phases)
+    offsets_from: str  # where the logged gait's phase offsets came from: given, canonical, or the log
 
 
 def extract_library(
@@ -36,13 +37,17 @@ def extract_library(
     trim: float = 0.15,
     provenance: dict | None = None,
 ) -> Extraction:
-    """kMPs from a log, the logged gait as a synergy over them, and the derived gaits."""
-    if source_offsets is None:
-        if gait_name not in CANONICAL_PHASE_OFFSETS:
-            raise InputError(f"gait {gait_name!r} has no canonical phase offsets; give them explicitly")
-        source_offsets = dict(CANONICAL_PHASE_OFFSETS[gait_name])
+    """kMPs from a log, the logged gait as a synergy over them, and the derived gaits. The logged gait's phase
+    offsets: ``source_offsets`` if given, else the canonical ones of ``gait_name``, else read from the log."""
     cycles = segment_cycles(log, samples=samples, reference_joint=reference_joint, trim=trim)
     mean = cycles.mean
+    estimated = footfall_phases(mean)
+    if source_offsets is not None:
+        offsets_from = "given"
+    elif gait_name in CANONICAL_PHASE_OFFSETS:
+        source_offsets, offsets_from = dict(CANONICAL_PHASE_OFFSETS[gait_name]), "canonical"
+    else:
+        source_offsets, offsets_from = dict(estimated), "the log"
     fit = principal_kmps(mean, components)
     prov = dict(provenance or {})
     kmps = Kmps(
@@ -73,7 +78,7 @@ def extract_library(
     )
     for spec in derive or []:
         lib.add(derived_gait(fit.P, mean, source_offsets, cycles.frequency_hz, spec, gait_name))
-    return Extraction(library=lib, fit=fit, cycles=cycles)
+    return Extraction(library=lib, fit=fit, cycles=cycles, estimated_offsets=estimated, offsets_from=offsets_from)
 
 
 def derived_gait(
