@@ -109,7 +109,7 @@ class Turning:
     turning amounts u, at speed scale 1, as measured: the file keeps it whole).
 
     The runtime's feed-forward is the secant through the full turns, u = ω / ω(±1): measured responses are
-    flat and noisy at small u (the trot yaws 2 deg/s at u = 0.25 and 14 at u = 1), and inverting them made the
+    flat and noisy at small u (the trot yaws 2.5 deg/s at u = 0.25 and 13 at u = 1), and inverting them made the
     loop's gain so high that u swung between full left and full right; the heading feedback does the rest."""
 
     left: TurnSide
@@ -137,7 +137,7 @@ class Turning:
 
 @dataclass
 class SpeedCurve:
-    """Measured forward speed against the frequency scale (straight, nominal robot)."""
+    """Measured forward speed against the frequency scale (nominal robot, heading held: how ``vel`` walks)."""
 
     frequency_scale: list[float]
     speed_mps: list[float]
@@ -177,8 +177,7 @@ class Gait:
         y = self.steer_table(phase).reshape(5, 8)
         if u == 0.0:
             return y[0]
-        m = 2.0 * u if u > 0.0 else -2.0 * u  # turn_weights, inlined: this runs every tick
-        a, b = (m, 0.0) if m <= 1.0 else (1.0, m - 1.0)
+        a, b = turn_weights(u)
         return np.dot((1.0, a, b, 0.0, 0.0) if u > 0.0 else (1.0, 0.0, 0.0, a, b), y)
 
     def dq_dphase(self, phase: float) -> np.ndarray:
