@@ -386,7 +386,7 @@ gaits:
             numpy: 2.4.6
             scipy: 1.17.1
             pybullet: 3.2.7
-          date: '2026-12-15T00:00:25+00:00'
+          date: '2026-12-15T00:57:03+00:00'
           horizon_s: 20.0
           measured_from_s: 2.5
           robot: nominal
@@ -403,7 +403,7 @@ gaits:
           numpy: 2.4.6
           scipy: 1.17.1
           pybullet: 3.2.7
-        date: '2026-12-15T00:00:45+00:00'
+        date: '2026-12-15T00:57:13+00:00'
         horizon_s: 20.0
         measured_from_s: 2.5
         robot: nominal
@@ -642,7 +642,7 @@ gaits:
             numpy: 2.4.6
             scipy: 1.17.1
             pybullet: 3.2.7
-          date: '2026-12-15T00:01:00+00:00'
+          date: '2026-12-15T00:57:21+00:00'
           horizon_s: 20.0
           measured_from_s: 2.5
           robot: nominal
@@ -659,7 +659,7 @@ gaits:
           numpy: 2.4.6
           scipy: 1.17.1
           pybullet: 3.2.7
-        date: '2026-12-15T00:01:08+00:00'
+        date: '2026-12-15T00:57:29+00:00'
         horizon_s: 20.0
         measured_from_s: 2.5
         robot: nominal
@@ -907,7 +907,7 @@ gaits:
             numpy: 2.4.6
             scipy: 1.17.1
             pybullet: 3.2.7
-          date: '2026-12-15T00:01:14+00:00'
+          date: '2026-12-15T00:57:35+00:00'
           horizon_s: 20.0
           measured_from_s: 2.5
           robot: nominal
@@ -924,7 +924,7 @@ gaits:
           numpy: 2.4.6
           scipy: 1.17.1
           pybullet: 3.2.7
-        date: '2026-12-15T00:01:20+00:00'
+        date: '2026-12-15T00:57:42+00:00'
         horizon_s: 20.0
         measured_from_s: 2.5
         robot: nominal
@@ -1117,8 +1117,8 @@ gaits:
           frequency_scale: 1.14384579
       response:
         u: [-1.0, -0.75, -0.5, -0.25, 0.0, 0.25, 0.5, 0.75, 1.0]
-        yaw_rate_deg_s: [-5.887, -5.73, -13.35, -7.918, -0.347, 7.705, 9.126, 10.511, 15.519]
-        speed_mps: [0.0866, 0.0754, 0.1142, 0.2254, 0.2743, 0.305, 0.2525, 0.1669, 0.0862]
+        yaw_rate_deg_s: [-5.887, -9.46, -13.35, -7.918, -0.347, 7.705, 9.126, 10.511, 15.519]
+        speed_mps: [0.0866, 0.114, 0.1142, 0.2254, 0.2743, 0.305, 0.2525, 0.1669, 0.0862]
       max_yaw_rate_deg_s: 4.71
       provenance:
         command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --seed 0
@@ -1172,7 +1172,7 @@ gaits:
             numpy: 2.4.6
             scipy: 1.17.1
             pybullet: 3.2.7
-          date: '2026-12-15T00:01:27+00:00'
+          date: '2026-12-15T00:57:51+00:00'
           horizon_s: 20.0
           measured_from_s: 2.5
           robot: nominal
@@ -1189,7 +1189,7 @@ gaits:
           numpy: 2.4.6
           scipy: 1.17.1
           pybullet: 3.2.7
-        date: '2026-12-15T00:01:35+00:00'
+        date: '2026-12-15T00:58:01+00:00'
         horizon_s: 20.0
         measured_from_s: 2.5
         robot: nominal
@@ -1382,8 +1382,8 @@ gaits:
           frequency_scale: 1.07043709
       response:
         u: [-1.0, -0.75, -0.5, -0.25, 0.0, 0.25, 0.5, 0.75, 1.0]
-        yaw_rate_deg_s: [-5.328, -8.97, -11.062, -2.432, 0.041, 0.131, 8.219, 12.84, 13.261]
-        speed_mps: [0.093, 0.1507, 0.1438, 0.0802, 0.2856, 0.2452, 0.0746, 0.0295, 0.0455]
+        yaw_rate_deg_s: [-5.328, -8.97, -11.062, -4.59, 0.041, 0.131, 11.511, 12.84, 13.261]
+        speed_mps: [0.093, 0.1507, 0.1438, 0.196, 0.2856, 0.2452, 0.1042, 0.0295, 0.0455]
       max_yaw_rate_deg_s: 4.26
       provenance:
         command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --seed 0
@@ -1437,7 +1437,7 @@ gaits:
             numpy: 2.4.6
             scipy: 1.17.1
             pybullet: 3.2.7
-          date: '2026-12-15T00:01:43+00:00'
+          date: '2026-12-15T00:58:10+00:00'
           horizon_s: 20.0
           measured_from_s: 2.5
           robot: nominal
@@ -1454,7 +1454,7 @@ gaits:
           numpy: 2.4.6
           scipy: 1.17.1
           pybullet: 3.2.7
-        date: '2026-12-15T00:01:50+00:00'
+        date: '2026-12-15T00:58:19+00:00'
         horizon_s: 20.0
         measured_from_s: 2.5
         robot: nominal
