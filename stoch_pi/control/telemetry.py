@@ -84,12 +84,6 @@ class Telemetry:
         self._gait_index = {g: i for i, g in enumerate(self.gaits)}
         self._mode_index = {m: i for i, m in enumerate(MODES)}
         self._ring = np.zeros((capacity, WIDTH))
-        self._slices = {}
-        i = 0
-        for name, n in COLUMNS.items():
-            self._slices[name] = slice(i, i + n)
-            i += n
-        self._steering = slice(self._slices["yaw_rate_command"].start, self._slices["turn_u"].stop)  # adjacent
         self.capacity = capacity
         self._half = capacity // 2
         self.max_bytes = max_bytes
@@ -168,29 +162,22 @@ class Telemetry:
     # ------------------------------------------------------------------------------------------ the tick
 
     def __call__(self, runtime, state, command) -> None:
-        """The loop's observer: one row per tick."""
-        row = self._ring[self._written % self.capacity]
-        s = self._slices
-        row[s["t"]] = runtime.t
-        row[s["q"]] = state.q
-        row[s["q_commanded"]] = command.q
-        row[s["enabled"]] = command.enabled
+        """The loop's observer: one row per tick, written in one assignment (a slice write per column cost
+        ~0.5 us each; the values are listed in COLUMNS order)."""
         c = runtime.controller
-        row[s["phase"]] = c.phase
-        row[s["mode"]] = self._mode_index[c.mode.value]
-        row[s["gait"]] = self._gait_index.get(c.gait, -1)
-        row[s["imu_quaternion"]] = state.imu.quaternion
-        row[s["imu_gyro"]] = state.imu.gyro
-        row[s["imu_accel"]] = state.imu.accel
         safety = runtime.safety
         fault = 0
         if safety.fault_count != self._last_fault_count:
             self._last_fault_count = safety.fault_count
             fault = 1 + FAULT_KINDS.index(safety.faults[-1].kind)
-        row[s["fault"]] = fault
-        row[s["compute_us"]] = runtime.clock.stats.last_compute() * 1e6
-        st = c.steering  # four adjacent columns in one write; the command is NaN while the gait walks open loop
-        row[self._steering] = (st.command_deg_s if st.active else math.nan, st.yaw_rate_deg_s, st.error_deg, st.u)
+        imu, st = state.imu, c.steering  # the yaw-rate command is NaN while the gait walks open loop
+        self._ring[self._written % self.capacity] = [
+            runtime.t, *state.q.tolist(), *command.q.tolist(), command.enabled, c.phase,
+            self._mode_index[c.mode.value], self._gait_index.get(c.gait, -1),
+            *imu.quaternion.tolist(), *imu.gyro.tolist(), *imu.accel.tolist(),
+            fault, runtime.clock.stats.last_compute() * 1e6,
+            st.command_deg_s if st.active else math.nan, st.yaw_rate_deg_s, st.error_deg, st.u,
+        ]  # fmt: skip
         self._written += 1
         pending = self._written - self._collected
         if fault or pending >= self._half:
