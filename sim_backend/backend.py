@@ -9,6 +9,7 @@ state (orientation, body-frame gyro, body-frame specific force). Deterministic f
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import os
@@ -54,6 +55,7 @@ class SimBackend(Backend):
         payload_kg: float = 0.0,
         on_stand: bool = False,
         calibration_error_rad: np.ndarray | None = None,
+        ground_slope_rad: float = 0.0,
         **_,
     ):
         super().__init__(rate_hz)
@@ -63,6 +65,9 @@ class SimBackend(Backend):
         self.dt = self.period / self.substeps
         self.servo = servo or ServoModel()
         self.spec = spec or StochSpec()
+        built = dataclasses.replace(self.spec, foot_friction=StochSpec.foot_friction)
+        if built != StochSpec():  # the committed URDF is the default spec; only the friction is set at load
+            raise ValueError("a StochSpec other than the default needs its own URDF (python -m sim_backend.model)")
         self.encoder_counts = encoder_counts
         self.encoder_noise_rad = encoder_noise_rad
         # a calibration that is off by δ per joint: the true joint sits at (what the runtime believes) + δ
@@ -79,7 +84,9 @@ class SimBackend(Backend):
         pb.setPhysicsEngineParameter(
             numSolverIterations=self.SOLVER_ITERATIONS, deterministicOverlappingPairs=1, physicsClientId=c
         )
-        self.plane = pb.loadURDF("plane.urdf", physicsClientId=c)
+        # the ground pitched about y: +slope rises ahead of the robot (which walks along +x)
+        tilt = pb.getQuaternionFromEuler([0.0, -ground_slope_rad, 0.0])
+        self.plane = pb.loadURDF("plane.urdf", [0, 0, 0], tilt, physicsClientId=c)
         pb.changeDynamics(self.plane, -1, lateralFriction=1.0, physicsClientId=c)
         q0 = np.zeros(robot.N_JOINTS) if initial_q is None else np.asarray(initial_q, dtype=float)
         foot_r, _ = robot.joints_to_polar(q0[0::2], q0[1::2])
@@ -96,6 +103,9 @@ class SimBackend(Backend):
         }
         self.joint_ids = [names[j] for j in robot.JOINTS]
         self.foot_ids = [names[f"{leg}_foot_fixed"] for leg in robot.LEGS]
+        if self.spec.foot_friction != StochSpec.foot_friction:  # the URDF holds the default
+            for foot in self.foot_ids:
+                pb.changeDynamics(self.body, foot, lateralFriction=self.spec.foot_friction, physicsClientId=c)
         for j, qj in zip(self.joint_ids, q0, strict=True):
             pb.resetJointState(self.body, j, float(qj), 0.0, physicsClientId=c)
         # PyBullet's default velocity motors would fight the servo model: switch them off

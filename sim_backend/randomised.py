@@ -26,14 +26,19 @@ from stoch_pi.data import default_gait_library
 from stoch_pi.gait import load_library
 
 
-def robot(k: int) -> SimBackend:
-    rng = np.random.default_rng(1000 + k)
+def draw(rng: np.random.Generator) -> dict:
+    """One robot that differs from the model, as SimBackend options (the draws in a fixed order: a robot
+    number stays the same robot)."""
     servo = ServoModel(kp=30.0 * rng.uniform(0.6, 1.4), kd=0.12 * rng.uniform(0.6, 1.4))
     spec = dataclasses.replace(StochSpec(), foot_friction=0.8 * rng.uniform(0.5, 1.0))
     payload, start = rng.uniform(0.0, 0.45), rng.uniform(-1, 1, 8) * np.radians(5)
     offsets = rng.uniform(-1, 1, 8) * np.radians(3)  # drawn last: the earlier draws stay what they were
-    return SimBackend(rate_hz=100.0, seed=k, servo=servo, spec=spec, payload_kg=payload, initial_q=start,
-                      encoder_noise_rad=np.radians(0.3), calibration_error_rad=offsets)  # fmt: skip
+    return dict(servo=servo, spec=spec, payload_kg=payload, initial_q=start, encoder_noise_rad=np.radians(0.3),
+                calibration_error_rad=offsets)  # fmt: skip
+
+
+def robot(k: int) -> SimBackend:
+    return SimBackend(rate_hz=100.0, seed=k, **draw(np.random.default_rng(1000 + k)))
 
 
 def trial(library, gait: str, k: int, seconds: float) -> tuple[list[str], bool, float]:

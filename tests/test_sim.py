@@ -175,3 +175,32 @@ def test_the_same_seed_gives_the_same_trajectory_twice():
     a, b = trajectory(7), trajectory(7)
     assert np.array_equal(a, b)
     assert not np.array_equal(a, trajectory(8))  # the seed drives the encoder noise
+
+
+def test_a_randomised_foot_friction_reaches_the_physics():
+    import dataclasses
+
+    import pybullet as pb
+
+    from sim_backend.backend import SimBackend
+    from sim_backend.model import StochSpec
+
+    def friction(spec):
+        with SimBackend(spec=spec) as b:
+            return [pb.getDynamicsInfo(b.body, f, physicsClientId=b.client)[1] for f in b.foot_ids]
+
+    assert friction(StochSpec()) == [StochSpec.foot_friction] * 4
+    assert friction(dataclasses.replace(StochSpec(), foot_friction=0.4)) == [0.4] * 4
+    with pytest.raises(ValueError, match="its own URDF"):  # anything else would be silently ignored
+        SimBackend(spec=dataclasses.replace(StochSpec(), body_mass_kg=3.0))
+
+
+def test_a_ground_slope_tilts_the_plane():
+    import pybullet as pb
+
+    from sim_backend.backend import SimBackend
+
+    with SimBackend(ground_slope_rad=math.radians(5.0)) as b:
+        _, orn = pb.getBasePositionAndOrientation(b.plane, physicsClientId=b.client)
+        pitch = pb.getEulerFromQuaternion(orn)[1]
+    assert pitch == pytest.approx(-math.radians(5.0))
