@@ -173,6 +173,9 @@ class SimBackend(Backend):
     def true_joint_angles(self) -> np.ndarray:
         return self._joint_states()[0]
 
+    def joint_velocities(self) -> np.ndarray:
+        return self._joint_states()[1]
+
     def read(self) -> State:
         q = self.true_joint_angles() - self.calibration_error
         if self.encoder_noise_rad:

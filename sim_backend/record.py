@@ -37,11 +37,15 @@ def load_source(path: str) -> tuple[FootPath, dict[str, float], dict]:
 
 
 def record(path: FootPath, offsets: dict[str, float], steps: int, rate_hz: float, seed: int):
+    path.check(offsets)
+    return record_cycle(PeriodicTable(path.joint_cycle(offsets)), path.frequency_hz, steps, rate_hz, seed)
+
+
+def record_cycle(cycle: PeriodicTable, frequency_hz: float, steps: int, rate_hz: float = 100.0, seed: int = 0):
+    """``steps`` ticks of a joint cycle on the nominal robot: times, commanded and measured angles, summary."""
     from sim_backend.backend import SimBackend
     from sim_backend.evaluate import GaitMetrics
 
-    path.check(offsets)
-    cycle = PeriodicTable(path.joint_cycle(offsets))
     t = np.arange(steps) / rate_hz
     q = np.empty((steps, robot.N_JOINTS))
     q_meas = np.empty_like(q)
@@ -49,7 +53,7 @@ def record(path: FootPath, offsets: dict[str, float], steps: int, rate_hz: float
         metrics = GaitMetrics(b, settle_s=0.5)
         for k in range(steps):
             q_meas[k] = b.read().q
-            q[k] = cycle(path.frequency_hz * t[k])
+            q[k] = cycle(frequency_hz * t[k])
             b.write(Command(q=q[k]))
             metrics.after_tick(q[k])
         return t, q, q_meas, metrics.summary()

@@ -319,6 +319,17 @@ def cmd_telemetry_plot(args: argparse.Namespace) -> int:
 # ------------------------------------------------------------------------------------------------ bench
 
 
+def cmd_learn(args: argparse.Namespace) -> int:
+    import importlib.util
+
+    missing = [m for m in ("pybullet", "gymnasium") if importlib.util.find_spec(m) is None]
+    if missing:
+        raise InputError(f"learn needs {' and '.join(missing)}: pip install 'stoch-pi[sim,learn]'")
+    from sim_backend.learn import run
+
+    return run(args)
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     from stoch_pi.bench import run_bench
 
@@ -502,6 +513,12 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("file", type=Path, help="a run's telemetry: run.npz, or run.npz.partial after a kill")
     t.add_argument("--out", type=Path, required=True)
     t.set_defaults(func=cmd_telemetry_plot)
+
+    from sim_backend.learn import add_arguments
+
+    le = sub.add_parser("learn", help="learn a gait in simulation (ARS), log it and extract its kMPs")
+    add_arguments(le)
+    le.set_defaults(func=cmd_learn)
 
     b = sub.add_parser("bench", help="the runtime's own figures on this machine")
     _library_arg(b)

@@ -1,0 +1,143 @@
+"""Learning: the Gymnasium environment (the paper's state, action, reward), ARS through `stoch-pi learn`."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from tests.conftest import needs_pybullet
+
+pytestmark = [needs_pybullet, pytest.mark.sim]
+gym = pytest.importorskip("gymnasium")
+
+TINY = ["--iterations", "2", "--directions", "2", "--top", "1", "--episode-steps", "40", "--eval-every", "1",
+        "--eval-seconds", "1.0", "--eval-robots", "1", "--log-steps", "300"]  # fmt: skip
+
+
+def test_the_environment_passes_gymnasiums_checker():
+    from gymnasium.utils.env_checker import check_env
+
+    from sim_backend.gym_env import StochEnv
+
+    for gait, dims in (("trot", 4), ("bound", 4), ("free", 8)):
+        env = StochEnv(gait, randomise=True)
+        assert env.action_space.shape == (dims,) and env.observation_space.shape == (28,)
+        check_env(env, skip_render_check=True)
+        env.close()
+    assert gym.make("StochPi/Stoch-v0").unwrapped.gait == "trot"  # registered on import
+
+
+def test_the_reward_is_the_papers():
+    from sim_backend.gym_env import reward
+
+    assert reward(0.007, 0.3) == pytest.approx(0.1 - 0.05 * 0.3)  # below the floor: the floor, with the sign
+    assert reward(-0.007, 0.0) == pytest.approx(-0.1)
+    assert reward(0.25, 2.0) == pytest.approx(0.25 - 0.1)
+    assert reward(0.0, 1.0) == pytest.approx(-0.05)  # no motion: no speed term either way
+    assert reward(0.007, 0.3, w_energy=0.005, floor_m=0.0) == pytest.approx(0.007 - 0.0015)
+
+
+def test_a_steps_energy_is_the_sum_of_torque_times_speed_over_its_substeps():
+    from dataclasses import dataclass
+
+    from sim_backend.gym_env import StochEnv
+    from sim_backend.servo import ServoModel
+
+    @dataclass(frozen=True)
+    class Watched(ServoModel):
+        seen: list = None
+
+        def torque(self, q_target, q, qdot):
+            tau = super().torque(q_target, q, qdot)
+            self.seen.append(sum(abs(t * w) for t, w in zip(tau, qdot, strict=True)))
+            return tau
+
+    env = StochEnv("trot")
+    env.reset(seed=1)
+    seen = []
+    env.backend.servo = Watched(seen=seen)
+    for a in ([0.0, 0.6, 0.0, -0.6], [0.3, -0.5, -0.3, 0.5]):
+        seen.clear()
+        _, r, *_, info = env.step(np.array(a, dtype=np.float32))
+        assert len(seen) == env.backend.substeps
+        assert info["energy_j"] == pytest.approx(sum(seen) * env.backend.dt, rel=1e-12) and info["energy_j"] > 0.0
+        assert r == pytest.approx(math.copysign(max(abs(info["dx_m"]), 0.1), info["dx_m"]) - 0.05 * info["energy_j"])
+    env.close()
+
+
+def test_a_seed_is_one_robot_and_another_seed_another():
+    from sim_backend.gym_env import StochEnv
+
+    env = StochEnv("pace", randomise=["payload", "friction", "slope"])
+    a, _ = env.reset(seed=5)
+    opts = dict(env.robot_options)
+    b, _ = env.reset(seed=5)
+    assert np.array_equal(a, b) and env.robot_options["payload_kg"] == opts["payload_kg"]
+    env.reset(seed=6)
+    assert env.robot_options["payload_kg"] != opts["payload_kg"]
+    assert "calibration_error_rad" not in opts and "ground_slope_rad" in opts  # only what was asked for
+    env.close()
+    with pytest.raises(ValueError, match="unknown"):
+        StochEnv(randomise=["gravity"])
+
+
+def _policy(out):
+    return json.loads((out / "policy.json").read_text())
+
+
+def test_learn_runs_end_to_end_and_ends_as_the_paper_did(tmp_path, capsys):
+    from stoch_pi.cli import main
+    from stoch_pi.gait import load_library
+
+    out = tmp_path / "trot"
+    assert main(["learn", *TINY, "--workers", "1", "--out", str(out)]) == 0
+    assert "learned trot" in capsys.readouterr().out
+    policy = _policy(out)
+    assert policy["gait"] == "trot" and np.array(policy["W"]).shape == (4, 7)
+    assert policy["provenance"]["seed"] == 0 and policy["provenance"]["config"]["iterations"] == 2
+    with np.load(out / "trot_log.npz") as log:
+        assert log["q"].shape == (300, 8)
+    lib = load_library(out / "library.yaml")
+    assert lib.names() == ["trot"] and lib.kmps.components == 4
+    assert (out / "reward.png").stat().st_size > 0
+    with np.load(out / "checkpoint.npz") as z:
+        assert int(z["iteration"]) == 2
+
+
+def test_the_same_seed_gives_the_same_policy_for_any_worker_count_and_after_a_resume(tmp_path):
+    from stoch_pi.cli import main
+
+    one, two, resumed = tmp_path / "one", tmp_path / "two", tmp_path / "resumed"
+    assert main(["learn", *TINY, "--workers", "1", "--out", str(one)]) == 0
+    assert main(["learn", *TINY, "--workers", "2", "--out", str(two)]) == 0
+    short = [a if a != "2" or TINY[i - 1] != "--iterations" else "1" for i, a in enumerate(TINY)]
+    assert main(["learn", *short, "--workers", "1", "--out", str(resumed)]) == 0
+    assert main(["learn", *TINY, "--workers", "1", "--resume", "--out", str(resumed)]) == 0
+    theta = {}
+    for d in (one, two, resumed):
+        with np.load(d / "checkpoint.npz") as z:
+            theta[d.name] = z["theta"]
+    assert np.array_equal(theta["one"], theta["two"]) and np.array_equal(theta["one"], theta["resumed"])
+    assert _policy(one)["W"] == _policy(two)["W"] == _policy(resumed)["W"]
+    main(["learn", *TINY, "--seed", "1", "--workers", "1", "--out", str(tmp_path / "other")])
+    with np.load(tmp_path / "other" / "checkpoint.npz") as z:
+        assert not np.array_equal(z["theta"], theta["one"])
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--top", "3", "--directions", "2"], "--top must be in 1..2"),
+        (["--iterations", "0"], "--iterations must be at least 1"),
+        (["--eval-seconds", "nan"], "--eval-seconds must be positive"),
+    ],
+)
+def test_bad_learning_options_are_one_line_and_start_nothing(tmp_path, capsys, args, message):
+    from stoch_pi.cli import main
+
+    out = tmp_path / "x"
+    assert main(["learn", *args, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1
+    assert not out.exists()
