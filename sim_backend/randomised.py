@@ -2,6 +2,7 @@
 faults, falls and speed per gait. A gait, or a safety check, is judged here, never by one nominal run.
 
     python -m sim_backend.randomised --trials 20 --seconds 20
+    python -m sim_backend.randomised LIB --record     # and write the figures into each gait's `measured`
 
 Each trial (seeded: trial k of any run is the same robot) draws servo gains kp and kd x0.6..1.4, foot friction
 x0.5..1.0, a payload of 0..0.45 kg (15 % of 3 kg), a calibration off by +-3 deg per joint, a start pose +-5 deg
@@ -13,6 +14,7 @@ from __future__ import annotations
 import argparse
 import collections
 import dataclasses
+import multiprocessing as mp
 
 import numpy as np
 
@@ -23,7 +25,8 @@ from stoch_pi.control.controller import Controller, Mode
 from stoch_pi.control.loop import Runtime
 from stoch_pi.control.odometry import TruthTracker
 from stoch_pi.data import default_gait_library
-from stoch_pi.gait import load_library
+from stoch_pi.fileio import invoked_command, provenance
+from stoch_pi.gait import Measured, load_library
 
 
 def draw(rng: np.random.Generator) -> dict:
@@ -41,8 +44,9 @@ def robot(k: int) -> SimBackend:
     return SimBackend(rate_hz=100.0, seed=k, **draw(np.random.default_rng(1000 + k)))
 
 
-def trial(library, gait: str, k: int, seconds: float) -> tuple[list[str], bool, float]:
-    backend = robot(k)
+def trial(library, gait: str, k: int | None, seconds: float) -> tuple[list[str], bool, float]:
+    """Fault kinds, whether it fell, and its speed along the start heading: robot k, or the nominal one."""
+    backend = SimBackend(rate_hz=100.0) if k is None else robot(k)
     truth = TruthTracker(backend)
     rt = Runtime(backend, Controller(library, gait), observers=[lambda *_: truth.after_tick()])
     rt.controller.request_mode(Mode.WALK)
@@ -51,23 +55,43 @@ def trial(library, gait: str, k: int, seconds: float) -> tuple[list[str], bool, 
     return [f.kind for f in rt.safety.faults], truth.fell, truth.distance() / seconds
 
 
+def _trial_job(job):
+    return trial(*job)
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m sim_backend.randomised", description=__doc__.split("\n\n")[0])
-    p.add_argument("--trials", type=int, default=20)
-    p.add_argument("--seconds", type=float, default=20.0)
-    p.add_argument("--gaits", default="", help="comma-separated (default: every shipped gait)")
+    p.add_argument("library", nargs="?", help="gait library (default: the shipped one)")
+    p.add_argument("--trials", type=int, default=20, help="randomised robots 0..N-1 per gait")
+    p.add_argument("--seconds", type=float, default=20.0, help="horizon of each randomised trial")
+    p.add_argument("--nominal-seconds", type=float, default=60.0, help="horizon of the nominal walk")
+    p.add_argument("--gaits", default="", help="comma-separated (default: every gait)")
+    p.add_argument("--record", action="store_true", help="write the figures into the library's gaits")
+    p.add_argument("--workers", type=int, default=max(1, mp.cpu_count()))
     args = p.parse_args(argv)
-    library = load_library(default_gait_library())
-    for gait in [g for g in args.gaits.split(",") if g] or library.names():
-        kinds: collections.Counter[str] = collections.Counter()
-        falls, speeds = 0, []
-        for k in range(args.trials):
-            faults, fell, speed = trial(library, gait, k, args.seconds)
-            kinds.update(faults)
-            falls += fell
-            speeds.append(speed)
-        print(f"{gait:<7} {args.trials} trials x {args.seconds:g} s: faults {dict(kinds) or 'none'}, falls {falls}, "
-              f"speed median {np.median(speeds):.2f}, worst {min(speeds):.2f} m/s", flush=True)  # fmt: skip
+    path = args.library or default_gait_library()
+    library = load_library(path)
+    with mp.get_context("fork").Pool(args.workers) as pool:
+        for gait in [g for g in args.gaits.split(",") if g] or library.names():
+            jobs = [(library, gait, None, args.nominal_seconds)] + [(library, gait, k, args.seconds)
+                                                                    for k in range(args.trials)]  # fmt: skip
+            (_, nominal_fell, nominal), *trials = pool.map(_trial_job, jobs)
+            kinds: collections.Counter[str] = collections.Counter(f for faults, _, _ in trials for f in faults)
+            speeds = [v for _, _, v in trials]
+            falls, backwards = sum(fell for _, fell, _ in trials), sum(v < 0.0 for v in speeds)
+            print(f"{gait:<7} nominal {nominal:.2f} m/s over {args.nominal_seconds:g} s{' (fell)' * nominal_fell}; "
+                  f"{args.trials} trials x {args.seconds:g} s: faults {dict(kinds) or 'none'}, falls {falls}, "
+                  f"speed median {np.median(speeds):.2f}, worst {min(speeds):.2f} m/s, backwards {backwards}",
+                  flush=True)  # fmt: skip
+            if args.record:
+                g = library[gait]
+                g.measured = Measured(args.nominal_seconds, nominal, nominal_fell, args.trials, args.seconds,
+                                      float(np.median(speeds)), min(speeds), falls, backwards,
+                                      provenance(invoked_command(), None, faults=dict(kinds)))  # fmt: skip
+                library.add(g)
+    if args.record:
+        library.save(path)
+        print(f"{path}: measured figures recorded")
     return 0
 
 

@@ -59,6 +59,7 @@ def _gait_summary(gait, lib) -> dict:
         "speed_curve": None
         if gait.speed_curve is None
         else {"frequency_scale": gait.speed_curve.frequency_scale, "speed_mps": gait.speed_curve.speed_mps},
+        "measured": None if gait.measured is None else gait.measured.as_stored(),
         "provenance": gait.provenance,
         "library_provenance": lib.provenance,
     }
@@ -121,6 +122,11 @@ def cmd_gaits_show(args: argparse.Namespace) -> int:
             f"x{s:.2f}: {v:.2f}" for s, v in zip(curve["frequency_scale"], curve["speed_mps"], strict=True)
         )
         print(f"  speed curve     {pairs} m/s (frequency scale: speed)")
+    m = lib[args.name].measured
+    if m is not None:
+        print(f"  measured        nominal {m.nominal_mps:.2f} m/s over {m.nominal_seconds:g} s"
+              f"{' (fell)' * m.nominal_fell}; {m.trials} randomised robots x {m.trial_seconds:g} s: median "
+              f"{m.median_mps:.2f}, worst {m.worst_mps:.2f} m/s, {m.falls} falls, {m.backwards} backwards")  # fmt: skip
     print(f"  provenance      {json.dumps(summary['provenance'])}")
     return 0
 

@@ -27,6 +27,10 @@ File format ``stoch-gaits/2`` (YAML, angles in rad, frequency in Hz, phase in cy
           max_yaw_rate_deg_s: 20  # turn commands are capped here
           provenance: {...}
         speed_curve: {frequency_scale: [..], speed_mps: [..], provenance: {...}}  # optional, measured
+        measured:                 # optional: how it walks in simulation, through the whole runtime
+          nominal: {seconds: 60, speed_mps: 0.7, fell: false}
+          randomised: {trials: 20, seconds: 20, median_mps: .., worst_mps: .., falls: 0, backwards: 0}
+          provenance: {...}
         provenance: {...}
     provenance: {...}
 
@@ -52,7 +56,7 @@ from stoch_pi import robot
 from stoch_pi.errors import InputError, field_error
 from stoch_pi.fileio import dump_yaml, load_yaml, write_atomic
 from stoch_pi.periodic import PeriodicTable
-from stoch_pi.validate import number, text
+from stoch_pi.validate import number, one_of, text
 
 FORMAT = "stoch-gaits/2"
 FORMATS = ("stoch-gaits/1", FORMAT)  # every format this version reads
@@ -148,6 +152,33 @@ class SpeedCurve:
 
 
 @dataclass
+class Measured:
+    """How a gait walks in simulation through the whole runtime: on the nominal robot over a long horizon, and
+    over seeded randomised robots (``sim_backend.randomised``)."""
+
+    nominal_seconds: float
+    nominal_mps: float
+    nominal_fell: bool
+    trials: int
+    trial_seconds: float
+    median_mps: float
+    worst_mps: float
+    falls: int
+    backwards: int
+    provenance: dict[str, Any] = field(default_factory=dict)
+
+    def as_stored(self) -> dict[str, Any]:
+        return {
+            "nominal": {"seconds": _num(self.nominal_seconds), "speed_mps": _num(self.nominal_mps),
+                        "fell": self.nominal_fell},
+            "randomised": {"trials": self.trials, "seconds": _num(self.trial_seconds),
+                           "median_mps": _num(self.median_mps), "worst_mps": _num(self.worst_mps),
+                           "falls": self.falls, "backwards": self.backwards},
+            "provenance": self.provenance,
+        }  # fmt: skip
+
+
+@dataclass
 class Gait:
     """One gait: a synergy over the library's kMPs, and how fast to cycle it."""
 
@@ -160,6 +191,7 @@ class Gait:
     reference_cycle: np.ndarray | None = None
     turning: Turning | None = None
     speed_curve: SpeedCurve | None = None
+    measured: Measured | None = None
     provenance: dict[str, Any] = field(default_factory=dict)
     table: PeriodicTable | None = field(default=None, repr=False, compare=False)
     peak_rate_per_cycle: float = field(default=0.0, repr=False, compare=False)  # max |dq/dphase|, set with table
@@ -302,6 +334,8 @@ def _gait_to_dict(g: Gait) -> dict[str, Any]:
         c = g.speed_curve
         d["speed_curve"] = {"frequency_scale": [_num(v) for v in c.frequency_scale],
                             "speed_mps": [_num(v) for v in c.speed_mps], "provenance": c.provenance}  # fmt: skip
+    if g.measured is not None:
+        d["measured"] = g.measured.as_stored()
     d["provenance"] = g.provenance
     return d
 
@@ -423,6 +457,7 @@ def _parse_gait(src: str, name: str, raw: Any, kmps: Kmps, order: np.ndarray) ->
         reference_cycle=ref,
         turning=_parse_turning(src, f"{where}.turning", raw.get("turning"), kmps, order),
         speed_curve=_parse_speed_curve(src, f"{where}.speed_curve", raw.get("speed_curve")),
+        measured=_parse_measured(src, f"{where}.measured", raw.get("measured")),
         provenance=_mapping(raw.get("provenance")),
     )
 
@@ -482,6 +517,29 @@ def _parse_speed_curve(src: str, where: str, raw: Any) -> SpeedCurve | None:
     if not np.all(np.abs(speed) <= 5.0):
         raise field_error(src, f"{where}.speed_mps", "speeds must be within -5..5 m/s")
     return SpeedCurve(scale, [float(v) for v in speed], _mapping(raw.get("provenance")))
+
+
+def _parse_measured(src: str, where: str, raw: Any) -> Measured | None:
+    if raw is None:
+        return None
+    nominal, rand = (raw.get(k) if isinstance(raw, dict) else None for k in ("nominal", "randomised"))
+    if not isinstance(nominal, dict) or not isinstance(rand, dict):
+        raise field_error(src, where, "expected a mapping with nominal and randomised")
+    n, r = f"{where}.nominal", f"{where}.randomised"
+    trials = int(number(src, f"{r}.trials", rand.get("trials"), 1, 10_000, integer=True))
+    counts = [int(number(src, f"{r}.{k}", rand.get(k), 0, trials, integer=True)) for k in ("falls", "backwards")]
+    return Measured(
+        nominal_seconds=number(src, f"{n}.seconds", nominal.get("seconds"), 0.1, 86_400.0),
+        nominal_mps=number(src, f"{n}.speed_mps", nominal.get("speed_mps"), -5.0, 5.0),
+        nominal_fell=one_of(src, f"{n}.fell", nominal.get("fell"), (True, False)),
+        trials=trials,
+        trial_seconds=number(src, f"{r}.seconds", rand.get("seconds"), 0.1, 86_400.0),
+        median_mps=number(src, f"{r}.median_mps", rand.get("median_mps"), -5.0, 5.0),
+        worst_mps=number(src, f"{r}.worst_mps", rand.get("worst_mps"), -5.0, 5.0),
+        falls=counts[0],
+        backwards=counts[1],
+        provenance=_mapping(raw.get("provenance")),
+    )
 
 
 def _check_gait_motion(gait: Gait, src: str) -> None:

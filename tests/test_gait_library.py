@@ -52,6 +52,22 @@ def test_a_file_with_joints_in_another_order_loads_the_same(lib_file, tmp_path):
     assert np.allclose(load_library(other)["trot"].q(0.3), lib["trot"].q(0.3), atol=1e-7)
 
 
+def _measured(fell=False, **randomised):
+    r = {"trials": 20, "seconds": 20.0, "median_mps": 0.6, "worst_mps": 0.5, "falls": 0, "backwards": 0}
+    return {"nominal": {"seconds": 60.0, "speed_mps": 0.7, "fell": fell}, "randomised": {**r, **randomised}}
+
+
+def test_measured_figures_survive_a_save_and_load(lib_file, tmp_path):
+    _, path = lib_file
+    data = yaml.safe_load(path.read_text())
+    data["gaits"]["trot"]["measured"] = {**_measured(), "provenance": {"command": "python -m sim_backend.randomised"}}
+    path.write_text(yaml.safe_dump(data))
+    m = load_library(path)["trot"].measured
+    assert (m.nominal_mps, m.median_mps, m.worst_mps, m.trials, m.nominal_fell) == (0.7, 0.6, 0.5, 20, False)
+    again = load_library(load_library(path).save(tmp_path / "again.yaml"))
+    assert again["trot"].measured == m and again["walk"].measured is None
+
+
 def _broken(path, tmp_path, edit):
     data = yaml.safe_load(path.read_text())
     edit(data)
@@ -74,6 +90,13 @@ BREAKAGES = {
     "speed": (lambda d: d["gaits"]["walk"].update(frequency_hz=9.5), "deg/s"),
     "no gaits": (lambda d: d.update(gaits={}), "gaits: expected a mapping"),
     "variance": (lambda d: d["kmps"].update(cumulative_variance=[0.9, 0.8, 0.95, 1.0]), "non-decreasing"),
+    "measured": (lambda d: d["gaits"]["trot"].update(measured={"nominal": {}}), "gaits.trot.measured"),
+    "measured nan": (
+        lambda d: d["gaits"]["trot"].update(measured=_measured(median_mps=float("nan"))),
+        "gaits.trot.measured.randomised.median_mps",
+    ),
+    "measured falls": (lambda d: d["gaits"]["trot"].update(measured=_measured(falls=21)), "randomised.falls"),
+    "measured fell": (lambda d: d["gaits"]["trot"].update(measured=_measured(fell="no")), "nominal.fell"),
 }
 
 
