@@ -1,16 +1,19 @@
-"""Build the shipped gait library from nothing but the simulated robot: every step a command of the project.
+"""Build a gait library from nothing but the simulated robot: every step a command of the project.
 
-    python -m sim_backend.build_gaits --seed 0
+    python -m sim_backend.build_gaits --seed 0 --out-dir build/gaits      # the shipped one: --out-dir gaits
 
-1. ``sim_backend.search``   the trot's foot path, judged through 4 kMPs over 10 s -> gaits/sources/trot.yaml
-2. ``sim_backend.record``   4800 ticks of it in simulation -> gaits/sources/trot_log.npz
-3. ``stoch-pi kmp extract``  kMPs, the trot, plain phase-shifted derived gaits -> gaits/sources/phase_shifted.yaml
-4. ``sim_backend.reshape``  each derived gait reshaped until it walks -> gaits/sources/<gait>.yaml
-5. ``stoch-pi kmp extract``  again, with the reshaped derive specs -> gaits/stoch.yaml
+1. ``sim_backend.search``   a scripted trot foot path, judged through 4 kMPs over 10 s -> sources/trot.yaml
+   (``--skip-search``: start from the committed gaits/sources/trot.yaml instead)
+2. ``stoch-pi learn``       ARS from that foot path (the learned trot), ending in 4800 logged ticks of it
+   -> sources/learned-trot/ (policy, checkpoint, reward curve, trot_log.npz)
+3. ``stoch-pi kmp extract``  kMPs, the trot, plain phase-shifted derived gaits -> sources/phase_shifted.yaml
+4. ``sim_backend.reshape``  each derived gait reshaped until it walks -> sources/<gait>.yaml
+5. ``stoch-pi kmp extract``  again, with the reshaped derive specs -> stoch.yaml
 6. every gait walked 10 s in simulation; a gait that falls is left out of the library, and said so.
-7. ``sim_backend.steering``  turning synergies, turning response and speed curve for every gait -> gaits/stoch.yaml
+7. ``sim_backend.steering``  turning synergies, turning response and speed curve for every gait -> stoch.yaml
+8. ``sim_backend.randomised --record``  each gait's nominal 60 s speed and its figures over 20 randomised robots
 
-``--skip-search`` starts from the committed foot path (step 2), for a rebuild that only re-derives.
+Nothing is written outside ``--out-dir``, which must be given: the tracked ``gaits/`` only when named.
 """
 
 from __future__ import annotations
@@ -33,19 +36,22 @@ def _run(*args: str) -> None:
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m sim_backend.build_gaits", description=__doc__.split("\n\n")[0])
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out-dir", type=Path, default=Path("gaits"))
-    p.add_argument("--skip-search", action="store_true", help="reuse the committed trot foot path")
+    p.add_argument("--out-dir", type=Path, required=True, help="where the library and its sources go")
+    p.add_argument("--skip-search", action="store_true", help="warm-start from the committed trot foot path")
+    p.add_argument("--iterations", type=int, default=300, help="ARS iterations of the trot (default 300)")
     args = p.parse_args(argv)
     py = sys.executable
     src = args.out_dir / "sources"
     src.mkdir(parents=True, exist_ok=True)
     seed = str(args.seed)
+    foot_path = Path("gaits/sources/trot.yaml") if args.skip_search else src / "trot.yaml"
     if not args.skip_search:
         _run(py, "-m", "sim_backend.search", "--seed", seed, "--iterations", "14", "--population", "32",
-             "--elites", "8", "--out", str(src / "trot.yaml"))  # fmt: skip
-    _run(py, "-m", "sim_backend.record", str(src / "trot.yaml"), "--steps", "4800", "--seed", seed,
-         "--out", str(src / "trot_log.npz"))  # fmt: skip
-    extract = [py, "-m", "stoch_pi", "kmp", "extract", str(src / "trot_log.npz"), "--components", "4"]
+             "--elites", "8", "--out", str(foot_path))  # fmt: skip
+    learned = src / "learned-trot"
+    _run(py, "-m", "stoch_pi", "learn", "--gait", "trot", "--seed", seed, "--iterations", str(args.iterations),
+         "--source", str(foot_path), "--out", str(learned))  # fmt: skip
+    extract = [py, "-m", "stoch_pi", "kmp", "extract", str(learned / "trot_log.npz"), "--components", "4"]
     first = str(src / "phase_shifted.yaml")
     _run(*extract, "--out", first, "--derive", ",".join(DERIVED))
     for gait in DERIVED:
@@ -56,6 +62,7 @@ def main(argv: list[str] | None = None) -> int:
     _run(*extract, "--out", str(out), *specs)
     verify(out)
     _run(py, "-m", "sim_backend.steering", str(out), "--out", str(out), "--seed", seed)
+    _run(py, "-m", "sim_backend.randomised", str(out), "--record")
     return 0
 
 

@@ -222,6 +222,15 @@ def cmd_kmp_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_kmp_paper(args: argparse.Namespace) -> int:
+    from stoch_pi.kmp.paper import write_paper_tables
+
+    learned = {g: _load_library(getattr(args, g)) for g in ("trot", "pace", "bound")}
+    for path in write_paper_tables(_load_library(args.library), learned, args.out):
+        print(path)
+    return 0
+
+
 # -------------------------------------------------------------------------------------------------- run
 
 
@@ -412,7 +421,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     kmp = sub.add_parser("kmp", help="offline kMP analysis (needs the analysis extra)")
     ksub = kmp.add_subparsers(
-        dest="kmp_command", required=True, parser_class=_Parser, metavar="{extract,compare,report}"
+        dest="kmp_command", required=True, parser_class=_Parser, metavar="{extract,compare,report,paper}"
     )
     k = ksub.add_parser("extract", help="kMPs and synergies from a joint-angle log (.npz or .csv)")
     k.add_argument("log", type=Path, help="joint-angle log: .npz (t, q), .csv, or a run's telemetry")
@@ -442,6 +451,12 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument("library", type=Path, help="gait library YAML")
     k.add_argument("--out", type=Path, required=True, help="folder for the figures")
     k.set_defaults(func=cmd_kmp_report)
+    k = ksub.add_parser("paper", help="the paper's variance, cross-covariance and speed tables on our data")
+    k.add_argument("library", type=Path, help="the gait library (its gaits' measured speeds)")
+    for g in ("trot", "pace", "bound"):
+        k.add_argument(f"--{g}", type=Path, required=True, help=f"library of a separately learned {g} (stoch-pi learn)")
+    k.add_argument("--out", type=Path, required=True, help="folder for paper.md and its figures")
+    k.set_defaults(func=cmd_kmp_paper)
 
     r = sub.add_parser("run", help="walk a gait on a backend (sim, emulated, hardware, null)")
     r.lazy_epilog = _run_epilog

@@ -147,3 +147,40 @@ def test_footfall_phases_are_read_from_the_log(synth):
         for leg in robot.LEGS:
             shift = (found[leg] - base[leg]) % 1.0
             assert abs(((shift - offsets[leg] + 0.5) % 1.0) - 0.5) <= 0.011, (gait, leg, found, base)
+
+
+def test_kmps_are_paired_by_best_match_not_by_index(synthetic_library):
+    from stoch_pi.kmp.paper import best_match
+
+    P = synthetic_library.kmps.P
+    swapped = P[:, [0, 2, 1, 3]] * np.array([1.0, -1.0, 1.0, 1.0])  # 2 and 3 swapped, one inverted
+    pairs = best_match(P, swapped)
+    assert [(i, j) for i, j, _ in pairs] == [(0, 0), (1, 2), (2, 1), (3, 3)]
+    assert all(s.covariance == pytest.approx(1.0) for *_, s in pairs)
+    assert [s.sign for *_, s in pairs] == [1, 1, -1, 1]
+
+
+def test_the_paper_tables_are_written_from_the_libraries(tmp_path):
+    from stoch_pi.cli import main
+    from stoch_pi.kmp.synthetic import synthetic_log
+
+    paths = {}
+    for seed, name in ((3, "trot"), (4, "pace"), (5, "bound")):
+        s = synthetic_log(steps=2400, rate_hz=100.0, seed=seed)
+        log = tmp_path / f"{name}.npz"
+        np.savez(log, t=s.t, q=s.q, joints=np.array(robot.JOINTS))
+        paths[name] = tmp_path / f"{name}.yaml"
+        assert main(["kmp", "extract", str(log), "--components", "4", "--out", str(paths[name])]) == 0
+    out = tmp_path / "paper"
+    args = ["kmp", "paper", str(paths["trot"]), *(a for g in paths for a in (f"--{g}", str(paths[g])))]
+    assert main([*args, "--out", str(out)]) == 0
+    md = (out / "paper.md").read_text()
+    for needed in (
+        "| 1 | 88.9 % |",
+        "| RT-RP | 1 |",
+        "| RP-RB | 4 |",
+        "| bound | 0.55 |",
+        "| trot | 0.60 | not measured",
+    ):
+        assert needed in md, needed
+    assert (out / "variance.png").stat().st_size > 0 and (out / "kmp_matches.png").stat().st_size > 0
