@@ -38,7 +38,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out-dir", type=Path, required=True, help="where the library and its sources go")
     p.add_argument("--skip-search", action="store_true", help="warm-start from the committed trot foot path")
-    p.add_argument("--iterations", type=int, default=300, help="ARS iterations of the trot (default 300)")
+    p.add_argument("--iterations", type=int, default=150, help="ARS iterations of the trot (default 150)")
     args = p.parse_args(argv)
     py = sys.executable
     src = args.out_dir / "sources"

@@ -375,7 +375,8 @@ def run(args: argparse.Namespace) -> int:
     library = args.out / "library.yaml"
     from stoch_pi.cli import main as cli_main
 
-    if cli_main(["kmp", "extract", str(log_path), "--components", "4", "--out", str(library)]) != 0:
+    extract = ["kmp", "extract", str(log_path), "--components", "4", "--gait-name", args.gait, "--out", str(library)]
+    if cli_main(extract) != 0:
         raise InputError(f"{log_path}: the learned gait's log did not extract (see above)")
     print(f"{args.out}: learned {args.gait} at {policy.frequency_hz:.2f} Hz in {wall / 60:.1f} min, kept iteration "
           f"{best['iteration']} ({_fmt(best)} on held-out robots); {log_path.name}, {library.name}"
