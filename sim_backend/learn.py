@@ -1,6 +1,6 @@
 """Learn a gait in simulation by Augmented Random Search, and end as the paper did: a 4800-step log and its kMPs.
 
-    stoch-pi learn --gait trot --iterations 300 --workers 2 --seed 0 --out runs/learn-trot
+    stoch-pi learn --gait trot --iterations 150 --workers 2 --seed 0 --out runs/learn-trot
 
 The policy is periodic, as a gait the kMP pipeline compresses must be: each leg group's polar action (see
 ``sim_backend.gym_env``) is linear in the Fourier features of a phase clock, a(phi) = clip(W f(phi), -1, 1),
@@ -176,7 +176,7 @@ def robust_score(results: list[tuple[float, bool]]) -> dict:
 
 @dataclass
 class ArsConfig:
-    iterations: int = 300
+    iterations: int = 150
     directions: int = 8
     top: int = 4
     step: float = 0.02

@@ -28,6 +28,9 @@ except AttributeError:  # pragma: no cover - depends on how PyYAML was built
 MAX_FILE_BYTES = 4 << 20  # the shipped gait library is ~90 KB; nothing we read is near this
 
 
+_NUMBER = {"tag:yaml.org,2002:float": float, "tag:yaml.org,2002:int": int}
+
+
 class _StrictLoader(_BaseLoader):
     """SafeLoader that refuses what a hand-edited file gets wrong silently or an attacker uses:
 
@@ -40,7 +43,28 @@ class _StrictLoader(_BaseLoader):
             raise yaml.constructor.ConstructorError(
                 None, None, "YAML aliases (*name) are not accepted: write the value out in full", node.start_mark
             )
+        if isinstance(node, yaml.SequenceNode):
+            numbers = self._numbers(node)
+            if numbers is not None:
+                return numbers
         return super().construct_object(node, deep)
+
+    def _numbers(self, node) -> list | None:
+        """A list of plain numbers (the matrices: most of a gait library) built without PyYAML's per-node
+        machinery, ~4x faster; None when any item needs the general constructor (which then refuses an alias,
+        or reads YAML-only forms such as .inf or 0x1F)."""
+        children = node.value
+        try:
+            out = [_NUMBER[c.tag](c.value) for c in children]
+        except (KeyError, ValueError, AttributeError):
+            return None
+        seen = self.constructed_objects
+        if len({id(c) for c in children}) != len(children) or any(c in seen for c in children):
+            return None
+        for c, v in zip(children, out, strict=True):
+            seen[c] = v
+        seen[node] = out
+        return out
 
     def construct_mapping(self, node, deep=False):
         if isinstance(node, yaml.MappingNode):

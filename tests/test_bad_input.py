@@ -4,6 +4,7 @@ First the cases an attack on the runtime found, one by one; then a seeded fuzz t
 every shipped file type (gait library, calibration, run configuration, console token) to the loaders.
 """
 
+import math
 import random
 import resource
 import subprocess
@@ -263,3 +264,28 @@ def test_fuzzed_files_through_the_command_line_never_trace_back(tmp_path):
         with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
             code = main(argv)
         assert code in (0, 2) and (code == 0 or len(err.getvalue().strip().splitlines()) == 1), err.getvalue()
+
+
+@pytest.mark.parametrize(
+    "text", ["x: [&a 1.5, *a]", "x: &a 1.5\ny: [1.0, *a]", "x: [1.0, &a 2.0]\ny: *a", "x: &l [1.0, 2.0]\ny: *l"]
+)
+def test_an_alias_into_or_out_of_a_number_list_is_refused(tmp_path, text):
+    from stoch_pi.fileio import load_yaml
+
+    path = tmp_path / "f.yaml"
+    path.write_text(text)
+    with pytest.raises(InputError, match="aliases"):
+        load_yaml(path, "test")
+
+
+def test_number_lists_read_as_yaml_reads_them(tmp_path):
+    import yaml
+
+    from stoch_pi.fileio import load_yaml
+
+    text = "x: [.inf, -.inf, 0x1F, 017, 1_000, -0.0, 1e3, 6.8e-05, .5, 190:20:30.15, true, ~, 2]\n"
+    path = tmp_path / "f.yaml"
+    path.write_text(text)
+    ours, theirs = load_yaml(path, "test")["x"], yaml.safe_load(text)["x"]
+    assert ours == theirs and [type(v) for v in ours] == [type(v) for v in theirs]
+    assert math.copysign(1.0, ours[5]) == -1.0
