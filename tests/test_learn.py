@@ -141,3 +141,25 @@ def test_bad_learning_options_are_one_line_and_start_nothing(tmp_path, capsys, a
     err = capsys.readouterr().err.strip()
     assert message in err and len(err.splitlines()) == 1
     assert not out.exists()
+
+
+def test_a_drawn_push_shoves_the_robot():
+    from sim_backend.gym_env import StochEnv
+
+    def sideways(randomise):
+        env = StochEnv("trot", max_steps=300, randomise=randomise, push_n=40.0)
+        env.reset(seed=2)
+        pushes = dict(env._pushes)
+        vy = []
+        for _ in range(env.max_steps):
+            env.step(np.zeros(4, dtype=np.float32))
+            vy.append(env.backend.ground_truth().velocity[:2])
+        env.close()
+        return pushes, np.array(vy)
+
+    pushes, pushed = sideways(["pushes"])
+    _, still = sideways(False)
+    assert pushes and all(math.hypot(*f[:2]) == pytest.approx(40.0) for f in pushes.values())
+    k = min(pushes)
+    assert np.abs(pushed[k : k + 20] - still[k : k + 20]).max() > 0.05  # m/s: the push moved the body
+    assert np.array_equal(pushed[:k], still[:k])  # and nothing before it differed
