@@ -31,7 +31,17 @@ from sim_backend.search import INFEASIBLE, Scored, cross_entropy
 from stoch_pi import robot
 from stoch_pi.errors import InputError
 from stoch_pi.fileio import invoked_command, provenance
-from stoch_pi.gait import Gait, GaitLibrary, SpeedCurve, Synergy, Turning, TurnSide, as_stored, load_library
+from stoch_pi.gait import (
+    Gait,
+    GaitLibrary,
+    SpeedCurve,
+    Synergy,
+    Turning,
+    TurnSide,
+    as_stored,
+    build_table,
+    load_library,
+)
 
 SETTLE_S = 2.5  # soft start and fade-in are over, the gait has found its rhythm
 RESPONSE_U = (-1.0, -0.75, -0.5, -0.25, 0.0, 0.25, 0.5, 0.75, 1.0)
@@ -121,6 +131,18 @@ class TurnProblem:
     def synergy(self, x: np.ndarray) -> Synergy:
         return Synergy(self.library[self.gait].S * x[None, : robot.N_JOINTS], float(x[-1]))
 
+    def excess(self, side: TurnSide) -> float:
+        """How far a refused turning is outside the servo speed and the joint limits (fractions of them)."""
+        gait = self.library[self.gait]
+        u = list(RESPONSE_U)
+        turning = Turning(side, side, u, u, [1.0] * len(u), 0.0)
+        turned = Gait(gait.name, gait.S, gait.Z, gait.frequency_hz, gait.phase_offsets, turning=turning)
+        build_table(turned, self.library.kmps.P)
+        y = turned.steer_table.knots().reshape(-1, 5, 8)
+        q = np.concatenate([y[:, 0] + y[:, 1], y[:, 0] + y[:, 1] + y[:, 2]])
+        beyond = np.maximum(np.abs(q) / robot.UPPER_LIMITS - 1.0, 0.0).max()
+        return max(turned.peak_speed() / robot.MAX_JOINT_SPEED_RAD_S - 1.0, 0.0) + float(beyond)
+
     def evaluate(self, x: np.ndarray) -> Scored:
         from sim_backend.backend import SimBackend
         from sim_backend.randomised import robot as randomised_robot
@@ -129,8 +151,8 @@ class TurnProblem:
         side = TurnSide(new, new) if self.knot == "arc" else TurnSide(self.arc, new)
         try:
             lib = with_turning(self.library, self.library[self.gait], side, side)
-        except InputError as exc:
-            return Scored(INFEASIBLE, None, [str(exc)])
+        except InputError as exc:  # graded, so that a search started outside the limits finds its way in
+            return Scored(INFEASIBLE - 10.0 * self.excess(side), None, [str(exc)])
         points = (0.5, 0.25) if self.knot == "arc" else (1.0, 0.75)
         scores, nominal = [], None
         for k, straight in zip((None, *self.robots), self.straight_mps, strict=True):
