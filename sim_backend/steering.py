@@ -20,6 +20,7 @@ Every walk is the runtime's own (soft start, fade in, controller, safety), measu
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import multiprocessing as mp
 import time
@@ -98,9 +99,7 @@ def with_turning(library: GaitLibrary, gait: Gait, left: TurnSide, right: TurnSi
                  cap: float = 0.0, prov: dict | None = None) -> GaitLibrary:  # fmt: skip
     """A one-gait library: ``gait`` with these turning synergies (validated like a loaded gait)."""
     u, yaw, speed = response or (list(RESPONSE_U), list(RESPONSE_U), [1.0] * len(RESPONSE_U))
-    turned = Gait(gait.name, gait.S, gait.Z, gait.frequency_hz, gait.phase_offsets, gait.description,
-                  gait.reference_cycle, Turning(left, right, u, yaw, speed, cap, prov or {}), gait.speed_curve,
-                  gait.provenance)  # fmt: skip
+    turned = dataclasses.replace(gait, turning=Turning(left, right, u, yaw, speed, cap, prov or {}))
     lib = GaitLibrary(library.kmps, {}, source=library.source)
     lib.add(turned)
     return lib

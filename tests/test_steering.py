@@ -227,3 +227,18 @@ def test_a_bad_turning_field_is_refused_by_name(tmp_path, steerable_library, edi
     path.write_text(dump_yaml(data))
     with pytest.raises(InputError, match=f"gaits.trot.{field}"):
         load_library(path)
+
+
+def test_a_gait_given_turning_keeps_everything_else_and_saves(tmp_path):
+    from sim_backend.steering import with_turning
+    from stoch_pi.data import default_gait_library
+    from stoch_pi.gait import Measured, Synergy, TurnSide, load_library
+
+    lib = load_library(default_gait_library())
+    gait = lib["walk"]
+    gait.measured = Measured(60.0, 0.5, False, 20, 20.0, 0.4, 0.3, 0, 0, {"command": "test"})
+    side = TurnSide(Synergy(gait.S), Synergy(gait.S))
+    turned = with_turning(lib, gait, side, side)
+    back = load_library(turned.save(tmp_path / "t.yaml"))["walk"]
+    assert back.provenance == gait.provenance and back.measured == gait.measured
+    assert back.turning is not None and back.speed_curve == gait.speed_curve
