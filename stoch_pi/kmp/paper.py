@@ -103,21 +103,23 @@ def _variance_figure(plt, libraries: dict[str, GaitLibrary], path: Path) -> Path
 
 
 def _match_figure(plt, learned: dict[str, GaitLibrary], matches: dict, path: Path) -> Path:
+    """Each trot kMP with its best-matching pace and bound kMPs, shifted by the delay and sign-aligned."""
     trot = learned["trot"].kmps.P
     n = trot.shape[0]
     phase = np.arange(n) / n
-    fig, axes = plt.subplots(1, trot.shape[1], figsize=(13, 3.2), sharey=True)
+    fig, axes = plt.subplots(1, trot.shape[1], figsize=(13, 3.4), sharey=True)
     for i, ax in enumerate(axes):
         ax.plot(phase, trot[:, i], "k", lw=2.2, label="trot")
-        for other in ("pace", "bound"):
+        for colour, other in (("C0", "pace"), ("C1", "bound")):
             _, j, s = matches[("trot", other)][i]
-            P = resample_cycle(learned[other].kmps.P, n)
-            ax.plot(phase, s.sign * P[:, j], lw=1.3, label=f"{other} kMP {j + 1}")
-        ax.set_title(f"trot kMP {i + 1} and its matches")
+            y = np.roll(resample_cycle(learned[other].kmps.P, n)[:, j], round(s.delay * n))
+            ax.plot(phase, s.sign * y, colour, lw=1.3, label=f"{other} (its kMP {j + 1}, {s.delay:+.2f} cyc)")
+        ax.set_title(f"trot kMP {i + 1}")
         ax.set_xlabel("phase (cycles)")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, loc="lower left")
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.28), frameon=False)
     axes[0].set_ylabel("normalised (inf-norm 1)")
+    fig.suptitle("Best-matching kMPs of the separately learned gaits, shifted by their delay and sign-aligned")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
