@@ -119,9 +119,9 @@ def run(options: RunOptions) -> dict:
         controller.request_turn(options.turn)
     course = CourseDriver(*parse_course(options.course)) if options.course else None
     if course is not None:
-        controller.require_steering()  # the course needs the gait's speed curve and turning
-        if course.vx is not None and not course.vx <= controller.fastest_mps():
-            raise InputError(f"--course: VX must be at most {controller.fastest_mps():.2f} m/s for {options.gait}")
+        v_max = controller.require_forward_speed("--course")  # the course needs the speed curve and turning
+        if course.vx is not None and not course.vx <= v_max:
+            raise InputError(f"--course: VX must be at most {v_max:.2f} m/s for {options.gait}")
     telemetry = None
     if options.telemetry:  # the path is checked (and the stream opened) before anything moves
         telemetry = Telemetry(options.telemetry, library.names(), max_bytes=options.telemetry_max_mb << 20)

@@ -26,7 +26,7 @@ def test_emulated_walks_like_sim_through_a_non_trivial_calibration():
     assert emulated["walk_speed_mps"] == pytest.approx(sim["walk_speed_mps"], rel=0.2), (emulated, sim)
 
 
-def _runtime(calibration=None, walk_s=1.5):
+def _runtime(calibration=None, walk_s=1.5, gait="trot"):
     from sim_backend.emulated import EmulatedBackend
     from stoch_pi.control.controller import Controller, Mode
     from stoch_pi.control.loop import Runtime
@@ -34,7 +34,7 @@ def _runtime(calibration=None, walk_s=1.5):
     from stoch_pi.gait import load_library
 
     backend = EmulatedBackend(calibration=calibration)
-    rt = Runtime(backend, Controller(load_library(default_gait_library()), "trot"))
+    rt = Runtime(backend, Controller(load_library(default_gait_library()), gait))
     rt.controller.request_mode(Mode.WALK)
     rt.run(walk_s)
     return rt
@@ -102,12 +102,15 @@ def test_a_servo_zero_35_deg_off_is_a_tracking_fault():
 
 
 def test_swapped_hip_and_knee_channels_are_a_wiring_fault():
+    """In the gallop. The learned trot's hip and knee commands move nearly together (r ~0.85), and so do the
+    walk's, pace's and bound's derived from it: a swapped pair follows either command almost equally well and
+    the correlation check cannot tell (it stays silent rather than guess)."""
     from sim_backend.emulated import true_mounting
     from stoch_pi.control.controller import Mode
 
     m = true_mounting().joints
     swapped = {"LF_hip": {"channel": m["LF_knee"].channel}, "LF_knee": {"channel": m["LF_hip"].channel}}
-    rt = _runtime(_edited_calibration(**swapped), walk_s=6.0)
+    rt = _runtime(_edited_calibration(**swapped), walk_s=6.0, gait="gallop")
     with rt.backend:
         first = rt.safety.faults[0] if rt.safety.faults else None
         assert first is not None and first.kind == "wiring" and "LF_" in first.detail, rt.safety.faults
@@ -163,7 +166,8 @@ def test_a_frozen_encoder_is_invalid_data_and_leads_to_rest():
         chip = rt.backend.chain[2]  # RF_hip
         chip.stuck_count = chip.count
         rt.run(1.0)
-        assert [f.kind for f in rt.safety.faults] == ["sensor"] and "RF_hip" in rt.safety.faults[0].detail
+        kinds = [f.kind for f in rt.safety.faults]  # judged afresh while the crouch moves it: it may fire again
+        assert kinds and set(kinds) == {"sensor"} and "RF_hip" in rt.safety.faults[0].detail
         assert rt.controller.mode is Mode.FAULT
 
 
@@ -208,7 +212,7 @@ def test_heading_hold_through_the_real_imu_driver_keeps_the_true_heading():
         truth.after_tick()
         worst.append(abs(math.degrees(truth.yaw_unwrapped)))
 
-    rt = Runtime(backend, Controller(load_library(default_gait_library()), "walk"), observers=[observe])
+    rt = Runtime(backend, Controller(load_library(default_gait_library()), "trot"), observers=[observe])
     rt.controller.request_mode(Mode.WALK)
     rt.controller.request_turn(0.0)
     with backend:

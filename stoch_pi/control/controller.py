@@ -163,6 +163,14 @@ class Controller:
         gait = self.require_steering()
         return gait.speed_curve.speed(min(self.config.speed_range[1], self.max_speed_scale()))
 
+    def require_forward_speed(self, what: str) -> float:
+        """``fastest_mps``, refused with a reason where the gait makes no headway with its heading held."""
+        v_max = self.fastest_mps()
+        if not v_max > 0.0:
+            raise InputError(f"{what}: {self.gait} makes no headway with its heading held ({v_max:.2f} m/s at its "
+                             "fastest cadence, as measured); steer another gait")  # fmt: skip
+        return v_max
+
     def request_velocity(self, vx_mps: float, wz_deg_s: float) -> dict:
         """Forward speed and yaw rate: the frequency scale and turning that give both, from the gait's measured
         speed curve and turning response (open loop for the speed; the yaw rate is then tracked on the IMU).
@@ -171,7 +179,7 @@ class Controller:
         lo, hi = self.config.speed_range
         hi = min(hi, self.max_speed_scale())
         curve, turning = gait.speed_curve, gait.turning
-        v_max = self.fastest_mps()
+        v_max = self.require_forward_speed("vel")
         if isinstance(vx_mps, bool) or not (isinstance(vx_mps, (int, float)) and 0.0 <= vx_mps <= v_max):
             raise InputError(f"vel: forward speed must be in 0..{v_max:.2f} m/s for {gait.name}, got {vx_mps}")
         if vx_mps == 0.0 and wz_deg_s == 0.0:
