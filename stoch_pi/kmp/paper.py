@@ -83,7 +83,7 @@ def _speed_table(lib: GaitLibrary) -> list[str]:
 
 
 def _variance_figure(plt, libraries: dict[str, GaitLibrary], path: Path) -> Path:
-    fig, ax = plt.subplots(figsize=(6.5, 3.6))
+    fig, ax = plt.subplots(figsize=(8.0, 3.6))
     k = np.arange(1, 5)
     width = 0.8 / (1 + len(libraries))
     ax.bar(k - 0.4 + width / 2, 100 * np.array(PAPER_VARIANCE), width, label="paper", color="0.6")
@@ -94,7 +94,7 @@ def _variance_figure(plt, libraries: dict[str, GaitLibrary], path: Path) -> Path
     ax.set_xticks(k)
     ax.set_xlabel("number of kMPs")
     ax.set_ylabel("cumulative variance explained (%)")
-    ax.legend(loc="lower right", fontsize=8)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)  # beside, covering nothing
     ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
