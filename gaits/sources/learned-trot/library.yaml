@@ -139,7 +139,7 @@ kmps:
   - [-0.939054683, -0.331300695, -0.517602059, -0.241020587]
   - [-0.942151229, -0.303484994, -0.600726987, -0.13526341]
   provenance:
-    command: stoch-pi learn --gait trot --seed 0 --iterations 150 --source gaits/sources/trot.yaml --out gaits/sources/learned-trot --resume
+    command: stoch-pi learn --gait trot --seed 0 --iterations 150 --source gaits/sources/trot.yaml --out gaits/sources/learned-trot
     seed: null
     versions:
       python: 3.11.7
@@ -147,7 +147,7 @@ kmps:
       numpy: 2.4.6
       scipy: 1.17.1
       pybullet: 3.2.7
-    date: '2026-12-15T01:41:14+00:00'
+    date: '2026-12-15T03:23:39+00:00'
     log: gaits/sources/learned-trot/trot_log.npz
     cycles_used: 84
     cycles_rejected: 0
@@ -302,7 +302,7 @@ gaits:
       source: extracted
       log: gaits/sources/learned-trot/trot_log.npz
 provenance:
-  command: stoch-pi learn --gait trot --seed 0 --iterations 150 --source gaits/sources/trot.yaml --out gaits/sources/learned-trot --resume
+  command: stoch-pi learn --gait trot --seed 0 --iterations 150 --source gaits/sources/trot.yaml --out gaits/sources/learned-trot
   seed: null
   versions:
     python: 3.11.7
@@ -310,4 +310,4 @@ provenance:
     numpy: 2.4.6
     scipy: 1.17.1
     pybullet: 3.2.7
-  date: '2026-12-15T01:41:14+00:00'
+  date: '2026-12-15T03:23:39+00:00'
