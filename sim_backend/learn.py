@@ -38,13 +38,13 @@ from pathlib import Path
 
 import numpy as np
 
+from sim_backend.scripted import SPEED_MARGIN  # a policy may command what the scripted source gait may
 from stoch_pi import robot
 from stoch_pi.errors import InputError
 from stoch_pi.fileio import invoked_command, provenance
 
 GAITS = ("trot", "pace", "bound")
 EVAL_ROBOTS = range(200, 300)  # held out: the shipped figures use robots 0..19, the steering search 100
-SPEED_MARGIN = 0.9  # a policy may command at most 90 % of the servo speed (as the scripted source gait)
 
 
 @dataclass

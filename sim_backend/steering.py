@@ -98,11 +98,15 @@ def walk(library: GaitLibrary, gait: str, u: float | None, seconds: float, speed
 def with_turning(library: GaitLibrary, gait: Gait, left: TurnSide, right: TurnSide, response=None,
                  cap: float = 0.0, prov: dict | None = None) -> GaitLibrary:  # fmt: skip
     """A one-gait library: ``gait`` with these turning synergies (validated like a loaded gait)."""
-    u, yaw, speed = response or (list(RESPONSE_U), list(RESPONSE_U), [1.0] * len(RESPONSE_U))
-    turned = dataclasses.replace(gait, turning=Turning(left, right, u, yaw, speed, cap, prov or {}))
     lib = GaitLibrary(library.kmps, {}, source=library.source)
-    lib.add(turned)
+    lib.add(_turned(gait, left, right, response, cap, prov))
     return lib
+
+
+def _turned(gait: Gait, left: TurnSide, right: TurnSide, response=None, cap: float = 0.0, prov=None) -> Gait:
+    """``gait`` with these turning synergies, not yet validated (a placeholder response unless given)."""
+    u, yaw, speed = response or (list(RESPONSE_U), list(RESPONSE_U), [1.0] * len(RESPONSE_U))
+    return dataclasses.replace(gait, turning=Turning(left, right, u, yaw, speed, cap, prov or {}))
 
 
 @dataclass
@@ -132,10 +136,7 @@ class TurnProblem:
 
     def excess(self, side: TurnSide) -> float:
         """How far a refused turning is outside the servo speed and the joint limits (fractions of them)."""
-        gait = self.library[self.gait]
-        u = list(RESPONSE_U)
-        turning = Turning(side, side, u, u, [1.0] * len(u), 0.0)
-        turned = Gait(gait.name, gait.S, gait.Z, gait.frequency_hz, gait.phase_offsets, turning=turning)
+        turned = _turned(self.library[self.gait], side, side)
         build_table(turned, self.library.kmps.P)
         y = turned.steer_table.knots().reshape(-1, 5, 8)
         q = np.concatenate([y[:, 0] + y[:, 1], y[:, 0] + y[:, 1] + y[:, 2]])
