@@ -55,7 +55,7 @@ import numpy as np
 from stoch_pi import robot
 from stoch_pi.errors import InputError, field_error
 from stoch_pi.fileio import dump_yaml, load_yaml, write_atomic
-from stoch_pi.periodic import PeriodicTable
+from stoch_pi.periodic import PeriodicSum, PeriodicTable
 from stoch_pi.validate import number, one_of, text
 
 FORMAT = "stoch-gaits/2"
@@ -198,19 +198,22 @@ class Gait:
     # [Q, arc_L - Q, spin_L - arc_L, arc_R - Q, spin_R - arc_R]: one lookup gives every turning synergy
     steer_table: PeriodicTable | None = field(default=None, repr=False, compare=False)
     steer_peak_rate_per_cycle: float = field(default=0.0, repr=False, compare=False)  # includes frequency scale
+    # the per-tick evaluators over those tables: (straight,) or (left, right), each with Z as its constant
+    drive: tuple[PeriodicSum, ...] = field(default=(), repr=False, compare=False)
 
     def q(self, phase: float) -> np.ndarray:
         """Joint angles (rad, joint order) at one phase (cycles)."""
         return self.table(phase)
 
-    def q_steered(self, phase: float, u: float) -> np.ndarray:
-        """Joint angles at one phase, turning by u in -1..1 (+ = left): one table lookup for all five
-        synergies, then the blend."""
-        y = self.steer_table(phase).reshape(5, 8)
-        if u == 0.0:
-            return y[0]
+    def pose(self, phase: float, u: float = 0.0, amplitude: float = 1.0, weight: float = 1.0) -> np.ndarray:
+        """``weight · (Z + amplitude · (q - Z))`` with q the joint angles at one phase turning by u in -1..1
+        (+ = left): the gait faded toward its mean posture, in one dot product (the controller's every tick;
+        a blend of gaits is the sum of their weighted poses)."""
+        wa = weight * amplitude
+        if len(self.drive) == 1:
+            return self.drive[0](phase, (wa,), weight - wa)
         a, b = turn_weights(u)
-        return np.dot((1.0, a, b, 0.0, 0.0) if u > 0.0 else (1.0, 0.0, 0.0, a, b), y)
+        return self.drive[0 if u >= 0.0 else 1](phase, (wa, wa * a, wa * b), weight - wa)
 
     def dq_dphase(self, phase: float) -> np.ndarray:
         """Joint angle rate per cycle at one phase; multiply by the frequency for rad/s."""
@@ -348,6 +351,7 @@ def build_table(gait: Gait, P: np.ndarray) -> None:
         gait.table = PeriodicTable(Q)
         gait.peak_rate_per_cycle = float(np.abs(gait.table.knot_slopes()).max())
         gait.steer_table, gait.steer_peak_rate_per_cycle = None, 0.0
+        gait.drive = (PeriodicSum(gait.table, [0], gait.Z),)
         if gait.turning is not None:
             left, right = gait.turning.left, gait.turning.right
             steps = [P @ (left.arc.S - gait.S), P @ (left.spin.S - left.arc.S),
@@ -360,6 +364,10 @@ def build_table(gait: Gait, P: np.ndarray) -> None:
                 scale = max(1.0, side.arc.frequency_scale, side.spin.frequency_scale)
                 peaks += [float(np.abs(arc).max()) * scale, float(np.abs(spin).max()) * scale]
             gait.steer_peak_rate_per_cycle = max(peaks)
+            gait.drive = (
+                PeriodicSum(gait.steer_table, [0, 1, 2], gait.Z),
+                PeriodicSum(gait.steer_table, [0, 3, 4], gait.Z),
+            )
 
 
 # ---------------------------------------------------------------------------------------------- loading

@@ -94,3 +94,37 @@ class PeriodicTable:
     def knot_slopes(self) -> np.ndarray:
         """dy/dphase at the knots."""
         return self._coef[:, 1] * self._segments
+
+
+class PeriodicSum:
+    """c·s + Σ_k w_k·y_k(phase): a weighted sum of one or three equal-width column blocks of a table (a gait;
+    a gait and its two turning steps) plus a scaled constant, in one dot product per call. The weights times
+    the powers of the position inside the segment meet that segment's cubic coefficients, rearranged at
+    construction with c as a last row: a lookup, a blend and adding c cost four numpy calls, this one."""
+
+    def __init__(self, table: PeriodicTable, blocks: list[int], constant: np.ndarray):
+        if len(blocks) not in (1, 3):
+            raise ValueError(f"a periodic sum takes one or three blocks, got {len(blocks)}")
+        width = len(constant)
+        n = table._segments
+        picked = np.concatenate([table._coef[:, :, k * width : (k + 1) * width] for k in blocks], axis=2)
+        coef = picked.reshape(n, 4 * len(blocks), width)  # row p·K + k: power p of the k-th picked block
+        self._rows = np.concatenate([coef, np.broadcast_to(np.asarray(constant, float), (n, 1, width))], axis=1)
+        self._segments = n
+
+    def __call__(self, phase: float, weights: tuple[float, ...], scale: float) -> np.ndarray:
+        """``scale·c + Σ_k weights[k]·y_k(phase)`` at one scalar phase."""
+        x = (phase % 1.0) * self._segments
+        if x >= self._segments:
+            x = 0.0
+        i = int(x)
+        t = x - i
+        t2 = t * t
+        t3 = t2 * t
+        if len(weights) == 1:
+            (a,) = weights
+            return np.dot((a, a * t, a * t2, a * t3, scale), self._rows[i])
+        a, b, c = weights  # written out: a list built in a loop costs a microsecond more
+        return np.dot(
+            (a, b, c, a * t, b * t, c * t, a * t2, b * t2, c * t2, a * t3, b * t3, c * t3, scale), self._rows[i]
+        )

@@ -14,17 +14,18 @@ def read(lines, pattern):
 
 
 class Person:
-    """Jogs a joint to an angle by watching it (the emulated robot's 'eyes' line), as a person would:
-    try a step, see which way the joint went, then home in, coarse first, then fine."""
+    """Jogs a joint to an angle by watching it (the emulated robot's 'eyes' line), as a person would: try a
+    step, see which way and how far the joint went, then press what the rest of the way needs. ``press``
+    takes a string of keys, pressed in order."""
 
     def __init__(self, press, screen, wait):
         self.press, self.screen, self.wait = press, screen, wait
 
     def eyes(self):
         """Look until the joint has stopped moving (three looks over 0.1 s agree), as a person would; at most
-        0.5 s."""
+        2 s (a long jog takes the slew a while)."""
         looks: list[float] = []
-        for _ in range(10):
+        for _ in range(40):
             self.wait(0.05)
             looks.append(float(read(self.screen(), r"eyes .*?:\s*([+-]?\d+\.\d+) deg")))
             if len(looks) >= 3 and looks[-1] == looks[-2] == looks[-3]:
@@ -32,18 +33,26 @@ class Person:
         return looks[-1]
 
     def jog_to(self, target):
-        self.press("d")  # power the joint (it jumps to its pulse), then see which way a key moves it
+        """Power the joint, see how far and which way one coarse key moves it, then press as many keys as the
+        distance needs before looking again (a few looks per joint, not one per key), until it is there or as
+        close as one fine key can get it (a fine key's step, learnt as it goes, is a pulse count or two)."""
+        self.press("d")  # power the joint (it jumps to its pulse)
         before = self.eyes()
         self.press("D")
-        after = self.eyes()
-        sign = 1.0 if after > before else -1.0  # degrees per key, signed
-        for _ in range(60):
-            err = target - self.eyes()
-            if abs(err) < 0.25:
+        per_coarse = self.eyes() - before  # degrees per coarse key, signed
+        per_fine = abs(per_coarse) / 10.0  # a first guess
+        err = target - self.eyes()
+        for _ in range(20):
+            if abs(err) < 0.25 or abs(err) <= 0.5 * per_fine + 0.01:
                 return
-            coarse = abs(err) > 6.0
-            key = ("D" if err * sign > 0 else "A") if coarse else ("d" if err * sign > 0 else "a")
-            self.press(key)
+            up = (err * per_coarse > 0) or abs(per_coarse) < 0.5  # hardly moved (at a stop?): feel the way
+            coarse = int(abs(err) / abs(per_coarse)) if abs(per_coarse) >= 0.5 else 0
+            fine = max(1, round((abs(err) - coarse * abs(per_coarse)) / max(per_fine, 1e-3)))
+            self.press(("D" if up else "A") * coarse + ("d" if up else "a") * fine)
+            before, err = err, target - self.eyes()
+            if coarse == 0 and fine == 1 and before != err:
+                per_fine = abs(before - err)
+        raise AssertionError(f"could not jog the joint to {target} deg (at {target - err:.2f})")
 
     def calibrate_joint(self, kind, auto):
         self.jog_to(0.0)

@@ -163,7 +163,7 @@ def test_the_two_pose_session_recovers_a_hidden_calibration_and_walks_as_well(tm
             for _ in range(round(seconds / 0.02)):
                 s.tick(0.02)
 
-        person = Person(lambda key: (s.handle_key(key), wait(0.05)), s.lines, wait)
+        person = Person(lambda keys: ([s.handle_key(k) for k in keys], wait(0.05)), s.lines, wait)
         while s.step != "done":
             person.calibrate_joint(s.kind, auto=False)
     cal = s.calibration(start.frequency_hz, start.reference_clock_hz)
@@ -206,10 +206,11 @@ def test_the_encoder_assisted_session_through_a_pty_recovers_it_and_reports_the_
     if pid == 0:
         os.environ.update(TERM="xterm", LINES="30", COLUMNS="100")
         args = ["calibrate", "--backend", "emulated", "--auto", "--out", str(out), "--emulated-mounting", str(hidden)]
-        os.execv(sys.executable, [sys.executable, "-m", "stoch_pi", *args, "--pace", "8"])  # 8x: a faster person
+        os.execv(sys.executable, [sys.executable, "-m", "stoch_pi", *args, "--pace", "16"])  # 16x: a faster person
     output = b""
 
     def pump(seconds):
+        """Read the terminal for ``seconds``; False once the tool has closed it (exited)."""
         nonlocal output
         end = time.monotonic() + seconds
         while time.monotonic() < end:
@@ -218,17 +219,19 @@ def test_the_encoder_assisted_session_through_a_pty_recovers_it_and_reports_the_
                 try:
                     data = os.read(fd, 65536)
                 except OSError:
-                    return
+                    return False
+                if not data:
+                    return False
                 output += data
                 stream.feed(data)
+        return True
 
-    def press(key):
-        os.write(fd, b"\r" if key == "\n" else key.encode())
+    def press(keys):
+        os.write(fd, keys.replace("\n", "\r").encode())
         pump(0.05)
 
     person = Person(press, lambda: list(screen.display), pump)
     try:
-        pump(3.0)
 
         def shown(text, within=10.0):  # as a person waits for the screen to change (a busy machine is slow)
             end = time.monotonic() + within
@@ -241,7 +244,9 @@ def test_the_encoder_assisted_session_through_a_pty_recovers_it_and_reports_the_
             person.calibrate_joint(name.split("_")[1], auto=True)
         assert shown("all joints done"), screen.display
         press("q")
-        pump(3.0)
+        end = time.monotonic() + 10.0
+        while pump(0.1) and time.monotonic() < end:
+            pass
         _, status = os.waitpid(pid, 0)
     except BaseException:
         os.kill(pid, 9)

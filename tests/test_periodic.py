@@ -2,7 +2,7 @@ import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
 
-from stoch_pi.periodic import PeriodicTable
+from stoch_pi.periodic import PeriodicSum, PeriodicTable
 
 
 def _signal(x):
@@ -42,3 +42,15 @@ def test_truncation_low_passes():
     smooth = PeriodicTable(noisy, harmonics=6)
     x = np.linspace(0, 1, 333)
     assert np.abs(smooth.many(x) - _signal(x)).max() < 1e-8
+
+
+WIDE = PeriodicTable(np.hstack([_signal(np.arange(64) / 64 + k / 7) for k in range(4)]))  # four 2-wide blocks
+
+
+@given(st.floats(-3.0, 3.0), st.floats(-2.0, 2.0), st.floats(-2.0, 2.0), st.floats(-2.0, 2.0))
+def test_a_sum_of_blocks_is_the_weighted_blocks_of_the_table_plus_the_scaled_constant(phase, w0, w1, scale):
+    c = np.array([0.25, -1.5])
+    y = WIDE(phase).reshape(4, 2)
+    three = PeriodicSum(WIDE, [3, 1, 0], c)(phase, (w0, w1, 0.5), scale)
+    assert np.allclose(three, w0 * y[3] + w1 * y[1] + 0.5 * y[0] + scale * c, atol=1e-12)
+    assert np.allclose(PeriodicSum(WIDE, [2], c)(phase, (w1,), scale), w1 * y[2] + scale * c, atol=1e-12)

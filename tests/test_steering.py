@@ -46,15 +46,18 @@ def test_the_steered_cycle_blends_straight_arc_and_spin_piecewise(steerable_libr
     g = steerable_library["trot"]
     P = steerable_library.kmps.P
     for phase in (0.0, 0.125, 0.625):
-        assert np.allclose(g.q_steered(phase, 0.0), g.q(phase), atol=1e-12)
+        assert np.allclose(g.pose(phase, 0.0), g.q(phase), atol=1e-12)
         for sign in (1.0, -1.0):
-            arc, spin = g.q_steered(phase, 0.5 * sign), g.q_steered(phase, sign)
-            assert np.allclose(g.q_steered(phase, 0.2 * sign), 0.6 * g.q(phase) + 0.4 * arc, atol=1e-9)
-            assert np.allclose(g.q_steered(phase, 0.8 * sign), 0.4 * arc + 0.6 * spin, atol=1e-9)
+            arc, spin = g.pose(phase, 0.5 * sign), g.pose(phase, sign)
+            assert np.allclose(g.pose(phase, 0.2 * sign), 0.6 * g.q(phase) + 0.4 * arc, atol=1e-9)
+            assert np.allclose(g.pose(phase, 0.8 * sign), 0.4 * arc + 0.6 * spin, atol=1e-9)
         i = round(phase * P.shape[0])  # on a sample: exactly P·S + Z of each synergy
         left = g.turning.left
-        assert np.allclose(g.q_steered(phase, 0.5), P[i] @ left.arc.S + g.Z, atol=1e-9)
-        assert np.allclose(g.q_steered(phase, 1.0), P[i] @ left.spin.S + g.Z, atol=1e-9)
+        assert np.allclose(g.pose(phase, 0.5), P[i] @ left.arc.S + g.Z, atol=1e-9)
+        assert np.allclose(g.pose(phase, 1.0), P[i] @ left.spin.S + g.Z, atol=1e-9)
+        for u, a, w in ((0.3, 0.4, 0.7), (-0.9, 1.0, 0.25), (0.0, 0.0, 1.0)):  # faded and weighted, as blended
+            expected = w * (g.Z + a * (g.pose(phase, u) - g.Z))
+            assert np.allclose(g.pose(phase, u, a, w), expected, atol=1e-12)
 
 
 def test_the_frequency_follows_the_blend(steerable_library):

@@ -273,7 +273,7 @@ class Controller:
             elif state.q_valid.all():
                 start = state.q
             else:  # no pose to start from: the outputs stay off, and the move waits for valid readings
-                return self._out(state.q, False)
+                return self._out(state.q.copy(), False)
             self._move = PoseMove(start, self._pending, t, cfg.soft_start_speed)
             self._pending = None
         mix = self._weights()
@@ -305,32 +305,24 @@ class Controller:
                 self._walk_after_move = False
             return self._out(q, True)
         if self.mode is Mode.LIMP or (self.mode is Mode.FAULT and self._fault_limp):
-            return self._out(state.q, False)
+            return self._out(state.q.copy(), False)
         if self.mode in (Mode.REST, Mode.FAULT):
-            return self._out(self._rest, True)
+            return self._out(self._rest.copy(), True)
 
         # stand and walk: the gait, faded by the amplitude
         target_u = 1.0 if self.mode is Mode.WALK else 0.0
         self._amp_u = approach(self._amp_u, target_u, dt / cfg.amplitude_s)
         a = smoothstep(self._amp_u)
         if len(mix) == 1:  # the usual tick: one gait, no blend
-            gait: Gait = gaits[next(iter(mix))]
-            Z = gait.Z
-            d = (gait.q(self.phase) if gait.steer_table is None else gait.q_steered(self.phase, u)) - Z
-        else:
-            Z = np.zeros(robot.N_JOINTS)
-            Q = np.zeros(robot.N_JOINTS)
-            for g, w in mix.items():
-                gait = gaits[g]
-                Z = Z + w * gait.Z
-                Q += w * (gait.q(self.phase) if gait.steer_table is None else gait.q_steered(self.phase, u))
-            d = Q - Z
-        return self._out(Z + a * d, True)
+            return self._out(target.pose(self.phase, u, a), True)
+        return self._out(sum(gaits[g].pose(self.phase, u, a, w) for g, w in mix.items()), True)
 
     def _out(self, q: np.ndarray, enabled: bool) -> Command:
-        self.last_q = np.array(q, dtype=float)  # a copy: the command may be changed downstream, this may not
+        """The command, and what the next soft start starts from: ``q`` is kept, so it must be a new array
+        (the command may be changed downstream; this may not)."""
+        self.last_q = q
         self._enabled = enabled
-        return Command(q=self.last_q, enabled=enabled)
+        return Command(q=q, enabled=enabled)
 
     def status(self) -> dict:
         return {

@@ -33,6 +33,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
+from operator import le, ne, or_, sub
 
 import numpy as np
 
@@ -85,13 +86,14 @@ class Safety:
         self.faults: list[Fault] = []  # the last KEEP_FAULTS; fault_count counts them all
         self.fault_count = 0
         self.present: dict[str, str] = {}  # causes present in the last checked tick: they block powering up
-        self._prev: np.ndarray | None = None
+        self._prev: np.ndarray | None = None  # the last command sent (or the measured pose while limp)
+        self._prev_list: list[float] = []  # the same as plain floats, for the every-tick checks
         self._prev_enabled = False
         self._tracking_since: float | None = None
         self._invalid_ticks = 0
         self._overruns: deque[float] = deque()
         self._latched: set[str] = set()  # a fault fires once, then again only after its condition cleared
-        self._last_read: np.ndarray | None = None
+        self._last_read: list[float] | None = None
         self._cmd_at_change: np.ndarray | None = None  # per joint: the command when its reading last changed
         self._frozen_travel = math.radians(self.config.frozen_travel_deg)
         self._wiring = WiringCheck()
@@ -99,7 +101,7 @@ class Safety:
         self._n = 0
         self._frozen: np.ndarray | None = None
         self._still_looks = np.zeros(robot.N_JOINTS, dtype=np.int64)  # per joint: looks in a row with no change
-        self._changed = np.zeros(robot.N_JOINTS, dtype=bool)  # per joint: its reading changed since the last look
+        self._changed = [False] * robot.N_JOINTS  # per joint: its reading changed since the last look
         self._cos_tilt_clear = math.cos(math.radians(self.config.tilt_limit_deg - TILT_HYSTERESIS_DEG))
         self._tracking_limit = math.radians(self.config.tracking_limit_deg)
 
@@ -108,33 +110,40 @@ class Safety:
     def _validate(self, state: State) -> bool:
         """Narrow ``state.q_valid`` to readings that can be true (a new array: backends may share theirs);
         returns whether every joint is valid. Changes are noted every tick; the frozen verdict is renewed every
-        FROZEN_EVERY ticks (cost), so a frozen joint is caught a few ticks later than a single tick could."""
-        q = state.q
-        ok = robot.plausible(q)
-        if self._last_read is not None:
-            np.logical_or(self._changed, q != self._last_read, out=self._changed)
-        self._last_read = q
+        FROZEN_EVERY ticks (cost), so a frozen joint is caught a few ticks later than a single tick could.
+        The usual tick (all is well) stays in plain floats and C-level maps: numpy calls on 8 values cost more."""
+        readings = state.q.tolist()
+        last = self._last_read
+        if last is not None and readings != last:
+            self._changed = list(map(or_, self._changed, map(ne, readings, last)))
+        self._last_read = readings
         self._n += 1
         if self._n % FROZEN_EVERY == 0:
-            if self._prev_enabled and self._cmd_at_change is not None:
-                self._cmd_at_change = np.where(self._changed, self._prev, self._cmd_at_change)
-                self._still_looks = np.where(self._changed, 0, self._still_looks + 1)
-                frozen = (np.abs(self._prev - self._cmd_at_change) > self._frozen_travel) & (
-                    self._still_looks >= FROZEN_LOOKS
-                )
-                self._frozen = frozen if frozen.any() else None  # the usual verdict: none, and nothing to apply
-            else:
-                self._cmd_at_change = q if self._prev is None else self._prev
-                self._still_looks[:] = 0
-                self._frozen = None
-            self._changed[:] = False
+            self._look_for_frozen(state.q)
+        if self._frozen is None and all(map(le, map(abs, readings), _PLAUSIBLE)) and all(state.q_valid.tolist()):
+            return True  # abs(NaN) <= bound is False: a NaN reading takes the per-joint path below
+        ok = robot.plausible(state.q) & state.q_valid
         if self._frozen is not None:
             ok &= ~self._frozen
-        ok &= state.q_valid
         if ok.all():
             return True
         state.q_valid = ok
         return False
+
+    def _look_for_frozen(self, q: np.ndarray) -> None:
+        if self._prev_enabled and self._cmd_at_change is not None:
+            changed = np.array(self._changed)
+            self._cmd_at_change = np.where(changed, self._prev, self._cmd_at_change)
+            self._still_looks = np.where(changed, 0, self._still_looks + 1)
+            frozen = (np.abs(self._prev - self._cmd_at_change) > self._frozen_travel) & (
+                self._still_looks >= FROZEN_LOOKS
+            )
+            self._frozen = frozen if frozen.any() else None  # the usual verdict: none, and nothing to apply
+        else:
+            self._cmd_at_change = q if self._prev is None else self._prev
+            self._still_looks[:] = 0
+            self._frozen = None
+        self._changed = [False] * robot.N_JOINTS
 
     def check(self, state: State, t: float, overruns: int = 0) -> Fault | None:
         """Look for a new fault in this tick's state; returns it (once) so the loop can act on it."""
@@ -165,21 +174,25 @@ class Safety:
                     fault = Fault(t, "tilt", present["tilt"])
         moving = self._prev_enabled and self._prev is not None
         if fault is None and "tracking" in self.checks and moving:
-            err = np.abs(state.q - self._prev)
-            if not valid:
-                err[~state.q_valid] = 0.0
-            if err.max() > self._tracking_limit:
-                worst = int(np.argmax(err))
-                self._tracking_since = t if self._tracking_since is None else self._tracking_since
-                if t - self._tracking_since >= cfg.tracking_window_s:
-                    fault = Fault(
-                        t,
-                        "tracking",
-                        f"{robot.JOINTS[worst]} {math.degrees(err[worst]):.0f} deg from its command "
-                        f"for {t - self._tracking_since:.2f} s",
-                    )
+            limit = self._tracking_limit
+            if valid and max(map(abs, map(sub, self._last_read, self._prev_list))) <= limit:
+                self._tracking_since = None  # the usual tick: every joint close to its command
             else:
-                self._tracking_since = None
+                err = np.abs(state.q - self._prev)
+                if not valid:
+                    err[~state.q_valid] = 0.0
+                if err.max() > limit:
+                    worst = int(np.argmax(err))
+                    self._tracking_since = t if self._tracking_since is None else self._tracking_since
+                    if t - self._tracking_since >= cfg.tracking_window_s:
+                        fault = Fault(
+                            t,
+                            "tracking",
+                            f"{robot.JOINTS[worst]} {math.degrees(err[worst]):.0f} deg from its command "
+                            f"for {t - self._tracking_since:.2f} s",
+                        )
+                else:
+                    self._tracking_since = None
         if "wiring" in self.checks:
             if moving and valid:
                 problem = self._wiring.update(self._prev, state.q, dt)
@@ -226,16 +239,17 @@ class Safety:
         if not command.enabled or (not self._prev_enabled and not _plausible_pose(state)):
             self._prev_enabled = False  # outputs off; and never power up from a pose that cannot be true
             self._prev = state.q.copy()
+            self._prev_list = self._prev.tolist()
             return command if not command.enabled else Command(q=self._prev, enabled=False)
-        ref = self._prev if (self._prev_enabled and self._prev is not None) else robot.clip_to_limits(state.q)
+        ref = self._prev_list if self._prev_enabled else robot.clip_to_limits(state.q).tolist()
         step = self.config.max_speed * max(dt, 0.0)
-        out = []  # one pass over plain floats: ~2.5x cheaper than six numpy calls on 8 values, the same numbers
-        for c, r, lower, upper in zip(command.q.tolist(), ref.tolist(), _LOWER, _UPPER, strict=True):
+        out = []  # one pass over plain floats: ~3x cheaper than numpy's calls on 8 values, the same numbers
+        for c, r, lower, upper in zip(command.q.tolist(), ref, _LOWER, _UPPER, strict=True):
             lo, hi = r - step, r + step
             lo, hi = (lower if lower > lo else lo), (upper if upper < hi else hi)
             out.append(r if c != c else hi if c > hi else lo if c < lo else c)  # a NaN holds its joint
         q = np.array(out)
-        self._prev = q
+        self._prev, self._prev_list = q, out
         self._prev_enabled = True
         return Command(q=q, enabled=True)
 
@@ -244,6 +258,7 @@ class Safety:
 
 
 _LOWER, _UPPER = robot.LOWER_LIMITS.tolist(), robot.UPPER_LIMITS.tolist()
+_PLAUSIBLE = robot.PLAUSIBLE_BOUND_RAD.tolist()
 
 
 def _plausible_pose(state: State) -> bool:
