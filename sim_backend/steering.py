@@ -9,7 +9,8 @@
    on the spot, judged at u = 1 and 0.75. Every candidate is walked through the runtime with u held open loop,
    on the nominal robot and on randomised ones, and scores the yaw rate it reaches in the wanted direction at
    both of its points (the runtime inverts the response, so it should grow with |u|), less penalties for
-   losing speed (arc) or moving (spin), foot slip and falls. The right turn starts from the left one's mirror.
+   losing speed (arc) or moving (spin), foot slip and falls. The right turn starts from the left one's mirror
+   and gets as many iterations (with half, the walk's and the trot's right arcs barely turned).
 2. The turning response: yaw rate and forward speed at u = -1 .. 1 in quarters (nominal, speed scale 1, u held).
 3. The speed curve: forward speed with the heading held (``turn 0``: how ``vel`` and a course walk) at frequency
    scales up to the servo speed limit (nominal). ``--measure-only`` redoes 2 and 3 on the synergies a library has.
@@ -196,7 +197,6 @@ def search_turning(library: GaitLibrary, name: str, args, workers: int, log=prin
     hips = np.array([j.endswith("hip") for j in robot.JOINTS])
     sides, found, left_x = {}, {}, {}
     for direction, side in ((1.0, "left"), (-1.0, "right")):
-        iterations = args.iterations if side == "left" else max(2, args.iterations // 2)
         knots = {}
         for knot in ("arc", "spin"):
             if side == "right":
@@ -209,7 +209,7 @@ def search_turning(library: GaitLibrary, name: str, args, workers: int, log=prin
                 start[: robot.N_JOINTS][hips & inside] = -1.0
             problem = TurnProblem(library, name, direction, knot, args.seconds, tuple(args.robots), start,
                                   knots.get("arc"), straight)  # fmt: skip
-            x, scored = cross_entropy(problem, iterations, args.population, args.elites, args.seed, workers,
+            x, scored = cross_entropy(problem, args.iterations, args.population, args.elites, args.seed, workers,
                                       log=lambda m, s=side, k=knot: log(f"{name} {s} {k}: {m}"))  # fmt: skip
             knots[knot], found[f"{side}_{knot}"] = problem.synergy(x), scored.summary
             if side == "left":
@@ -259,7 +259,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", required=True, help="where to write the library with steering")
     p.add_argument("--gaits", default="", help="comma-separated (default: every gait)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--iterations", type=int, default=8, help="per synergy, left (the right turn gets half)")
+    p.add_argument("--iterations", type=int, default=8, help="per synergy and direction")
     p.add_argument("--population", type=int, default=20)
     p.add_argument("--elites", type=int, default=5)
     p.add_argument("--seconds", type=float, default=8.0, help="horizon of every search walk (default 8 s)")
