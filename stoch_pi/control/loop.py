@@ -99,11 +99,8 @@ class Runtime:
             observe(self, state, command)
 
     def _drain_inbox(self) -> None:
-        while True:
-            try:
-                request = self.inbox.get_nowait()
-            except queue.Empty:
-                return
+        while not self.inbox.empty():  # only this thread takes from it: not empty means a request is there
+            request = self.inbox.get_nowait()  # (asking first: an empty get_nowait raises, a microsecond a tick)
             try:
                 request.reply = request.apply(self)
             except Exception as exc:  # a bad request must never stop the loop

@@ -83,7 +83,7 @@ class Telemetry:
         self._check_free_space()
         self._gait_index = {g: i for i, g in enumerate(self.gaits)}
         self._mode_index = {m: i for i, m in enumerate(MODES)}
-        self._ring = np.zeros((capacity, WIDTH))
+        self._ring: list[tuple | None] = [None] * capacity  # rows as the tick made them; numbers in the writer
         self.capacity = capacity
         self._half = capacity // 2
         self.max_bytes = max_bytes
@@ -162,8 +162,8 @@ class Telemetry:
     # ------------------------------------------------------------------------------------------ the tick
 
     def __call__(self, runtime, state, command) -> None:
-        """The loop's observer: one row per tick, written in one assignment (a slice write per column cost
-        ~0.5 us each; the values are listed in COLUMNS order)."""
+        """The loop's observer: one row per tick, a flat tuple in COLUMNS order; the writer thread turns rows
+        into numbers (in the tick, the numpy row assignment cost twice as much as the tuple)."""
         c = runtime.controller
         safety = runtime.safety
         fault = 0
@@ -171,13 +171,13 @@ class Telemetry:
             self._last_fault_count = safety.fault_count
             fault = 1 + FAULT_KINDS.index(safety.faults[-1].kind)
         imu, st = state.imu, c.steering  # the yaw-rate command is NaN while the gait walks open loop
-        self._ring[self._written % self.capacity] = [
+        self._ring[self._written % self.capacity] = (
             runtime.t, *state.q.tolist(), *command.q.tolist(), command.enabled, c.phase,
             self._mode_index[c.mode.value], self._gait_index.get(c.gait, -1),
             *imu.quaternion.tolist(), *imu.gyro.tolist(), *imu.accel.tolist(),
             fault, runtime.clock.stats.last_compute() * 1e6,
             st.command_deg_s if st.active else math.nan, st.yaw_rate_deg_s, st.error_deg, st.u,
-        ]  # fmt: skip
+        )  # fmt: skip
         self._written += 1
         pending = self._written - self._collected
         if fault or pending >= self._half:
@@ -198,7 +198,7 @@ class Telemetry:
             if written == start:
                 return
             a, b = start % self.capacity, written % self.capacity  # one copy (the loop goes on writing the ring)
-            rows = self._ring[a:b].copy() if a < b else np.concatenate([self._ring[a:], self._ring[:b]])
+            rows = np.array(self._ring[a:b] if a < b else self._ring[a:] + self._ring[:b], dtype=float)
             self._collected = written
             if self._failed:
                 self.dropped += len(rows)
