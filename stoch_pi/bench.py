@@ -49,7 +49,8 @@ def bench_gait_eval(library: Path | None, repeats: int) -> dict[str, Any]:
     phases = itertools.cycle(ring)
     return {
         "library_load_ms": round(load_s * 1e3, 2),
-        "gait_eval_us": round(_per_call_us(lambda: gait.q(next(phases)), 20_000, repeats), 3),
+        # the controller's every-tick evaluation: one gait's pose, faded and turning (Gait.pose)
+        "gait_pose_us": round(_per_call_us(lambda: gait.pose(next(phases), 0.3, 0.9), 20_000, repeats), 3),
     }
 
 

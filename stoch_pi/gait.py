@@ -351,8 +351,9 @@ def build_table(gait: Gait, P: np.ndarray) -> None:
         gait.table = PeriodicTable(Q)
         gait.peak_rate_per_cycle = float(np.abs(gait.table.knot_slopes()).max())
         gait.steer_table, gait.steer_peak_rate_per_cycle = None, 0.0
-        gait.drive = (PeriodicSum(gait.table, [0], gait.Z),)
-        if gait.turning is not None:
+        if gait.turning is None:
+            gait.drive = (PeriodicSum(gait.table, [0], gait.Z),)
+        else:
             left, right = gait.turning.left, gait.turning.right
             steps = [P @ (left.arc.S - gait.S), P @ (left.spin.S - left.arc.S),
                      P @ (right.arc.S - gait.S), P @ (right.spin.S - right.arc.S)]  # fmt: skip

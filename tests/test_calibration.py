@@ -193,6 +193,9 @@ def _walk(mounting, calibration, seconds=10.5):
         return {"fell": truth.fell, "faults": rt.safety.status(), "distance_m": truth.distance()}
 
 
+PTY_PACE = 16  # the emulated robot at 16x real time: the session's slews and settles, and the person, go faster
+
+
 @needs_pybullet
 @pytest.mark.sim
 def test_the_encoder_assisted_session_through_a_pty_recovers_it_and_reports_the_residual(tmp_path):
@@ -206,7 +209,7 @@ def test_the_encoder_assisted_session_through_a_pty_recovers_it_and_reports_the_
     if pid == 0:
         os.environ.update(TERM="xterm", LINES="30", COLUMNS="100")
         args = ["calibrate", "--backend", "emulated", "--auto", "--out", str(out), "--emulated-mounting", str(hidden)]
-        os.execv(sys.executable, [sys.executable, "-m", "stoch_pi", *args, "--pace", "16"])  # 16x: a faster person
+        os.execv(sys.executable, [sys.executable, "-m", "stoch_pi", *args, "--pace", str(PTY_PACE)])
     output = b""
 
     def pump(seconds):
@@ -226,11 +229,14 @@ def test_the_encoder_assisted_session_through_a_pty_recovers_it_and_reports_the_
                 stream.feed(data)
         return True
 
+    def wait(robot_seconds):  # the person's waits are in the robot's time; a screen frame is ~20 ms of ours
+        pump(max(robot_seconds / PTY_PACE, 0.025))
+
     def press(keys):
         os.write(fd, keys.replace("\n", "\r").encode())
-        pump(0.05)
+        wait(0.05)
 
-    person = Person(press, lambda: list(screen.display), pump)
+    person = Person(press, lambda: list(screen.display), wait)
     try:
 
         def shown(text, within=10.0):  # as a person waits for the screen to change (a busy machine is slow)

@@ -123,4 +123,4 @@ def test_the_bench_times_the_whole_tick_and_says_what_it_timed():
                             "tick_blend_fraction", "tick_parts_us_p50"}  # fmt: skip
     assert 0.35 <= figures["tick_blend_fraction"] <= 0.65  # "half of the ticks inside a blend", measured
     assert figures["tick_us_p50"] > figures["tick_parts_us_p50"] > 0  # the whole tick costs more than a part
-    assert bench_gait_eval(None, repeats=1)["gait_eval_us"] > 0
+    assert bench_gait_eval(None, repeats=1)["gait_pose_us"] > 0

@@ -44,6 +44,10 @@ class SteeringConfig:
     deadband_deg: float = 1.5  # errors this small are left alone: every change of u costs a gait some rhythm
 
 
+DEG, RAD = 180.0 / math.pi, math.pi / 180.0  # math.degrees and math.radians multiply by these very numbers
+TAU = 2.0 * math.pi
+
+
 def yaw_of(q) -> float:
     """Heading (rad) of a body-to-world quaternion (w, x, y, z)."""
     return _yaw(*np.asarray(q, dtype=float).tolist())
@@ -89,24 +93,26 @@ class Steering:
         self.active = False
 
     def sense(self, imu: ImuSample, dt: float) -> None:
-        """Every tick: heading (unwrapped) and measured yaw rate from a valid IMU sample."""
+        """Every tick: heading (unwrapped) and measured yaw rate from a valid IMU sample. In plain floats with
+        the helpers written out (numpy scalars cost ~10x more per operation; a call, a few hundred ns)."""
         if not imu.valid:
             return
-        w, x, y, z = imu.quaternion.tolist()  # plain floats: numpy scalars cost ~10x more per operation
-        yaw = _yaw(w, x, y, z)
+        cfg = self.config
+        w, x, y, z = imu.quaternion.tolist()
+        yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))  # _yaw
         if self._yaw_prev is None:
             self.heading = self._unwrapped = yaw
         else:
-            self._unwrapped += _wrap(yaw - self._yaw_prev)
-            tau = self.config.heading_filter_s
-            h = min(1.0, dt / tau) if tau > 0 else 1.0
+            self._unwrapped += (yaw - self._yaw_prev + math.pi) % TAU - math.pi  # _wrap
+            tau = cfg.heading_filter_s
+            h = dt / tau if tau > dt else 1.0
             self.heading += h * (self._unwrapped - self.heading)
         self._yaw_prev = yaw
         gx, gy, gz = imu.gyro.tolist()  # body rates; world z is the third row of R times them
         rate = 2.0 * (x * z - w * y) * gx + 2.0 * (y * z + w * x) * gy + (1.0 - 2.0 * (x * x + y * y)) * gz
-        tau = self.config.rate_filter_s
-        a = min(1.0, dt / tau) if tau > 0 else 1.0
-        self.yaw_rate_deg_s += a * (math.degrees(rate) - self.yaw_rate_deg_s)
+        tau = cfg.rate_filter_s
+        a = dt / tau if tau > dt else 1.0
+        self.yaw_rate_deg_s += a * (rate * DEG - self.yaw_rate_deg_s)
 
     def update(self, gait: Gait, speed: float, walking: bool, imu_valid: bool, dt: float) -> float:
         """The turning amount u in -1..1 for this tick."""
@@ -120,21 +126,23 @@ class Steering:
             return self.u
         if self.reference is None:
             self.reference = self.heading
-        self.reference += math.radians(self.command_deg_s) * dt
+        self.reference += self.command_deg_s * RAD * dt
         desired = self.command_deg_s
         if imu_valid:
-            e_max = math.radians(cfg.error_max_deg)
+            e_max = cfg.error_max_deg * RAD
             error = self.reference - self.heading
-            if abs(error) > e_max:
+            if error > e_max or error < -e_max:
                 self.reference = self.heading + math.copysign(e_max, error)
                 error = math.copysign(e_max, error)
-            self.error_deg = e = math.degrees(error)
-            e = e - cfg.deadband_deg if e > cfg.deadband_deg else e + cfg.deadband_deg if e < -cfg.deadband_deg else 0.0
+            self.error_deg = e = error * DEG
+            band = cfg.deadband_deg
+            e = e - band if e > band else e + band if e < -band else 0.0
             b_max = 0.5 * cfg.feedback_max_deg_s
-            self.bias_deg_s = max(-b_max, min(b_max, self.bias_deg_s + cfg.bias_gain * e * dt))
-            fb = cfg.heading_gain * e + self.bias_deg_s
-            desired += max(-cfg.feedback_max_deg_s, min(cfg.feedback_max_deg_s, fb))
-        target = gait.turning.u_for(desired / max(speed, 1e-3))
+            b = self.bias_deg_s + cfg.bias_gain * e * dt
+            self.bias_deg_s = b = b_max if b > b_max else -b_max if b < -b_max else b
+            fb, f_max = cfg.heading_gain * e + b, cfg.feedback_max_deg_s
+            desired += f_max if fb > f_max else -f_max if fb < -f_max else fb
+        target = gait.turning.u_for(desired / (speed if speed > 1e-3 else 1e-3))
         self.u = approach(self.u, target, cfg.u_rate * dt)
         return self.u
 
