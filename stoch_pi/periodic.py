@@ -109,7 +109,8 @@ class PeriodicSum:
         n = table._segments
         picked = np.concatenate([table._coef[:, :, k * width : (k + 1) * width] for k in blocks], axis=2)
         coef = picked.reshape(n, 4 * len(blocks), width)  # row p·K + k: power p of the k-th picked block
-        self._rows = np.concatenate([coef, np.broadcast_to(np.asarray(constant, float), (n, 1, width))], axis=1)
+        rows = np.concatenate([coef, np.broadcast_to(np.asarray(constant, float), (n, 1, width))], axis=1)
+        self._rows = list(rows)  # a segment's matrix by list index: slicing the array makes a view every call
         self._segments = n
 
     def __call__(self, phase: float, weights: tuple[float, ...], scale: float) -> np.ndarray:

@@ -39,9 +39,10 @@ class Person:
         self.press("d")  # power the joint (it jumps to its pulse)
         before = self.eyes()
         self.press("D")
-        per_coarse = self.eyes() - before  # degrees per coarse key, signed
+        after = self.eyes()
+        per_coarse = after - before  # degrees per coarse key, signed
         per_fine = abs(per_coarse) / 10.0  # a first guess
-        err = target - self.eyes()
+        err = target - after
         for _ in range(20):
             if abs(err) < 0.25 or abs(err) <= 0.5 * per_fine + 0.01:
                 return

@@ -86,10 +86,10 @@ def test_a_plain_sim_run_keeps_real_time():
 def test_a_recording_says_where_it_went_and_stays_out_of_the_loop_time(tmp_path):
     gif = tmp_path / "run.gif"
     _one_line(_cli("run", "--backend", "sim", "--record", gif), "--record needs --seconds")
-    proc = _cli("run", "--backend", "sim", "--record", gif, "--seconds", "1.5", "--json")
+    proc = _cli("run", "--backend", "sim", "--record", gif, "--seconds", "1.0", "--json")
     summary = json.loads(proc.stdout.splitlines()[-1])
     assert proc.returncode == 0 and gif.exists() and f"recording written to {gif.resolve()}" in proc.stderr
-    assert summary["ticks"] > 100
+    assert summary["ticks"] >= 100
 
     # rendering is not the loop's own time: with a renderer made to take 30 ms a frame (a frame every 4th tick),
     # the loop's compute samples would be over 25 ms a quarter of the time if it were (a busy machine: a few)

@@ -201,8 +201,8 @@ class Safety:
             else:
                 self._wiring.reset()
         if fault is None and "overrun" in self.checks:
-            for _ in range(overruns):
-                self._overruns.append(t)
+            if overruns:
+                self._overruns.extend([t] * overruns)
             while self._overruns and t - self._overruns[0] > 1.0:
                 self._overruns.popleft()
             if len(self._overruns) >= cfg.overrun_limit:

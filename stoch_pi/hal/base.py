@@ -14,7 +14,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 
-@dataclass
+# ImuSample, State and Command are made every tick: slots make that, and every read of them, cheaper
+@dataclass(slots=True)
 class ImuSample:
     quaternion: np.ndarray  # (w, x, y, z), body to world
     gyro: np.ndarray  # rad/s, body frame
@@ -22,7 +23,7 @@ class ImuSample:
     valid: bool = True
 
 
-@dataclass
+@dataclass(slots=True)
 class State:
     """What the loop knows at the start of a tick."""
 
@@ -33,7 +34,7 @@ class State:
     faults: tuple[str, ...] = ()
 
 
-@dataclass
+@dataclass(slots=True)
 class Command:
     """What the loop asks for at the end of a tick."""
 
