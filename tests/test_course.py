@@ -53,8 +53,8 @@ def test_an_initial_turn_on_a_robot_that_cannot_turn_keeps_its_heading_error_bou
 @needs_pybullet
 @pytest.mark.sim
 def test_the_trot_goes_round_a_2_m_square_by_velocity_and_heading_alone():
-    """Four corners of 90 deg each by the IMU's heading: the robot ends up turned about a full turn (340 deg by
-    the true heading today). The closing error is dead reckoning on the speed curve: 0.39 m today, inside the
+    """Four corners of 90 deg each by the IMU's heading: the robot ends up turned about a full turn (372 deg by
+    the true heading today). The closing error is dead reckoning on the speed curve: 0.28 m today, inside the
     0.4 m wanted; this bounds it from getting much worse."""
     proc = _run("--backend", "sim", "--gait", "trot", "--course", "square:2", "--json")
     summary = json.loads(proc.stdout.splitlines()[-1])

@@ -66,8 +66,8 @@ def test_switching_trot_bound_walk_trot_while_walking(turn):
                                                 ("-max", 0.2)])  # fmt: skip
 def test_the_trot_tracks_a_yaw_rate_command_in_both_directions(command, within):
     """Steady state (5..11 s after the command, given with walk) within 20 % of the command; -5 deg/s within 30 %
-    (28 % measured: the learned trot drifts right by itself, and a small right turn overshoots into the arc's
-    slow range). The trot's cap is about 25 deg/s."""
+    (25 % measured: the integral term takes ~10 s to carry u to where a small right turn lies; over 11..17 s it
+    averages -5.2). The trot's cap is about 24 deg/s."""
     from stoch_pi.control.controller import Mode
 
     rt, truth, _ = _runtime(gait="trot")
