@@ -409,13 +409,13 @@ gaits:
     measured:
       nominal:
         seconds: 60.0
-        speed_mps: 0.717960654
+        speed_mps: 0.707129054
         fell: false
       randomised:
         trials: 20
         seconds: 20.0
         median_mps: 0.919003771
-        worst_mps: 0.219730914
+        worst_mps: 0.200035987
         falls: 0
         backwards: 0
       provenance:
@@ -427,7 +427,7 @@ gaits:
           numpy: 2.4.6
           scipy: 1.17.1
           pybullet: 3.2.7
-        date: '2026-12-15T02:51:57+00:00'
+        date: '2026-12-15T05:12:50+00:00'
         faults: {}
     provenance:
       source: extracted
@@ -686,13 +686,13 @@ gaits:
     measured:
       nominal:
         seconds: 60.0
-        speed_mps: 0.479892231
+        speed_mps: 0.499263534
         fell: false
       randomised:
         trials: 20
         seconds: 20.0
-        median_mps: 0.38128784
-        worst_mps: -0.0497677618
+        median_mps: 0.445120458
+        worst_mps: -0.0448182599
         falls: 0
         backwards: 1
       provenance:
@@ -704,7 +704,7 @@ gaits:
           numpy: 2.4.6
           scipy: 1.17.1
           pybullet: 3.2.7
-        date: '2026-12-15T02:52:09+00:00'
+        date: '2026-12-15T05:12:58+00:00'
         faults: {}
     provenance:
       source: derived from trot
@@ -973,13 +973,13 @@ gaits:
     measured:
       nominal:
         seconds: 60.0
-        speed_mps: 0.448747429
+        speed_mps: 0.434767199
         fell: false
       randomised:
         trials: 20
         seconds: 20.0
-        median_mps: 0.378863597
-        worst_mps: 0.0979679505
+        median_mps: 0.387976919
+        worst_mps: 0.0975075404
         falls: 0
         backwards: 0
       provenance:
@@ -991,7 +991,7 @@ gaits:
           numpy: 2.4.6
           scipy: 1.17.1
           pybullet: 3.2.7
-        date: '2026-12-15T02:52:23+00:00'
+        date: '2026-12-15T05:13:07+00:00'
         faults: {}
     provenance:
       source: derived from trot
@@ -1259,12 +1259,12 @@ gaits:
     measured:
       nominal:
         seconds: 60.0
-        speed_mps: 0.0770110263
+        speed_mps: 0.076641106
         fell: false
       randomised:
         trials: 20
         seconds: 20.0
-        median_mps: 0.0871207265
+        median_mps: 0.0870073455
         worst_mps: 0.0381991276
         falls: 0
         backwards: 0
@@ -1277,7 +1277,7 @@ gaits:
           numpy: 2.4.6
           scipy: 1.17.1
           pybullet: 3.2.7
-        date: '2026-12-15T02:52:33+00:00'
+        date: '2026-12-15T05:13:15+00:00'
         faults: {}
     provenance:
       source: derived from trot
@@ -1545,15 +1545,15 @@ gaits:
     measured:
       nominal:
         seconds: 60.0
-        speed_mps: 0.000387345981
+        speed_mps: 0.00388658159
         fell: false
       randomised:
         trials: 20
         seconds: 20.0
-        median_mps: -0.00486752278
+        median_mps: -0.00628718586
         worst_mps: -0.0417561346
         falls: 0
-        backwards: 14
+        backwards: 13
       provenance:
         command: python -m sim_backend.randomised gaits/stoch.yaml --record
         seed: null
@@ -1563,7 +1563,7 @@ gaits:
           numpy: 2.4.6
           scipy: 1.17.1
           pybullet: 3.2.7
-        date: '2026-12-15T02:52:44+00:00'
+        date: '2026-12-15T05:13:23+00:00'
         faults: {}
     provenance:
       source: derived from trot
