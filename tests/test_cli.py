@@ -112,9 +112,12 @@ def test_extract_reads_the_footfall_phases_of_a_gait_it_has_no_name_for(extracte
     assert shown["phase_offsets"]["LF"] == 0.0 and len(set(shown["phase_offsets"].values())) > 1
 
 
-def test_gaits_show_gives_every_shipped_gait_its_steering():
-    for gait in ("trot", "walk", "pace", "bound", "gallop"):
-        shown = json.loads(run("gaits", "show", gait, "--json").stdout.splitlines()[-1])
+def test_gaits_show_gives_every_shipped_gait_its_steering(capsys):
+    from stoch_pi.cli import main
+
+    for gait in ("trot", "walk", "pace", "bound", "gallop"):  # in-process: five interpreters cost 1.5 s
+        assert main(["gaits", "show", gait, "--json"]) == 0
+        shown = json.loads(capsys.readouterr().out.splitlines()[-1])
         turning = shown["turning"]
         assert set(turning["synergies"]) == {"left_arc", "left_spin", "right_arc", "right_spin"}
         assert turning["response"]["u"][0] == -1.0 and turning["max_yaw_rate_deg_s"] > 0

@@ -108,18 +108,17 @@ def test_learn_runs_end_to_end_and_ends_as_the_paper_did(tmp_path, capsys):
 def test_the_same_seed_gives_the_same_policy_for_any_worker_count_and_after_a_resume(tmp_path):
     from stoch_pi.cli import main
 
-    one, two, resumed = tmp_path / "one", tmp_path / "two", tmp_path / "resumed"
+    one, resumed = tmp_path / "one", tmp_path / "resumed"
     assert main(["learn", *TINY, "--workers", "1", "--out", str(one)]) == 0
-    assert main(["learn", *TINY, "--workers", "2", "--out", str(two)]) == 0
     short = [a if a != "2" or TINY[i - 1] != "--iterations" else "1" for i, a in enumerate(TINY)]
-    assert main(["learn", *short, "--workers", "1", "--out", str(resumed)]) == 0
+    assert main(["learn", *short, "--workers", "2", "--out", str(resumed)]) == 0  # 2 workers, then resumed on 1
     assert main(["learn", *TINY, "--workers", "1", "--resume", "--out", str(resumed)]) == 0
     theta = {}
-    for d in (one, two, resumed):
+    for d in (one, resumed):
         with np.load(d / "checkpoint.npz") as z:
             theta[d.name] = z["theta"]
-    assert np.array_equal(theta["one"], theta["two"]) and np.array_equal(theta["one"], theta["resumed"])
-    assert _policy(one)["W"] == _policy(two)["W"] == _policy(resumed)["W"]
+    assert np.array_equal(theta["one"], theta["resumed"])
+    assert _policy(one)["W"] == _policy(resumed)["W"]
     main(["learn", *TINY, "--seed", "1", "--workers", "1", "--out", str(tmp_path / "other")])
     with np.load(tmp_path / "other" / "checkpoint.npz") as z:
         assert not np.array_equal(z["theta"], theta["one"])
