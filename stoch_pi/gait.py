@@ -102,9 +102,10 @@ class TurnSide:
 
 
 def turn_weights(u: float) -> tuple[float, float]:
-    """How far along the two legs of the turning blend |u| is: straight -> arc, arc -> spin."""
-    a = abs(u)
-    return min(2.0 * a, 1.0), max(2.0 * a - 1.0, 0.0)
+    """How far along the two legs of the turning blend |u| is: straight -> arc, arc -> spin (every tick: no
+    builtin min or max, which cost more than the arithmetic)."""
+    w = 2.0 * abs(u)
+    return (w if w < 1.0 else 1.0), (w - 1.0 if w > 1.0 else 0.0)
 
 
 @dataclass
@@ -130,7 +131,10 @@ class Turning:
     def u_for(self, yaw_rate_deg_s: float) -> float:
         """The feed-forward turning amount for a yaw rate at speed scale 1, clamped to -1..1."""
         full = self.response_yaw_rate_deg_s[-1] if yaw_rate_deg_s >= 0.0 else -self.response_yaw_rate_deg_s[0]
-        return max(-1.0, min(1.0, yaw_rate_deg_s / full)) if full > 0.0 else 0.0
+        if not full > 0.0:
+            return 0.0
+        u = yaw_rate_deg_s / full
+        return 1.0 if u > 1.0 else -1.0 if u < -1.0 else u
 
     def speed_at(self, u: float) -> float:
         """Forward speed at turning amount u relative to u = 0 (1 = no slowdown)."""
@@ -232,7 +236,7 @@ class Gait:
         """How much faster (or slower) the gait cycles while turning by u."""
         if self.turning is None or u == 0.0:
             return 1.0
-        side = self.turning.side(u)
+        side = self.turning.left if u > 0.0 else self.turning.right
         a, b = turn_weights(u)
         return 1.0 + a * (side.arc.frequency_scale - 1.0) + b * (side.spin.frequency_scale - side.arc.frequency_scale)
 
