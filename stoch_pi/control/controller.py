@@ -98,7 +98,7 @@ class Controller:
         self.cycles = 0.0  # unwrapped phase: gait cycles since start
         self._amp_u = 0.0  # 0 = stand, 1 = walk (a = smoothstep(u))
         self.speed = self.speed_target = 1.0
-        self._speed_cap = math.inf
+        self._speed_cap: float | None = None  # the mix's servo-speed cap; None: its gaits changed, recompute
         self.steering = Steering(self.config.steering)
         self.velocity: tuple[float, float] | None = None  # the last `vel` command, while it stands
         self._move: PoseMove | None = None
@@ -124,6 +124,7 @@ class Controller:
         self._blend_from = dict(self._mix)
         self._blend_to = gait.name
         self._blend_c0 = self.cycles
+        self._speed_cap = None
 
     def request_speed(self, scale: float) -> None:
         lo, hi = self.config.speed_range
@@ -251,7 +252,7 @@ class Controller:
         if w >= 1.0:
             self._blend_from = None
             mix = {self._blend_to: 1.0}
-            self._speed_cap = -math.inf  # recompute the cap for the new gait on this tick
+            self._speed_cap = None  # the new gait's alone, from this tick
         self._mix = mix
         return mix
 
@@ -277,8 +278,9 @@ class Controller:
             self._move = PoseMove(start, self._pending, t, cfg.soft_start_speed)
             self._pending = None
         mix = self._weights()
-        if self._blend_from is not None or self.speed != self.speed_target or self.speed > self._speed_cap:
+        if self._speed_cap is None:  # once per mix of gaits, not every tick of a blend
             self._speed_cap = self.max_speed_scale()
+        if self.speed != self.speed_target or self.speed > self._speed_cap:
             self.speed = approach(self.speed, min(self.speed_target, self._speed_cap), cfg.speed_rate * dt)
         gaits = self.library.gaits
         target = gaits[self._blend_to]
