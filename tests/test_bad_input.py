@@ -222,7 +222,11 @@ def load_library_text(text: str):
         return load_library(path)
 
 
-@pytest.mark.parametrize(("kind", "count"), [*((k, 500) for k in KINDS), ("full gait library", 60)])
+# 500 mutations of each small file; 300 of the lean library and 60 of the full one (PyYAML's construction is
+# two thirds of a library's load: these two are a tenth of the suite's time as it is)
+@pytest.mark.parametrize(
+    ("kind", "count"), [*((k, 300 if k == "gait library" else 500) for k in KINDS), ("full gait library", 60)]
+)
 def test_fuzzed_files_load_or_give_one_input_error(tmp_path, kind, count):
     text, loader = KINDS.get(kind, (LIBRARY, load_library))
     rng = random.Random(f"fuzz-{kind}")

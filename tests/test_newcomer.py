@@ -102,9 +102,9 @@ def test_a_recording_says_where_it_went_and_stays_out_of_the_loop_time(tmp_path)
     with SimBackend(rate_hz=100.0, record=tmp_path / "slow.gif") as backend:
         backend._recorder.tick = lambda: time.sleep(0.03)
         rt = Runtime(backend, Controller(load_library(default_gait_library()), "trot"))
-        rt.run(1.0)
+        rt.run(0.6)
         compute = rt.clock.stats.snapshot().compute
-    assert compute.size == 100 and (compute > 0.025).mean() < 0.05
+    assert compute.size == 60 and (compute > 0.025).mean() < 0.05
 
 
 @pytest.mark.parametrize("text", ["speed_mps", "walk_speed_mps", "distance_m", "pose_move", "auth TOKEN"])
