@@ -125,9 +125,6 @@ class Turning:
     max_yaw_rate_deg_s: float
     provenance: dict[str, Any] = field(default_factory=dict)
 
-    def side(self, u: float) -> TurnSide:
-        return self.left if u >= 0.0 else self.right
-
     def u_for(self, yaw_rate_deg_s: float) -> float:
         """The feed-forward turning amount for a yaw rate at speed scale 1, clamped to -1..1."""
         full = self.response_yaw_rate_deg_s[-1] if yaw_rate_deg_s >= 0.0 else -self.response_yaw_rate_deg_s[0]

@@ -57,10 +57,6 @@ def _yaw(w: float, x: float, y: float, z: float) -> float:
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
-
-
 class Steering:
     def __init__(self, config: SteeringConfig | None = None):
         self.config = config or SteeringConfig()
@@ -99,11 +95,11 @@ class Steering:
             return
         cfg = self.config
         w, x, y, z = imu.quaternion.tolist()
-        yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))  # _yaw
+        yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))  # _yaw, written out
         if self._yaw_prev is None:
             self.heading = self._unwrapped = yaw
         else:
-            self._unwrapped += (yaw - self._yaw_prev + math.pi) % TAU - math.pi  # _wrap
+            self._unwrapped += (yaw - self._yaw_prev + math.pi) % TAU - math.pi  # the step, wrapped to ±pi
             tau = cfg.heading_filter_s
             h = dt / tau if tau > dt else 1.0
             self.heading += h * (self._unwrapped - self.heading)
