@@ -89,13 +89,13 @@ class Steering:
         self.active = False
 
     def sense(self, imu: ImuSample, dt: float) -> None:
-        """Every tick: heading (unwrapped) and measured yaw rate from a valid IMU sample. In plain floats with
-        the helpers written out (numpy scalars cost ~10x more per operation; a call, a few hundred ns)."""
+        """Every tick: heading (unwrapped) and measured yaw rate from a valid IMU sample, in plain floats (numpy
+        scalars cost ~10x more per operation)."""
         if not imu.valid:
             return
         cfg = self.config
         w, x, y, z = imu.quaternion.tolist()
-        yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))  # _yaw, written out
+        yaw = _yaw(w, x, y, z)
         if self._yaw_prev is None:
             self.heading = self._unwrapped = yaw
         else:
