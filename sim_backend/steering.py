@@ -139,8 +139,7 @@ class TurnProblem:
         """How far a refused turning is outside the servo speed and the joint limits (fractions of them)."""
         turned = _turned(self.library[self.gait], side, side)
         build_table(turned, self.library.kmps.P)
-        y = turned.steer_table.knots().reshape(-1, 5, 8)
-        q = np.concatenate([y[:, 0] + y[:, 1], y[:, 0] + y[:, 1] + y[:, 2]])
+        q = np.concatenate([turned.turning_cycles()[k] for k in ("left_arc", "left_spin")])  # both sides: `side`
         beyond = np.maximum(np.abs(q) / robot.UPPER_LIMITS - 1.0, 0.0).max()
         return max(turned.peak_speed() / robot.MAX_JOINT_SPEED_RAD_S - 1.0, 0.0) + float(beyond)
 

@@ -216,6 +216,15 @@ class Gait:
         a, b = turn_weights(u)
         return self.drive[0 if u >= 0.0 else 1](phase, (wa, wa * a, wa * b), weight - wa)
 
+    def turning_cycles(self) -> dict[str, np.ndarray]:
+        """Each turning synergy's cycle at the table's knots, by ``{left,right}_{arc,spin}`` (none without
+        turning): what the limits are checked on."""
+        if self.steer_table is None:
+            return {}
+        y = self.steer_table.knots().reshape(-1, 5, 8)
+        return {f"{side}_{knot}": y[:, 0] + y[:, i] + (y[:, i + 1] if knot == "spin" else 0.0)
+                for side, i in (("left", 1), ("right", 3)) for knot in ("arc", "spin")}  # fmt: skip
+
     def dq_dphase(self, phase: float) -> np.ndarray:
         """Joint angle rate per cycle at one phase; multiply by the frequency for rad/s."""
         return self.table.derivative(phase)
@@ -556,12 +565,9 @@ def _check_gait_motion(gait: Gait, src: str) -> None:
     """The whole reconstructed cycle, and each turning synergy's, must stay in the joint limits and under the
     joint speed limit."""
     _check_cycle(gait.table.knots(), gait.peak_rate_per_cycle, src, f"gaits.{gait.name}.S")
-    if gait.steer_table is not None:
-        y = gait.steer_table.knots().reshape(-1, 5, 8)
-        for side, i in (("left", 1), ("right", 3)):
-            where = f"gaits.{gait.name}.turning.{side}"
-            _check_cycle(y[:, 0] + y[:, i], gait.steer_peak_rate_per_cycle, src, f"{where}.arc.S")
-            _check_cycle(y[:, 0] + y[:, i] + y[:, i + 1], gait.steer_peak_rate_per_cycle, src, f"{where}.spin.S")
+    for name, cycle in gait.turning_cycles().items():
+        side, knot = name.split("_")
+        _check_cycle(cycle, gait.steer_peak_rate_per_cycle, src, f"gaits.{gait.name}.turning.{side}.{knot}.S")
     speed = gait.peak_speed()
     if not speed <= robot.MAX_JOINT_SPEED_RAD_S:
         raise field_error(
