@@ -376,7 +376,7 @@ gaits:
               yaw_rate_deg_s: -16.83
               forward_mps: 0.179
         response:
-          command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --gaits trot --seed 0
+          command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --seed 0 --measure-only
           seed: 0
           versions:
             python: 3.11.7
@@ -384,16 +384,16 @@ gaits:
             numpy: 2.4.6
             scipy: 1.17.1
             pybullet: 3.2.7
-          date: '2026-12-15T04:17:52+00:00'
+          date: '2026-12-15T06:27:21+00:00'
           horizon_s: 20.0
           measured_from_s: 2.5
           robot: nominal
           fell: []
     speed_curve:
       frequency_scale: [0.5, 0.562, 0.625, 0.687, 0.75, 0.812, 0.875, 0.937, 1.0, 1.062]
-      speed_mps: [0.2778, 0.2925, 0.5043, 0.4116, 0.6177, 0.6943, 0.796, 0.8796, 0.9405, 1.0126]
+      speed_mps: [0.2847, 0.3353, 0.4451, 0.3631, 0.6072, 0.6958, 0.797, 0.8798, 0.9389, 1.0152]
       provenance:
-        command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --gaits trot --seed 0
+        command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --seed 0 --measure-only
         seed: 0
         versions:
           python: 3.11.7
@@ -401,7 +401,7 @@ gaits:
           numpy: 2.4.6
           scipy: 1.17.1
           pybullet: 3.2.7
-        date: '2026-12-15T04:18:02+00:00'
+        date: '2026-12-15T06:27:41+00:00'
         horizon_s: 20.0
         measured_from_s: 2.5
         robot: nominal
@@ -610,7 +610,7 @@ gaits:
         u: [-1.0, -0.75, -0.5, -0.25, 0.0, 0.25, 0.5, 0.75, 1.0]
         yaw_rate_deg_s: [-3.616, 1.867, -3.945, -2.221, 0.565, 5.622, 11.582, 5.847, 2.704]
         speed_mps: [-0.0146, 0.0976, 0.2782, 0.341, 0.5311, 0.388, 0.2697, -0.0634, -0.029]
-      max_yaw_rate_deg_s: 2.16
+      max_yaw_rate_deg_s: 3.16
       provenance:
         command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --gaits walk --seed 0
         seed: 0
@@ -653,7 +653,7 @@ gaits:
               yaw_rate_deg_s: 2.36
               forward_mps: 0.09
         response:
-          command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --gaits walk --seed 0
+          command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --seed 0 --measure-only
           seed: 0
           versions:
             python: 3.11.7
@@ -661,16 +661,16 @@ gaits:
             numpy: 2.4.6
             scipy: 1.17.1
             pybullet: 3.2.7
-          date: '2026-12-15T05:09:51+00:00'
+          date: '2026-12-15T06:27:57+00:00'
           horizon_s: 20.0
           measured_from_s: 2.5
           robot: nominal
           fell: []
     speed_curve:
       frequency_scale: [0.5, 0.558, 0.616, 0.673, 0.731, 0.789, 0.847, 0.905, 0.963, 1.02]
-      speed_mps: [-0.0016, -0.007, -0.0428, -0.0272, -0.0208, -0.0066, 0.0062, -0.0106, 0.0048, 0.0305]
+      speed_mps: [0.0108, 0.0344, 0.0636, 0.0847, 0.0837, 0.1807, 0.1257, 0.2756, 0.2972, 0.3433]
       provenance:
-        command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --gaits walk --seed 0
+        command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --seed 0 --measure-only
         seed: 0
         versions:
           python: 3.11.7
@@ -678,7 +678,7 @@ gaits:
           numpy: 2.4.6
           scipy: 1.17.1
           pybullet: 3.2.7
-        date: '2026-12-15T05:09:57+00:00'
+        date: '2026-12-15T06:28:14+00:00'
         horizon_s: 20.0
         measured_from_s: 2.5
         robot: nominal
@@ -895,9 +895,9 @@ gaits:
           frequency_scale: 0.967457685
       response:
         u: [-1.0, -0.75, -0.5, -0.25, 0.0, 0.25, 0.5, 0.75, 1.0]
-        yaw_rate_deg_s: [-15.168, 2.737, -9.887, -2.437, -0.498, 8.164, 14.148, 2.499, 38.556]
-        speed_mps: [-0.1146, 0.0364, 0.2298, 0.3769, 0.572, 0.5934, 0.5876, 0.0891, -0.1476]
-      max_yaw_rate_deg_s: 12.13
+        yaw_rate_deg_s: [-13.077, 2.737, -9.863, -2.379, -0.183, 7.55, 14.908, 2.76, 34.532]
+        speed_mps: [-0.1106, 0.0364, 0.2233, 0.4018, 0.5514, 0.5704, 0.5992, 0.0979, -0.1242]
+      max_yaw_rate_deg_s: 7.89
       provenance:
         command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --seed 0
         seed: 0
@@ -940,7 +940,7 @@ gaits:
               yaw_rate_deg_s: 6.75
               forward_mps: 0.023
         response:
-          command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --seed 0
+          command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --seed 0 --measure-only
           seed: 0
           versions:
             python: 3.11.7
@@ -948,16 +948,16 @@ gaits:
             numpy: 2.4.6
             scipy: 1.17.1
             pybullet: 3.2.7
-          date: '2026-12-15T02:34:41+00:00'
+          date: '2026-12-15T06:28:30+00:00'
           horizon_s: 20.0
           measured_from_s: 2.5
           robot: nominal
           fell: []
     speed_curve:
       frequency_scale: [0.5, 0.557, 0.613, 0.67, 0.727, 0.783, 0.84, 0.897, 0.953, 1.01]
-      speed_mps: [0.0798, 0.0887, 0.1961, 0.1635, 0.226, 0.2899, 0.3784, 0.45, 0.263, 0.3117]
+      speed_mps: [0.1334, 0.1207, 0.2971, 0.1968, 0.2066, 0.2261, 0.3519, 0.4436, 0.4403, 0.5802]
       provenance:
-        command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --seed 0
+        command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --seed 0 --measure-only
         seed: 0
         versions:
           python: 3.11.7
@@ -965,7 +965,7 @@ gaits:
           numpy: 2.4.6
           scipy: 1.17.1
           pybullet: 3.2.7
-        date: '2026-12-15T02:34:50+00:00'
+        date: '2026-12-15T06:28:47+00:00'
         horizon_s: 20.0
         measured_from_s: 2.5
         robot: nominal
@@ -1181,9 +1181,9 @@ gaits:
           frequency_scale: 1.13978895
       response:
         u: [-1.0, -0.75, -0.5, -0.25, 0.0, 0.25, 0.5, 0.75, 1.0]
-        yaw_rate_deg_s: [-3.987, -3.562, -4.07, -0.835, 0.532, 2.4, 3.628, 2.046, 7.584]
-        speed_mps: [-0.0496, -0.0398, 0.018, 0.0907, 0.0713, 0.0361, 0.0447, 0.0419, -0.0129]
-      max_yaw_rate_deg_s: 3.19
+        yaw_rate_deg_s: [-3.987, -3.562, -4.07, -0.898, 0.608, 2.432, 2.833, 2.046, 7.584]
+        speed_mps: [-0.0496, -0.0398, 0.018, 0.0888, 0.0735, 0.035, 0.057, 0.0419, -0.0129]
+      max_yaw_rate_deg_s: 2.27
       provenance:
         command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --seed 0
         seed: 0
@@ -1226,7 +1226,7 @@ gaits:
               yaw_rate_deg_s: -8.02
               forward_mps: 0.001
         response:
-          command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --seed 0
+          command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --seed 0 --measure-only
           seed: 0
           versions:
             python: 3.11.7
@@ -1234,16 +1234,16 @@ gaits:
             numpy: 2.4.6
             scipy: 1.17.1
             pybullet: 3.2.7
-          date: '2026-12-15T02:43:27+00:00'
+          date: '2026-12-15T06:29:02+00:00'
           horizon_s: 20.0
           measured_from_s: 2.5
           robot: nominal
           fell: []
     speed_curve:
       frequency_scale: [0.5, 0.606, 0.712, 0.818, 0.923, 1.029, 1.135, 1.241, 1.347, 1.453]
-      speed_mps: [0.0147, -0.0094, 0.0297, 0.0457, 0.0259, 0.048, 0.048, 0.0208, -0.0015, -0.0092]
+      speed_mps: [0.0117, 0.0026, 0.0202, 0.044, 0.0549, 0.0651, 0.0567, 0.0484, 0.0351, 0.0108]
       provenance:
-        command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --seed 0
+        command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --seed 0 --measure-only
         seed: 0
         versions:
           python: 3.11.7
@@ -1251,7 +1251,7 @@ gaits:
           numpy: 2.4.6
           scipy: 1.17.1
           pybullet: 3.2.7
-        date: '2026-12-15T02:43:33+00:00'
+        date: '2026-12-15T06:29:21+00:00'
         horizon_s: 20.0
         measured_from_s: 2.5
         robot: nominal
@@ -1467,9 +1467,9 @@ gaits:
           frequency_scale: 0.93697284
       response:
         u: [-1.0, -0.75, -0.5, -0.25, 0.0, 0.25, 0.5, 0.75, 1.0]
-        yaw_rate_deg_s: [-14.339, -2.221, -21.667, -15.473, -0.118, 1.879, 3.541, 6.364, 18.78]
-        speed_mps: [-0.1028, 0.0734, 0.0435, 0.0007, -0.0073, 0.0148, 0.0265, 0.0237, -0.0347]
-      max_yaw_rate_deg_s: 11.47
+        yaw_rate_deg_s: [-13.591, -2.221, -22.151, -15.831, -0.407, 2.49, 3.542, 6.373, 18.877]
+        speed_mps: [-0.1213, 0.0734, 0.0431, 0.0002, -0.005, 0.0165, 0.0265, 0.0237, -0.0345]
+      max_yaw_rate_deg_s: 15.1
       provenance:
         command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --seed 0
         seed: 0
@@ -1512,7 +1512,7 @@ gaits:
               yaw_rate_deg_s: -4.47
               forward_mps: 0.073
         response:
-          command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --seed 0
+          command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --seed 0 --measure-only
           seed: 0
           versions:
             python: 3.11.7
@@ -1520,16 +1520,16 @@ gaits:
             numpy: 2.4.6
             scipy: 1.17.1
             pybullet: 3.2.7
-          date: '2026-12-15T02:51:36+00:00'
+          date: '2026-12-15T06:29:37+00:00'
           horizon_s: 20.0
           measured_from_s: 2.5
           robot: nominal
           fell: []
     speed_curve:
       frequency_scale: [0.5, 0.57, 0.64, 0.71, 0.78, 0.85, 0.92, 0.99, 1.06, 1.13]
-      speed_mps: [0.0029, 0.0351, 0.0144, 0.0283, 0.0117, 0.0059, 0.0027, 0.0184, 0.0042, -0.0162]
+      speed_mps: [0.0003, -0.0034, -0.0032, 0.0169, 0.0162, -0.003, 0.0081, 0.0034, -0.0055, 0.0069]
       provenance:
-        command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --seed 0
+        command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --seed 0 --measure-only
         seed: 0
         versions:
           python: 3.11.7
@@ -1537,7 +1537,7 @@ gaits:
           numpy: 2.4.6
           scipy: 1.17.1
           pybullet: 3.2.7
-        date: '2026-12-15T02:51:44+00:00'
+        date: '2026-12-15T06:29:57+00:00'
         horizon_s: 20.0
         measured_from_s: 2.5
         robot: nominal

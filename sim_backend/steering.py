@@ -234,8 +234,9 @@ def measure(library: GaitLibrary, name: str, left: TurnSide, right: TurnSide, pr
     with mp.get_context("fork").Pool(workers) as pool:
         resp = pool.map(_walk_job, [(lib, name, u, args.measure_seconds, 1.0, False) for u in RESPONSE_U])
         yaw = [round(r.yaw_rate_deg_s, 3) for r in resp]
-        cap = round(YAW_CAP_FRACTION * max(0.0, min(yaw[-1], -yaw[0])), 2)
         response = (list(RESPONSE_U), yaw, [round(r.forward_mps, 4) for r in resp])
+        measured = Turning(left, right, *response, 0.0)  # its peaks: the yaw rate each way the runtime will use
+        cap = round(YAW_CAP_FRACTION * min(measured.left_peak[1], measured.right_peak[1]), 2)
         fell = [u for u, r in zip(RESPONSE_U, resp, strict=True) if r.fell]
         prov = {**prov, "response": provenance(invoked_command(), args.seed, horizon_s=args.measure_seconds,
                                                measured_from_s=SETTLE_S, robot="nominal", fell=fell)}  # fmt: skip

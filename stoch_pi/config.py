@@ -13,7 +13,7 @@
     token_file: /etc/stoch-pi/token
     deadman_s: 2.0             # in walk, stop if no console command for this long
     safety: {tilt_limit_deg: 40, tracking_limit_deg: 30, tracking_window_s: 0.5, stale_ticks: 5, overrun_limit: 10}
-    controller: {blend_cycles: 1, soft_start_speed_deg_s: 60, heading_gain: 2.0, yaw_feedback_max_deg_s: 15}
+    controller: {blend_cycles: 1, soft_start_speed_deg_s: 60, heading_gain: 3.0, yaw_feedback_max_deg_s: 25}
     speed: 1.0                 # initial frequency scale; turn: initial yaw rate, deg/s (+ = left)
 
 Unknown keys and values of the wrong type are refused with the key and the expected form: a typo never

@@ -113,9 +113,11 @@ class Turning:
     """A gait's steering: the turning synergies and their measured response (yaw rate and forward speed at
     turning amounts u, at speed scale 1, as measured: the file keeps it whole).
 
-    The runtime's feed-forward is the secant through the full turns, u = ω / ω(±1): measured responses are
-    flat and noisy at small u (the trot yaws 2.5 deg/s at u = 0.25 and 13 at u = 1), and inverting them made the
-    loop's gain so high that u swung between full left and full right; the heading feedback does the rest."""
+    The runtime's feed-forward is the secant through each direction's peak, u = u_p·ω / ω_p (see ``peak``):
+    measured responses are flat and noisy at small u, and inverting them made the loop's gain so high that u
+    swung between full left and full right; the heading feedback does the rest. Beyond the peak more u turns
+    less (the walk yaws 11.6 deg/s at u = 0.5 and 2.7 at u = 1), so u never goes there: the loop's gain would
+    change sign, and the walk, driven to full turns by a small error, stalled with its heading held."""
 
     left: TurnSide
     right: TurnSide
@@ -125,13 +127,30 @@ class Turning:
     max_yaw_rate_deg_s: float
     provenance: dict[str, Any] = field(default_factory=dict)
 
+    def __post_init__(self) -> None:
+        self.left_peak = self.peak(1.0)
+        self.right_peak = self.peak(-1.0)
+
+    def peak(self, direction: float) -> tuple[float, float]:
+        """|u| and |yaw rate| of the outermost measured point one way (+1 left, -1 right) up to which the yaw
+        rate keeps growing; (0, 0) if the first point already turns the wrong way."""
+        measured = zip(self.response_u, self.response_yaw_rate_deg_s, strict=True)
+        points = sorted((direction * u, direction * w) for u, w in measured if direction * u > 0.0)
+        best = (0.0, 0.0)
+        for u, w in points:
+            if not w > best[1]:
+                break
+            best = (u, w)
+        return best
+
     def u_for(self, yaw_rate_deg_s: float) -> float:
-        """The feed-forward turning amount for a yaw rate at speed scale 1, clamped to -1..1."""
-        full = self.response_yaw_rate_deg_s[-1] if yaw_rate_deg_s >= 0.0 else -self.response_yaw_rate_deg_s[0]
-        if not full > 0.0:
+        """The feed-forward turning amount for a yaw rate at speed scale 1, at most the peak's |u|."""
+        reach, peak = self.left_peak if yaw_rate_deg_s >= 0.0 else self.right_peak
+        if not peak > 0.0:
             return 0.0
-        u = yaw_rate_deg_s / full
-        return 1.0 if u > 1.0 else -1.0 if u < -1.0 else u
+        u = abs(yaw_rate_deg_s) / peak * reach
+        u = reach if u > reach else u
+        return u if yaw_rate_deg_s >= 0.0 else -u
 
     def speed_at(self, u: float) -> float:
         """Forward speed at turning amount u relative to u = 0 (1 = no slowdown)."""
@@ -519,11 +538,12 @@ def _parse_turning(src: str, where: str, raw: Any, kmps: Kmps, order: np.ndarray
     speed = _matrix(src, f"{where}.response.speed_mps", resp.get("speed_mps"), (len(u),))
     if not (np.all(np.abs(yaw) <= 360.0) and np.all(np.abs(speed) <= 5.0)):
         raise field_error(src, f"{where}.response", "yaw rates must be within -360..360 deg/s, speeds within -5..5 m/s")
-    yaw = [float(v) for v in yaw]
-    limit = min(yaw[-1], -yaw[0])
-    cap = number(src, f"{where}.max_yaw_rate_deg_s", raw.get("max_yaw_rate_deg_s"), 0.0, max(limit, 0.0))
-    return Turning(sides["left"], sides["right"], u, yaw, [float(v) for v in speed], float(cap),
-                   _mapping(raw.get("provenance")))  # fmt: skip
+    turning = Turning(sides["left"], sides["right"], u, [float(v) for v in yaw], [float(v) for v in speed], 0.0,
+                      _mapping(raw.get("provenance")))  # fmt: skip
+    limit = min(turning.left_peak[1], turning.right_peak[1])  # what the runtime can ask of the gait both ways
+    turning.max_yaw_rate_deg_s = float(number(src, f"{where}.max_yaw_rate_deg_s", raw.get("max_yaw_rate_deg_s"), 0.0,
+                                              limit))  # fmt: skip
+    return turning
 
 
 def _parse_speed_curve(src: str, where: str, raw: Any) -> SpeedCurve | None:

@@ -67,8 +67,9 @@ class Person:
             self.wait(0.1)
             lines = self.screen()
             pulse = read(lines, r"pulse\s+(\d+\.\d)")
-            if pulse is not None:
-                eyes = float(read(lines, r"eyes .*?:\s*([+-]?\d+\.\d+) deg"))
+            eyes = read(lines, r"eyes .*?:\s*([+-]?\d+\.\d+) deg")
+            if pulse is not None and eyes is not None:  # a screen caught half drawn has one without the other
+                eyes = float(eyes)
                 lo = (float(pulse), eyes) if lo is None or float(pulse) < lo[0] else lo
                 hi = (float(pulse), eyes) if hi is None or float(pulse) > hi[0] else hi
             if any("y/n" in line for line in lines):

@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import with_test_steering
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -70,6 +71,36 @@ def test_the_feed_forward_is_the_secant_through_the_full_turns(steerable_library
     t = steerable_library["trot"].turning  # measured -12 at u = -1, +13 at u = +1
     assert t.u_for(0.0) == 0.0 and t.u_for(6.5) == pytest.approx(0.5) and t.u_for(-3.0) == pytest.approx(-0.25)
     assert t.u_for(1e9) == 1.0 and t.u_for(-1e9) == -1.0
+
+
+WALK_LIKE = (-3.6, -3.9, 0.6, 11.6, 2.7)  # deg/s at u = -1, -0.5, 0, 0.5, 1: the shipped walk's shape
+
+
+@pytest.fixture(scope="module")
+def peaked_library(synthetic_library):
+    return with_test_steering(synthetic_library, response=WALK_LIKE)
+
+
+def test_a_response_that_falls_beyond_its_peak_is_used_up_to_the_peak_only(peaked_library):
+    t = peaked_library["trot"].turning
+    assert t.left_peak == (0.5, 11.6) and t.right_peak == (0.5, 3.9)
+    assert t.u_for(5.8) == pytest.approx(0.25) and t.u_for(100.0) == 0.5 and t.u_for(-100.0) == -0.5
+    wrong_way = with_test_steering(peaked_library, (-3.0, 1.0, 0.0, 6.0, 13.0))["trot"].turning
+    assert wrong_way.right_peak == (0.0, 0.0) and wrong_way.u_for(-5.0) == 0.0  # no right turn to be had
+
+
+def test_turn_0_holds_the_heading_where_more_u_would_turn_less(peaked_library):
+    """Knocked 20 deg off its heading while veering right, a walk-like gait asked for full left turns less (2.7
+    deg/s, less than its 3 deg/s veer) and its heading ran away (to -7 deg after 30 s); kept at the peak it
+    recovers."""
+    gait = peaked_library["trot"]
+    steering = Steering()
+    steering.command(0.0)
+    steering.sense(imu_at(0.0), DT)
+    steering.update(gait, 1.0, True, True, DT)
+    steering.reference = math.radians(20.0)
+    headings, us = plant(gait, steering, 30.0, bias_deg_s=-3.0)
+    assert abs(headings[-1] - 20.0) <= SteeringConfig().deadband_deg + 0.5 and np.abs(us).max() <= 0.5
 
 
 @pytest.mark.parametrize("bias", [-3.0, 0.0, 3.0])  # deg/s: 4x the veer of a randomised robot

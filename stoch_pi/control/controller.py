@@ -193,7 +193,7 @@ class Controller:
         best = None
         for s in np.linspace(lo, hi, 49):
             u = turning.u_for(wz / s)
-            reach = abs(wz / s) <= max(turning.response_yaw_rate_deg_s[-1], -turning.response_yaw_rate_deg_s[0])
+            reach = abs(wz / s) <= (turning.left_peak if wz >= 0.0 else turning.right_peak)[1]
             forward = curve.speed(s) * turning.speed_at(u)
             cost = abs(forward - vx_mps) + (0.0 if reach else 1.0) + 0.01 * abs(s - 1.0)
             if best is None or cost < best[0]:

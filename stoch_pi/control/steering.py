@@ -10,7 +10,7 @@ magnetometer fusion that is the gyro's z rate, its offset measured at start, int
     e'  = e less a ±``deadband``      small errors are left alone: every change of u costs a gait some rhythm
     b  += k_i·e'·dt, |b| <= F/2      the gait's own bias (every real robot veers a little), learnt slowly
     ω_d = ω_c + clamp(k·e' + b, ±F)  the yaw rate to ask of the gait: command plus bounded feedback
-    u   = ω_d / (s·ω(±1))            the turning amount: the secant of the gait's measured response (see Turning)
+    u   = u_p·ω_d / (s·ω_p)          the turning amount: the secant through the response's peak that way (Turning)
 
 and u moves at most ``u_rate`` per second (rate limited). With the IMU invalid the feedback is off: u follows the
 command alone (open loop) and ψ_r keeps integrating it; after five invalid ticks the safety layer's ``sensor``
@@ -34,9 +34,9 @@ from stoch_pi.hal.base import ImuSample
 
 @dataclass
 class SteeringConfig:
-    heading_gain: float = 2.0  # 1/s: a 5 deg error asks for 10 deg/s more
+    heading_gain: float = 3.0  # 1/s: a 5 deg error asks for 15 deg/s more
     bias_gain: float = 0.5  # 1/s^2: the integral of the error, so a veering gait holds its heading exactly
-    feedback_max_deg_s: float = 15.0  # the feedback's share of the yaw rate, at most
+    feedback_max_deg_s: float = 25.0  # the feedback's share of the yaw rate, at most
     error_max_deg: float = 30.0  # the reference is dragged along beyond this error
     u_rate: float = 2.0  # turning amount change per second (full left to full right in 1 s)
     rate_filter_s: float = 0.3  # low-pass of the measured yaw rate
