@@ -3,10 +3,18 @@
     python -m sim_backend.steering_bench tracking            # yaw-rate command -> achieved, every gait, nominal
     python -m sim_backend.steering_bench hold --trials 20    # heading hold: 30 s nominal and on randomised robots
     python -m sim_backend.steering_bench course --trials 10  # square:2 closing error, nominal and randomised
+    python -m sim_backend.steering_bench step                # what bounds the hold: dead time and own wander
 
 Heading error is the true heading's largest deviation from the one walking started with (ground truth), while
 walking with ``turn 0`` (and, to compare, open loop: no steering). Randomised robots are
 ``sim_backend.randomised``'s (seeded: trial k is the same robot in every run). Results are Markdown tables.
+
+``step`` measures the two things no heading loop can beat: how long after a step of u (0 to the arc, +-0.5, at
+``STEP_AT_S`` of open-loop walking) the heading starts to move the commanded way (the *dead time*, from a ramp
+fitted to the cycle-averaged heading; ``step_figures``), and how fast the gait's own cycle-averaged heading
+wanders with u held at 0 (its largest change over any one second before the step). A loop that waits L seconds
+to see its correction act lets a wander of w deg/s grow to about w·L before it is caught, on top of the swing
+within a cycle.
 """
 
 from __future__ import annotations
@@ -27,6 +35,7 @@ from stoch_pi.course import CourseDriver, closing_error, parse_course
 from stoch_pi.data import default_gait_library
 from stoch_pi.gait import load_library
 
+STEP_AT_S, STEP_SECONDS = 8.0, 14.0
 TRACK_SECONDS = 6.0
 TRACK_SETTLE_S = 5.0  # the command is given with walk; the first seconds of walking close its initial lag
 
@@ -64,6 +73,46 @@ def _hold(job):
     with backend:
         rt.run(seconds, until=lambda r: truth.fell)
     return gait, k, worst, truth.distance() / seconds, truth.fell, [f.kind for f in rt.safety.faults]
+
+
+def step_figures(yaw_deg, rate_hz: float, frequency_hz: float) -> tuple[float, float, float]:
+    """From a heading trace (deg, one sample a tick; u stepped at STEP_AT_S): the dead time L (s) and yaw rate w
+    (deg/s) of the ramp ``heading = h0 + w·max(0, t - L)`` that fits the cycle-averaged heading best after the
+    step (least squares over L in 10 ms steps: the whole response, not one noisy crossing), and the gait's own
+    wander before it (the largest change of the cycle-averaged heading over one second, u = 0)."""
+    n = max(1, round(rate_hz / frequency_hz))  # one gait cycle of ticks
+    mean = np.convolve(yaw_deg, np.ones(n) / n, mode="valid")  # mean[i]: ticks i .. i+n-1, centred at i+(n-1)/2
+    t = (np.arange(mean.size) + (n - 1) / 2) / rate_hz - STEP_AT_S
+    before = mean[(t >= 4.0 - STEP_AT_S) & (t <= -n / (2 * rate_hz))]  # faded in, u = 0, no tick after the step
+    second = round(rate_hz)
+    wander = float(np.abs(before[second:] - before[:-second]).max())
+    after = t >= 0.0
+    t, h = t[after], mean[after] - mean[after][0]
+    best = (math.inf, 0.0, 0.0)
+    for lag in np.arange(0.0, t[-1] - 1.0, 0.01):
+        ramp = np.maximum(t - lag, 0.0)
+        w = float(ramp @ h / (ramp @ ramp))
+        best = min(best, (float(np.sum((h - w * ramp) ** 2)), float(lag), w))
+    return best[1], best[2], wander
+
+
+def _step(job):
+    gait, u = job
+    backend = SimBackend()
+    truth = TruthTracker(backend)
+    controller = Controller(_library(), gait)
+    yaw = []
+
+    def observe(rt, state, command):
+        truth.after_tick()
+        controller.steering.open_loop_u = 0.0 if rt.t < STEP_AT_S else u
+        yaw.append(math.degrees(truth.yaw_unwrapped))
+
+    rt = Runtime(backend, controller, observers=[observe])
+    controller.request_mode(Mode.WALK)
+    with backend:
+        rt.run(STEP_SECONDS, until=lambda r: truth.fell)
+    return gait, u, *step_figures(yaw, backend.rate_hz, controller.library[gait].frequency_hz), truth.fell
 
 
 def _course(job):
@@ -112,6 +161,17 @@ def hold(args, pool) -> None:
                   f"{faults or 'none'} |", flush=True)  # fmt: skip
 
 
+def step(args, pool) -> None:
+    lib = _library()
+    print(f"| gait | step of u at {STEP_AT_S:g} s | dead time (ramp fit) | yaw rate after it | "
+          "own heading wander with u = 0, over 1 s | fell |")  # fmt: skip
+    print("|---|---|---|---|---|---|")
+    for gait, u, dead, rate, wander, fell in pool.imap(
+        _step, [(g, u) for g in args.gaits or lib.names() for u in (0.5, -0.5)]
+    ):
+        print(f"| {gait} | 0 -> {u:+g} | {dead:.2f} s | {rate:+.1f} deg/s | {wander:.1f} deg | {fell} |", flush=True)
+
+
 def course(args, pool) -> None:
     lib = _library()
     print(
@@ -128,7 +188,7 @@ def course(args, pool) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m sim_backend.steering_bench", description=__doc__.split("\n\n")[0])
-    p.add_argument("figure", choices=["tracking", "hold", "course"])
+    p.add_argument("figure", choices=["tracking", "hold", "course", "step"])
     p.add_argument("--gaits", type=lambda s: [g for g in s.split(",") if g], default=[])
     p.add_argument("--trials", type=int, default=20, help="randomised robots (hold, course)")
     p.add_argument("--seconds", type=float, default=30.0, help="heading-hold horizon")
@@ -136,7 +196,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--workers", type=int, default=max(1, mp.cpu_count()))
     args = p.parse_args(argv)
     with mp.get_context("fork").Pool(args.workers) as pool:
-        {"tracking": tracking, "hold": hold, "course": course}[args.figure](args, pool)
+        {"tracking": tracking, "hold": hold, "course": course, "step": step}[args.figure](args, pool)
     return 0
 
 

@@ -276,3 +276,19 @@ def test_a_gait_given_turning_keeps_everything_else_and_saves(tmp_path):
     back = load_library(turned.save(tmp_path / "t.yaml"))["walk"]
     assert back.provenance == gait.provenance and back.measured == gait.measured
     assert back.turning is not None and back.speed_curve == gait.speed_curve
+
+
+@pytest.mark.parametrize("lag, rate, drift", [(0.6, 10.0, 0.0), (1.3, -4.0, 2.0), (0.0, 15.0, 0.0)])
+def test_the_step_figures_recover_a_known_dead_time_rate_and_wander(lag, rate, drift):
+    """steering_bench step's analysis on a synthetic heading: the gait's swing within a cycle (averaged out),
+    an own drift before the step (the wander), and a ramp starting ``lag`` after the step."""
+    from sim_backend.steering_bench import STEP_AT_S, STEP_SECONDS, step_figures
+
+    hz, f = 100.0, 2.5
+    t = np.arange(round(STEP_SECONDS * hz)) / hz
+    before = np.minimum(t, STEP_AT_S)
+    yaw = 3.0 * np.sin(2 * np.pi * f * t) + drift * before + rate * np.maximum(t - STEP_AT_S - lag, 0.0)
+    dead, achieved, wander = step_figures(yaw, hz, f)
+    assert dead == pytest.approx(lag, abs=0.1)  # a quarter cycle: the cycle average smears the corner
+    assert achieved == pytest.approx(rate, rel=0.03)
+    assert wander == pytest.approx(drift, abs=0.05)
