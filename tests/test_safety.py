@@ -163,6 +163,28 @@ def test_the_wiring_check_finds_a_swapped_pair_and_not_identical_commands(swap):
         assert "LF_hip follows LF_knee's command" in found[0] or "LF_knee follows LF_hip's" in found[0]
 
 
+@settings(max_examples=30, deadline=None)
+@given(st.lists(st.floats(0.004, 0.03), min_size=5, max_size=200), st.integers(0, 2**31))
+def test_the_wiring_check_batches_its_averages_as_one_sample_at_a_time_would(dts, seed):
+    """The batched update gives the exponentially weighted averages of the plain recursion, sample by sample."""
+    from stoch_pi.control.wiring import WiringCheck
+
+    check, rng = WiringCheck(), np.random.default_rng(seed)
+    mx, my, xy = np.zeros(8), np.zeros(8), np.zeros((8, 8))
+    since = 0.0
+    for dt in dts:
+        x, y = rng.normal(size=8), rng.normal(size=8)
+        check.update(x, y, dt)
+        since += dt
+        if since >= check.sample_s:
+            a, since = min(1.0, since / check.tau_s), 0.0
+            mx, my, xy = mx + a * (x - mx), my + a * (y - my), xy + a * (np.outer(y, x) - xy)
+    check._average()
+    np.testing.assert_allclose(check._m[:8], mx, atol=1e-12)
+    np.testing.assert_allclose(check._m[8:16], my, atol=1e-12)
+    np.testing.assert_allclose(check._xy, xy, atol=1e-12)
+
+
 def test_a_latched_fault_cannot_be_walked_out_of_while_its_cause_persists(synthetic_library):
     """70 deg of tilt: a limp fault. While it lasts, no console command may power the servos (limp may);
     upright again, walk is accepted. The same for readings that stay invalid."""

@@ -94,13 +94,13 @@ class Safety:
         self._overruns: deque[float] = deque()
         self._latched: set[str] = set()  # a fault fires once, then again only after its condition cleared
         self._last_read: list[float] | None = None
-        self._cmd_at_change: np.ndarray | None = None  # per joint: the command when its reading last changed
+        self._cmd_at_change: list[float] | None = None  # per joint: the command when its reading last changed
         self._frozen_travel = math.radians(self.config.frozen_travel_deg)
         self._wiring = WiringCheck()
         self._t_prev: float | None = None
         self._n = 0
         self._frozen: np.ndarray | None = None
-        self._still_looks = np.zeros(robot.N_JOINTS, dtype=np.int64)  # per joint: looks in a row with no change
+        self._still_looks = [0] * robot.N_JOINTS  # per joint: looks in a row with no change
         self._changed = [False] * robot.N_JOINTS  # per joint: its reading changed since the last look
         self._cos_tilt_clear = math.cos(math.radians(self.config.tilt_limit_deg - TILT_HYSTERESIS_DEG))
         self._tracking_limit = math.radians(self.config.tracking_limit_deg)
@@ -131,17 +131,21 @@ class Safety:
         return False
 
     def _look_for_frozen(self, q: np.ndarray) -> None:
+        """Renew the frozen verdict, in plain floats (eight numpy calls on 8 values cost ~5 us a look)."""
         if self._prev_enabled and self._cmd_at_change is not None:
-            changed = np.array(self._changed)
-            self._cmd_at_change = np.where(changed, self._prev, self._cmd_at_change)
-            self._still_looks = np.where(changed, 0, self._still_looks + 1)
-            frozen = (np.abs(self._prev - self._cmd_at_change) > self._frozen_travel) & (
-                self._still_looks >= FROZEN_LOOKS
-            )
-            self._frozen = frozen if frozen.any() else None  # the usual verdict: none, and nothing to apply
+            cmd, looks, travel, frozen = self._cmd_at_change, self._still_looks, self._frozen_travel, None
+            for j, (changed, sent) in enumerate(zip(self._changed, self._prev_list, strict=True)):
+                if changed:
+                    cmd[j], looks[j] = sent, 0
+                else:
+                    looks[j] += 1
+                    if looks[j] >= FROZEN_LOOKS and abs(sent - cmd[j]) > travel:
+                        frozen = np.zeros(robot.N_JOINTS, dtype=bool) if frozen is None else frozen
+                        frozen[j] = True
+            self._frozen = frozen  # the usual verdict: none, and nothing to apply
         else:
-            self._cmd_at_change = q if self._prev is None else self._prev
-            self._still_looks[:] = 0
+            self._cmd_at_change = q.tolist() if self._prev is None else list(self._prev_list)
+            self._still_looks = [0] * robot.N_JOINTS
             self._frozen = None
         self._changed = [False] * robot.N_JOINTS
 

@@ -13,7 +13,9 @@ and 0.73. On randomised robots (servo gains down 33 %) a struggling bound's hind
 Joints with identical commands (a trot's diagonal pairs) tie, and a tie is not a fault. Commands that hardly
 move (standing) say nothing, so joints whose command moves less than ``min_std_rad`` are not judged. It samples
 every ``sample_s`` (a 3 Hz gait needs no more than 25 Hz for a correlation) and judges every ``judge_s``: the
-8x8 update and the judgement are the costly parts, and a tick cannot afford them every time.
+8x8 update and the judgement are the costly parts, and a tick cannot afford them every time. A sample is only
+copied into a preallocated row; the weighted averages take the rows since the last judgement in one batch (the
+same exponential weights a sample at a time would give: sampling in the tick had cost ~10 us every 4th tick).
 """
 
 from __future__ import annotations
@@ -35,7 +37,7 @@ class WiringCheck:
         min_std_rad: float = math.radians(3.0),
         settle_s: float = 1.5,
         sample_s: float = 0.04,
-        judge_s: float = 0.25,
+        judge_s: float = 0.5,
     ):
         self.tau_s, self.margin, self.min_std, self.settle_s = tau_s, margin, min_std_rad, settle_s
         self.min_other_r, self.persist_s = min_other_r, persist_s
@@ -44,12 +46,16 @@ class WiringCheck:
 
     def reset(self) -> None:
         n = robot.N_JOINTS
-        self._mx, self._my, self._xx, self._yy = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
-        self._xy = np.zeros((n, n))  # [measured joint, commanded joint]
+        self._m = np.zeros(4 * n)  # weighted means of [x, y, x², y²]: x the commands, y the measurements
+        self._xy = np.zeros((n, n))  # weighted mean of y·xᵀ: [measured joint, commanded joint]
         self._moving_s = 0.0
         self._since_sample = 0.0
         self._since_judge = 0.0
         self._suspect_s = np.zeros(n)  # per joint: how long it has looked swapped, without a break
+        rows = int(self.judge_s / self.sample_s) + 2  # samples between two judgements, and a spare
+        self._rows_xy = np.empty((rows, 4 * n))  # a sample's [x, y] now, its squares when folded in
+        self._a = np.empty(rows)
+        self._rows = 0
 
     def update(self, command: np.ndarray, measured: np.ndarray, dt: float) -> str | None:
         """Feed one tick (the command that was sent last tick, this tick's measurement); a problem, or None."""
@@ -57,24 +63,43 @@ class WiringCheck:
         if self._since_sample < self.sample_s:
             return None
         step, self._since_sample = self._since_sample, 0.0
-        a = min(1.0, step / self.tau_s)
-        x, y = command, measured
-        self._mx += a * (x - self._mx)
-        self._my += a * (y - self._my)
-        self._xx += a * (x * x - self._xx)
-        self._yy += a * (y * y - self._yy)
-        self._xy += a * (np.multiply.outer(y, x) - self._xy)
+        k, n = self._rows, robot.N_JOINTS
+        row = self._rows_xy[k]
+        row[:n], row[n : 2 * n], self._a[k] = command, measured, min(1.0, step / self.tau_s)
+        self._rows = k + 1
         self._moving_s += step
         self._since_judge += step
+        if self._rows < self._a.size and (self._moving_s < self.settle_s or self._since_judge < self.judge_s):
+            return None
+        self._average()
         if self._moving_s < self.settle_s or self._since_judge < self.judge_s:
             return None
         self._since_judge = 0.0
-        vx = self._xx - self._mx * self._mx
-        vy = self._yy - self._my * self._my
+        return self._judge()
+
+    def _average(self) -> None:
+        """Fold the rows since the last call into the weighted means: m <- m + a_k·(z_k - m) for each row k in
+        turn is m·Π(1 - a_k) + Σ a_k·Π_{j>k}(1 - a_j)·z_k."""
+        k, n = self._rows, robot.N_JOINTS
+        if k == 0:
+            return
+        z, a = self._rows_xy[:k], self._a[:k]
+        np.square(z[:, : 2 * n], out=z[:, 2 * n :])
+        keep = np.cumprod((1.0 - a)[::-1])[::-1]  # keep[i] = Π_{j>=i}(1 - a_j)
+        w = a * np.append(keep[1:], 1.0)
+        self._m = keep[0] * self._m + w @ z
+        self._xy = keep[0] * self._xy + (z[:, n : 2 * n].T * w) @ z[:, :n]
+        self._rows = 0
+
+    def _judge(self) -> str | None:
+        n = robot.N_JOINTS
+        mx, my, xx, yy = self._m[:n], self._m[n : 2 * n], self._m[2 * n : 3 * n], self._m[3 * n :]
+        vx = xx - mx * mx
+        vy = yy - my * my
         judged = vx > self.min_std * self.min_std
         if not judged.any():
             return None
-        r = (self._xy - np.multiply.outer(self._my, self._mx)) / np.sqrt(np.maximum(np.multiply.outer(vy, vx), 1e-18))
+        r = (self._xy - np.multiply.outer(my, mx)) / np.sqrt(np.maximum(np.multiply.outer(vy, vx), 1e-18))
         own = np.diagonal(r).copy()
         r[:, ~judged] = -np.inf
         np.fill_diagonal(r, -np.inf)
