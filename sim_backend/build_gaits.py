@@ -7,7 +7,8 @@
 2. ``stoch-pi learn``       ARS from that foot path (the learned trot), ending in 4800 logged ticks of it
    -> sources/learned-trot/ (policy, checkpoint, reward curve, trot_log.npz)
 3. ``stoch-pi kmp extract``  kMPs, the trot, plain phase-shifted derived gaits -> sources/phase_shifted.yaml
-4. ``sim_backend.reshape``  each derived gait reshaped until it walks -> sources/<gait>.yaml
+4. ``sim_backend.reshape``  each derived gait reshaped until it walks -> sources/<gait>.yaml, and the paper's two
+   modified trots, the trot's own end-point paths reshaped (a longer stride, a higher step: ``MODIFIED``)
 5. ``stoch-pi kmp extract``  again, with the reshaped derive specs -> stoch.yaml
 6. every gait walked 10 s in simulation; a gait that falls is left out of the library, and said so.
 7. ``sim_backend.steering``  turning synergies, turning response and speed curve for every gait -> stoch.yaml
@@ -26,6 +27,10 @@ from pathlib import Path
 from stoch_pi.gait import load_library
 
 DERIVED = ("walk", "pace", "bound", "gallop")
+MODIFIED = {  # the paper's modified trots 1 and 2: the trot reshaped within these ranges
+    "trot-long": "hip_amplitude=1.15:1.6",  # a longer stride: the hips swing at least 15 % further
+    "trot-high": "knee_amplitude=1.2:1.6",  # a higher step: the knees fold at least 20 % more
+}
 
 
 def _run(*args: str) -> None:
@@ -57,8 +62,11 @@ def main(argv: list[str] | None = None) -> int:
     for gait in DERIVED:
         _run(py, "-m", "sim_backend.reshape", first, "--gait", gait, "--seed", seed,
              "--out", str(src / f"{gait}.yaml"))  # fmt: skip
+    for name, bound in MODIFIED.items():
+        _run(py, "-m", "sim_backend.reshape", first, "--gait", "trot", "--name", name, "--bound", bound,
+             "--seed", seed, "--out", str(src / f"{name}.yaml"))  # fmt: skip
     out = args.out_dir / "stoch.yaml"
-    specs = [arg for g in DERIVED for arg in ("--derive-spec", str(src / f"{g}.yaml"))]
+    specs = [arg for g in (*DERIVED, *MODIFIED) for arg in ("--derive-spec", str(src / f"{g}.yaml"))]
     _run(*extract, "--out", str(out), *specs)
     verify(out)
     _run(py, "-m", "sim_backend.steering", str(out), "--out", str(out), "--seed", seed)

@@ -1,13 +1,19 @@
 """Reshape a derived gait until it walks: the paper's "modify Q_s" step, done by search instead of by hand.
 
     python -m sim_backend.reshape gaits/stoch.yaml --gait bound --seed 0 --out gaits/sources/bound.yaml
+    python -m sim_backend.reshape gaits/stoch.yaml --gait trot --name trot-long --bound hip_amplitude=1.15:1.6 \
+        --seed 0 --out gaits/sources/trot-long.yaml      # a modified trot: the source gait itself, reshaped
 
 A plain phase shift of the trot, projected back onto the trot's kMPs, is often not a gait that walks (the
 projection distorts it). The paper reshaped such gaits "in small amounts" by hand and named optimisation as
 the better way; this searches (cross-entropy, full 10 s horizon) over the frequency scale, the hip and knee
 amplitudes, the hip and knee posture biases and small changes (+-0.1 cycle) of three legs' footfall phases.
 The result is still a synergy over the same kMPs. It is written as a derive spec (``stoch-derive/1``) that
-``stoch-pi kmp extract --derive-spec`` applies.
+``stoch-pi kmp extract --derive-spec`` (or ``stoch-pi kmp derive``, into an existing library) applies.
+
+Reshaping the source gait itself (``--gait trot`` from the trot, under a new ``--name``) keeps its footfall
+phases and changes only the shape of its end-point paths: the paper's two *modified trots*. ``--bound`` narrows
+a parameter's range, which is what makes two modified trots different gaits (a longer stride, a higher step).
 """
 
 from __future__ import annotations
@@ -15,12 +21,13 @@ from __future__ import annotations
 import argparse
 import multiprocessing as mp
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from sim_backend.search import INFEASIBLE, Scored, cross_entropy, judge
 from stoch_pi import robot
+from stoch_pi.errors import InputError
 from stoch_pi.fileio import dump_yaml, invoked_command, provenance, write_atomic
 from stoch_pi.gait import load_library
 from stoch_pi.kmp.derive import CANONICAL_PHASE_OFFSETS, DeriveSpec, spec_to_dict
@@ -36,27 +43,44 @@ class ReshapeProblem:
     source_name: str
     gait: str
     seconds: float
+    name: str = ""  # the reshaped gait's name (default: ``gait``)
+    bounds: dict[str, tuple[float, float]] = field(default_factory=dict)  # narrowed parameter ranges
     names = ("frequency_scale", "hip_amplitude", "knee_amplitude", "hip_bias_rad", "knee_bias_rad", "RF", "LH", "RH")
-    lower = np.array([0.5, 0.4, 0.4, -0.3, -0.4, -0.1, -0.1, -0.1])
-    upper = np.array([1.3, 1.6, 1.6, 0.3, 0.4, 0.1, 0.1, 0.1])
+
+    def __post_init__(self):
+        self.lower = np.array([0.5, 0.4, 0.4, -0.3, -0.4, -0.1, -0.1, -0.1])
+        self.upper = np.array([1.3, 1.6, 1.6, 0.3, 0.4, 0.1, 0.1, 0.1])
+        if self.gait == self.source_name:  # the source itself: its own footfall phases, only its shape changes
+            self.lower[5:] = self.upper[5:] = 0.0
+        for key, (lo, hi) in self.bounds.items():
+            if key not in self.names[:5]:
+                raise InputError(f"--bound {key}: not a shape parameter; one of {', '.join(self.names[:5])}")
+            i = self.names.index(key)
+            if not self.lower[i] <= lo <= hi <= self.upper[i]:
+                raise InputError(f"--bound {key}={lo:g}:{hi:g}: must lie within {self.lower[i]:g}:{self.upper[i]:g}")
+            self.lower[i], self.upper[i] = lo, hi
 
     def start(self) -> np.ndarray:
-        return np.array([1.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+        return np.clip([1.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0], self.lower, self.upper)
 
     def decode(self, x: np.ndarray) -> DeriveSpec:
-        base = CANONICAL_PHASE_OFFSETS[self.gait]
+        own = self.gait == self.source_name
+        base = self.source_offsets if own else CANONICAL_PHASE_OFFSETS[self.gait]
         offsets = {"LF": base["LF"]} | {
             leg: (base[leg] + float(d)) % 1.0 for leg, d in zip(self.names[5:], x[5:], strict=True)
         }
+        name = self.name or self.gait
         return DeriveSpec(
-            name=self.gait,
+            name=name,
             phase_offsets=offsets,
             frequency_scale=float(x[0]),
             hip_amplitude=float(x[1]),
             knee_amplitude=float(x[2]),
             hip_bias_rad=float(x[3]),
             knee_bias_rad=float(x[4]),
-            description=f"{self.gait} derived from {self.source_name}: phase shifts, reshaped by sim_backend.reshape",
+            description=f"{name}: {self.source_name} reshaped by sim_backend.reshape"
+            if own
+            else f"{name} derived from {self.source_name}: phase shifts, reshaped by sim_backend.reshape",
         )
 
     def evaluate(self, x: np.ndarray) -> Scored:
@@ -75,8 +99,13 @@ class ReshapeProblem:
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m sim_backend.reshape", description=__doc__.split("\n\n")[0])
     p.add_argument("library", help="gait library with the source gait (its reference cycle) and the kMPs")
-    p.add_argument("--gait", required=True, choices=sorted(set(CANONICAL_PHASE_OFFSETS) - {"trot"}))
+    p.add_argument("--gait", required=True, choices=sorted(CANONICAL_PHASE_OFFSETS),
+                   help="the footfall pattern; the source's own reshapes the source (give it a --name)")  # fmt: skip
     p.add_argument("--source", default="trot", help="the library's source gait (default trot)")
+    p.add_argument("--name", default="", help="the reshaped gait's name (default: --gait)")
+    shape = ", ".join(ReshapeProblem.names[:5])
+    p.add_argument("--bound", action="append", default=[], metavar="PARAM=LO:HI",
+                   help=f"narrow a shape parameter's range (repeatable): {shape}")  # fmt: skip
     p.add_argument("--seconds", type=float, default=10.0)
     p.add_argument("--iterations", type=int, default=10)
     p.add_argument("--population", type=int, default=24)
@@ -85,11 +114,23 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--workers", type=int, default=max(1, mp.cpu_count()))
     p.add_argument("--out", required=True)
     args = p.parse_args(argv)
+    if args.gait == args.source and args.name in ("", args.source):
+        p.error(f"--gait {args.gait} reshapes the source gait itself: give the result a --name of its own")
+    bounds = {}
+    for text in args.bound:
+        key, _, span = text.partition("=")
+        lo, _, hi = span.partition(":")
+        try:
+            bounds[key.strip()] = (float(lo), float(hi))
+        except ValueError:
+            p.error(f"--bound {text}: expected PARAM=LO:HI, e.g. hip_amplitude=1.15:1.6")
     lib = load_library(args.library)
     src = lib[args.source]
-    problem = ReshapeProblem(
-        lib.kmps.P, src.reference_cycle, src.phase_offsets, src.frequency_hz, args.source, args.gait, args.seconds
-    )
+    try:
+        problem = ReshapeProblem(lib.kmps.P, src.reference_cycle, src.phase_offsets, src.frequency_hz, args.source,
+                                 args.gait, args.seconds, args.name, bounds)  # fmt: skip
+    except InputError as exc:
+        p.error(str(exc))
     t0 = time.monotonic()
     x, scored = cross_entropy(problem, args.iterations, args.population, args.elites, args.seed, args.workers)
     record = {

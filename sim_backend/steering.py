@@ -7,10 +7,12 @@
    of its own while it turns. Two per direction, searched in turn: the *arc* (|u| = 0.5), the most yaw that
    keeps at least half the straight speed, judged at u = 0.5 and 0.25; then the *spin* (|u| = 1), the most yaw
    on the spot, judged at u = 1 and 0.75. Every candidate is walked through the runtime with u held open loop,
-   on the nominal robot and on randomised ones, and scores the yaw rate it reaches in the wanted direction at
-   both of its points (the runtime inverts the response, so it should grow with |u|), less penalties for
-   losing speed (arc) or moving (spin), foot slip and falls. The right turn starts from the left one's mirror
-   and gets as many iterations (with half, the walk's and the trot's right arcs barely turned).
+   on the nominal robot and on two randomised ones for 12 s (with one for 8 s, the walk's right arc had come
+   out at a third of its left's yaw rate: a gait's own heading wander drowned a weak turn), and scores the yaw
+   rate it reaches in the wanted direction at both of its points (the runtime inverts the response, so it
+   should grow with |u|), less penalties for losing speed (arc) or moving (spin), foot slip and falls. The
+   right turn starts from the left one's mirror and gets as many iterations (with half, the walk's and the
+   trot's right arcs barely turned).
 2. The turning response: yaw rate and forward speed at u = -1 .. 1 in quarters (nominal, speed scale 1, u held).
 3. The speed curve: forward speed with the heading held (``turn 0``: how ``vel`` and a course walk) at frequency
    scales up to the servo speed limit (nominal). ``--measure-only`` redoes 2 and 3 on the synergies a library has.
@@ -262,10 +264,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--iterations", type=int, default=8, help="per synergy and direction")
     p.add_argument("--population", type=int, default=20)
     p.add_argument("--elites", type=int, default=5)
-    p.add_argument("--seconds", type=float, default=8.0, help="horizon of every search walk (default 8 s)")
+    p.add_argument("--seconds", type=float, default=12.0,
+                   help="horizon of every search walk (default 12 s)")  # fmt: skip
     p.add_argument("--measure-seconds", type=float, default=20.0, help="horizon of the response and speed walks")
-    p.add_argument("--robots", type=lambda s: [int(v) for v in s.split(",") if v], default=[100],
-                   help="randomised robots every candidate also walks (default 100)")  # fmt: skip
+    p.add_argument("--robots", type=lambda s: [int(v) for v in s.split(",") if v], default=[100, 101],
+                   help="randomised robots every candidate also walks (default 100,101)")  # fmt: skip
     p.add_argument("--workers", type=int, default=max(1, mp.cpu_count()))
     p.add_argument("--measure-only", action="store_true",
                    help="keep each gait's turning synergies, measure its response and speed curve again")  # fmt: skip

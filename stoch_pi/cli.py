@@ -182,6 +182,30 @@ def cmd_kmp_extract(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_kmp_derive(args: argparse.Namespace) -> int:
+    from stoch_pi.fileio import invoked_command, provenance
+    from stoch_pi.kmp.derive import load_derive_specs
+    from stoch_pi.kmp.extract import derived_gait
+
+    lib = _load_library(args.library)
+    src = lib[args.source]
+    if src.reference_cycle is None:
+        raise InputError(f"{args.library}: gaits.{src.name}.reference_cycle: missing; derive from an extracted gait")
+    specs = [spec for path in args.derive_spec for spec in load_derive_specs(path)]
+    if src.name in {spec.name for spec in specs}:
+        raise InputError(f"{args.derive_spec[0]}: a derived gait may not replace its source {src.name!r}; rename it")
+    made = provenance(invoked_command())
+    for spec in specs:
+        gait = derived_gait(lib.kmps.P, src.reference_cycle, src.phase_offsets, src.frequency_hz, spec, src.name)
+        gait.provenance["made_by"] = made
+        replaced = spec.name in lib.gaits
+        lib.add(gait)
+        print(f"{spec.name}: {'replaced' if replaced else 'added'} ({gait.frequency_hz:.2f} Hz, from {src.name})")
+    lib.save(args.out)
+    print(f"{args.out}: {', '.join(lib.names())}; the other gaits as they were")
+    return 0
+
+
 def _kmps_of(spec: str):
     """``LIB`` -> the library's kMPs; ``LIB:GAIT`` -> kMPs of that gait's own cycle (PCA of it)."""
     import numpy as np
@@ -421,7 +445,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     kmp = sub.add_parser("kmp", help="offline kMP analysis (needs the analysis extra)")
     ksub = kmp.add_subparsers(
-        dest="kmp_command", required=True, parser_class=_Parser, metavar="{extract,compare,report,paper}"
+        dest="kmp_command", required=True, parser_class=_Parser, metavar="{extract,derive,compare,report,paper}"
     )
     k = ksub.add_parser("extract", help="kMPs and synergies from a joint-angle log (.npz or .csv)")
     k.add_argument("log", type=Path, help="joint-angle log: .npz (t, q), .csv, or a run's telemetry")
@@ -442,6 +466,13 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument("--reference-joint", default="LF_hip", help="joint whose peaks start cycles")
     k.add_argument("--trim", type=float, default=0.15, help="fraction dropped at each end (default 0.15)")
     k.set_defaults(func=cmd_kmp_extract)
+    k = ksub.add_parser("derive", help="add derived (or reshaped) gaits to a library, over its kMPs")
+    k.add_argument("library", type=Path, help="gait library YAML with the source gait (its reference cycle)")
+    k.add_argument("--derive-spec", action="append", required=True, type=Path,
+                   help="stoch-derive/1 YAML (sim_backend.reshape writes them; repeatable)")  # fmt: skip
+    k.add_argument("--source", default="trot", help="the gait they derive from (default trot)")
+    k.add_argument("--out", type=Path, required=True, help="library to write (may be the input)")
+    k.set_defaults(func=cmd_kmp_derive)
     k = ksub.add_parser("compare", help="cross-covariance and delay between two kMP sets")
     k.add_argument("a", help="LIB.yaml or LIB.yaml:GAIT")
     k.add_argument("b", help="LIB.yaml or LIB.yaml:GAIT")

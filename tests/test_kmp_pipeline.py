@@ -184,3 +184,68 @@ def test_the_paper_tables_are_written_from_the_libraries(tmp_path):
     ):
         assert needed in md, needed
     assert (out / "variance.png").stat().st_size > 0 and (out / "kmp_matches.png").stat().st_size > 0
+
+
+def _modified_trot_spec(tmp_path, source_offsets):
+    from stoch_pi.fileio import dump_yaml
+    from stoch_pi.kmp.derive import spec_to_dict
+
+    spec = DeriveSpec("trot-long", dict(source_offsets), frequency_scale=0.9, hip_amplitude=1.3, knee_bias_rad=0.05)
+    path = tmp_path / "trot-long.yaml"
+    path.write_text(dump_yaml({"format": "stoch-derive/1", "derive": [spec_to_dict(spec)]}))
+    return path
+
+
+def test_kmp_derive_adds_a_reshaped_gait_as_extract_would_and_keeps_the_rest(tmp_path, synth_npz):
+    """A modified trot added to a saved library by `kmp derive` is the gait `kmp extract --derive-spec` makes
+    (to the file's precision); every other gait of the library is saved as it was."""
+    from stoch_pi.cli import main
+    from stoch_pi.gait import load_library
+
+    plain, both, added = tmp_path / "plain.yaml", tmp_path / "both.yaml", tmp_path / "added.yaml"
+    assert main(["kmp", "extract", str(synth_npz), "--derive", "walk", "--out", str(plain)]) == 0
+    spec = _modified_trot_spec(tmp_path, load_library(plain)["trot"].phase_offsets)
+    assert main(["kmp", "extract", str(synth_npz), "--derive", "walk", "--derive-spec", str(spec), "--out",
+                 str(both)]) == 0  # fmt: skip
+    assert main(["kmp", "derive", str(plain), "--derive-spec", str(spec), "--out", str(added)]) == 0
+    a, b, before = load_library(added), load_library(both), load_library(plain)
+    assert a.names() == ["trot", "walk", "trot-long"]
+    new, ref = a["trot-long"], b["trot-long"]
+    assert new.frequency_hz == pytest.approx(ref.frequency_hz, rel=1e-9)
+    np.testing.assert_allclose(new.S, ref.S, atol=1e-7)
+    np.testing.assert_allclose(new.Z, ref.Z, atol=1e-7)
+    assert new.phase_offsets == before["trot"].phase_offsets  # a reshaped trot keeps the trot's footfalls
+    assert not np.allclose(new.S, before["trot"].S)  # and is not the trot
+    for name in ("trot", "walk"):
+        np.testing.assert_array_equal(a[name].S, before[name].S)
+        assert a[name].frequency_hz == before[name].frequency_hz
+
+
+def test_kmp_derive_refuses_to_replace_its_source_and_moves_nothing(tmp_path, synth_npz):
+    from stoch_pi.cli import main
+    from stoch_pi.fileio import dump_yaml
+
+    lib = tmp_path / "lib.yaml"
+    assert main(["kmp", "extract", str(synth_npz), "--out", str(lib)]) == 0
+    before = lib.read_bytes()
+    spec = tmp_path / "bad.yaml"
+    spec.write_text(dump_yaml({"format": "stoch-derive/1", "derive": [{"name": "trot", "hip_amplitude": 1.2}]}))
+    assert main(["kmp", "derive", str(lib), "--derive-spec", str(spec), "--out", str(lib)]) == 2
+    assert main(["kmp", "derive", str(lib), "--derive-spec", str(spec), "--source", "nope", "--out", str(lib)]) == 2
+    assert lib.read_bytes() == before
+
+
+def test_reshaping_the_source_gait_keeps_its_footfalls_within_the_narrowed_ranges(synthetic_library):
+    from sim_backend.reshape import ReshapeProblem
+
+    trot = synthetic_library["trot"]
+    args = (synthetic_library.kmps.P, trot.reference_cycle, trot.phase_offsets, trot.frequency_hz, "trot", "trot", 1.0)
+    problem = ReshapeProblem(*args, "trot-high", {"knee_amplitude": (1.2, 1.6)})
+    assert problem.lower[2] == 1.2 and problem.start()[2] == 1.2  # the start is moved inside the range
+    x = np.clip(np.random.default_rng(0).uniform(problem.lower, problem.upper), problem.lower, problem.upper)
+    spec = problem.decode(x)
+    assert spec.name == "trot-high" and spec.phase_offsets == trot.phase_offsets
+    assert spec.knee_amplitude >= 1.2
+    for bad in ({"knee_amplitude": (1.2, 1.9)}, {"RF": (0.0, 0.1)}, {"hip_amplitude": (float("nan"), 1.0)}):
+        with pytest.raises(InputError):
+            ReshapeProblem(*args, "trot-high", bad)

@@ -132,7 +132,7 @@ def test_the_shipped_trot_walks_forward_for_10_s():
     assert not held["fell"] and held["walk_speed_mps"] >= 0.7 and abs(held["yaw_drift_deg"]) < 5.0, held
 
 
-@pytest.mark.parametrize("gait", ["walk", "pace", "bound", "gallop"])
+@pytest.mark.parametrize("gait", ["walk", "pace", "bound", "gallop", "trot-long", "trot-high"])
 def test_every_shipped_gait_walks_10_s_without_falling(gait):
     from stoch_pi.data import default_gait_library
     from stoch_pi.gait import load_library
@@ -147,10 +147,11 @@ def test_every_shipped_gait_walks_10_s_without_falling(gait):
         assert s["distance_m"] > 3.0, s
 
 
-@pytest.mark.parametrize("gait", ["trot", "walk", "pace", "bound", "gallop"])
+@pytest.mark.parametrize("gait", ["trot", "walk", "pace", "bound", "gallop", "trot-long", "trot-high"])
 def test_joint_tracking_stays_within_its_bound(gait):
     """Walking through the runtime: RMS tracking error under 5 deg, the worst tick under 25 deg (a touch-down).
-    (Measured: trot 2.5 / 11.0 deg, walk 3.4 / 24.2, pace 2.8 / 14.7, bound 2.0 / 9.3, gallop 3.2 / 17.1.)"""
+    (Measured: trot 2.5 / 11.0 deg, walk 3.4 / 24.2, pace 2.8 / 14.7, bound 2.0 / 9.3, gallop 3.2 / 17.1,
+    trot-long 3.1 / 20.8, trot-high 3.3 / 14.6.)"""
     from sim_backend.search import walk_gait
     from stoch_pi.data import default_gait_library
     from stoch_pi.gait import load_library

@@ -24,8 +24,8 @@ PAPER_CROSS = {  # Table III B: (cross-covariance, delay) of the 1st..4th kMPs
     ("trot", "bound"): ((0.81, 0.84, 0.72, 0.88), (0.0, -0.02, -0.05, -0.04)),
     ("pace", "bound"): ((0.96, 0.92, 0.85, 0.72), (-0.01, 0.0, -0.08, 0.18)),
 }
-PAPER_SPEEDS = {"trot": 0.60, "walk": 0.51, "gallop": 0.51, "bound": 0.55, "modified trot 1": 0.62,
-                "modified trot 2": 0.59}  # fmt: skip
+PAPER_SPEEDS = {"trot": 0.60, "walk": 0.51, "gallop": 0.51, "bound": 0.55, "trot-long": 0.62, "trot-high": 0.59}
+PAPER_NAMES = {"trot-long": "modified trot 1", "trot-high": "modified trot 2"}  # ours: sim_backend.build_gaits
 SHORT = {"trot": "RT", "pace": "RP", "bound": "RB"}
 
 
@@ -73,11 +73,12 @@ def _speed_table(lib: GaitLibrary) -> list[str]:
     for name in [*dict.fromkeys([*PAPER_SPEEDS, *lib.names()])]:
         paper = f"{PAPER_SPEEDS[name]:.2f}" if name in PAPER_SPEEDS else "-"
         m = lib.gaits[name].measured if name in lib.gaits else None
+        label = f"{name} ({PAPER_NAMES[name]})" if name in PAPER_NAMES else name
         if m is None:
-            lines.append(f"| {name} | {paper} | {'not in the library' if name not in lib.gaits else 'not measured'} |"
+            lines.append(f"| {label} | {paper} | {'not in the library' if name not in lib.gaits else 'not measured'} |"
                          " | | | |")  # fmt: skip
             continue
-        lines.append(f"| {name} | {paper} | {m.nominal_mps:.2f} ({m.nominal_seconds:g} s) | {m.median_mps:.2f} | "
+        lines.append(f"| {label} | {paper} | {m.nominal_mps:.2f} ({m.nominal_seconds:g} s) | {m.median_mps:.2f} | "
                      f"{m.worst_mps:.2f} | {m.falls} | {m.trials} x {m.trial_seconds:g} s |")  # fmt: skip
     return lines
 
