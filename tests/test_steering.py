@@ -225,6 +225,22 @@ def test_vel_picks_a_cadence_from_the_speed_curve_and_vel_0_0_stands(steerable_l
     assert c.mode is Mode.STAND
 
 
+def test_vel_reaches_the_speed_curve_s_peak_where_it_is_not_at_the_fastest_cadence(synthetic_library):
+    """A measured curve may fall again at the top (the shipped walk's does): the speed at its peak is accepted
+    and walked at the peak's cadence (a course at the gait's own speed once asked for more than the fastest
+    cadence gave, and was refused)."""
+    from stoch_pi.gait import SpeedCurve
+
+    lib = with_test_steering(synthetic_library)  # a copy of its own: the curve is changed below
+    lib["trot"].speed_curve = SpeedCurve([0.3, 0.8, 1.0, 1.5], [0.1, 0.5, 0.45, 0.3])
+    c = _walking(lib).controller
+    assert c.fastest_mps() == pytest.approx(0.5, abs=0.01)
+    reply = c.request_velocity(0.5, 0.0)
+    assert reply["speed"] == pytest.approx(0.8, abs=0.03) and reply["expected_vx_mps"] == pytest.approx(0.5, abs=0.01)
+    with pytest.raises(InputError, match=r"0\.\.0\.50 m/s"):
+        c.request_velocity(0.51, 0.0)
+
+
 def test_an_old_format_library_still_loads_and_cannot_be_steered(tmp_path, synthetic_library):
     path = synthetic_library.save(tmp_path / "v2.yaml")
     old = tmp_path / "v1.yaml"

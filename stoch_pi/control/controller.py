@@ -159,10 +159,16 @@ class Controller:
         self.velocity = None
         return rate
 
+    def _cadences(self) -> np.ndarray:
+        """The frequency scales ``vel`` chooses among: the allowed range, up to the servo speed limit."""
+        lo, hi = self.config.speed_range
+        return np.linspace(lo, min(hi, self.max_speed_scale()), 49)
+
     def fastest_mps(self) -> float:
-        """The forward speed ``vel`` accepts at most: the gait's speed curve at the fastest cadence allowed."""
-        gait = self.require_steering()
-        return gait.speed_curve.speed(min(self.config.speed_range[1], self.max_speed_scale()))
+        """The forward speed ``vel`` accepts at most: the most the gait's speed curve gives at any cadence it may
+        choose (a measured curve need not peak at the fastest: the walk's does not)."""
+        curve = self.require_steering().speed_curve
+        return max(curve.speed(float(s)) for s in self._cadences())
 
     def require_forward_speed(self, what: str) -> float:
         """``fastest_mps``, refused with a reason where the gait makes no headway with its heading held."""
@@ -177,8 +183,6 @@ class Controller:
         speed curve and turning response (open loop for the speed; the yaw rate is then tracked on the IMU).
         ``vel 0 0`` stands still."""
         gait = self.require_steering()
-        lo, hi = self.config.speed_range
-        hi = min(hi, self.max_speed_scale())
         curve, turning = gait.speed_curve, gait.turning
         v_max = self.require_forward_speed("vel")
         if isinstance(vx_mps, bool) or not (isinstance(vx_mps, (int, float)) and 0.0 <= vx_mps <= v_max):
@@ -191,7 +195,7 @@ class Controller:
             return {"speed": 1.0, "turn": 0.0, "expected_vx_mps": 0.0}
         wz = self.request_turn(wz_deg_s)
         best = None
-        for s in np.linspace(lo, hi, 49):
+        for s in self._cadences():
             u = turning.u_for(wz / s)
             reach = abs(wz / s) <= (turning.left_peak if wz >= 0.0 else turning.right_peak)[1]
             forward = curve.speed(s) * turning.speed_at(u)
