@@ -170,7 +170,7 @@ def test_the_wiring_check_batches_its_averages_as_one_sample_at_a_time_would(dts
     from stoch_pi.control.wiring import WiringCheck
 
     check, rng = WiringCheck(), np.random.default_rng(seed)
-    mx, my, xy = np.zeros(8), np.zeros(8), np.zeros((8, 8))
+    mx, my, xx, xy = np.zeros(8), np.zeros(8), np.zeros(8), np.zeros((8, 8))
     since = 0.0
     for dt in dts:
         x, y = rng.normal(size=8), rng.normal(size=8)
@@ -179,9 +179,11 @@ def test_the_wiring_check_batches_its_averages_as_one_sample_at_a_time_would(dts
         if since >= check.sample_s:
             a, since = min(1.0, since / check.tau_s), 0.0
             mx, my, xy = mx + a * (x - mx), my + a * (y - my), xy + a * (np.outer(y, x) - xy)
+            xx = xx + a * (x * x - xx)
     check._average()
     np.testing.assert_allclose(check._m[:8], mx, atol=1e-12)
     np.testing.assert_allclose(check._m[8:16], my, atol=1e-12)
+    np.testing.assert_allclose(check._m[16:24], xx, atol=1e-12)
     np.testing.assert_allclose(check._xy, xy, atol=1e-12)
 
 
