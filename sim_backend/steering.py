@@ -264,8 +264,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--iterations", type=int, default=8, help="per synergy and direction")
     p.add_argument("--population", type=int, default=20)
     p.add_argument("--elites", type=int, default=5)
-    p.add_argument("--seconds", type=float, default=12.0,
-                   help="horizon of every search walk (default 12 s)")  # fmt: skip
+    p.add_argument("--seconds", type=float, default=12.0, help="horizon of every search walk (default 12 s)")
     p.add_argument("--measure-seconds", type=float, default=20.0, help="horizon of the response and speed walks")
     p.add_argument("--robots", type=lambda s: [int(v) for v in s.split(",") if v], default=[100, 101],
                    help="randomised robots every candidate also walks (default 100,101)")  # fmt: skip

@@ -191,9 +191,12 @@ def cmd_kmp_derive(args: argparse.Namespace) -> int:
     src = lib[args.source]
     if src.reference_cycle is None:
         raise InputError(f"{args.library}: gaits.{src.name}.reference_cycle: missing; derive from an extracted gait")
-    specs = [spec for path in args.derive_spec for spec in load_derive_specs(path)]
-    if src.name in {spec.name for spec in specs}:
-        raise InputError(f"{args.derive_spec[0]}: a derived gait may not replace its source {src.name!r}; rename it")
+    specs = []
+    for path in args.derive_spec:
+        for spec in load_derive_specs(path):
+            if spec.name == src.name:
+                raise InputError(f"{path}: {spec.name}: a derived gait may not replace its source; rename it")
+            specs.append(spec)
     made = provenance(invoked_command())
     for spec in specs:
         gait = derived_gait(lib.kmps.P, src.reference_cycle, src.phase_offsets, src.frequency_hz, spec, src.name)

@@ -116,8 +116,9 @@ class Turning:
     The runtime's feed-forward is the secant through each direction's peak, u = u_p·ω / ω_p (see ``peak``):
     measured responses are flat and noisy at small u, and inverting them made the loop's gain so high that u
     swung between full left and full right; the heading feedback does the rest. Beyond the peak more u turns
-    less (the walk yaws 11.6 deg/s at u = 0.5 and 2.7 at u = 1), so u never goes there: the loop's gain would
-    change sign, and the walk, driven to full turns by a small error, stalled with its heading held."""
+    less (the walk's first turning yawed 11.6 deg/s at u = 0.5 and 2.7 at u = 1), so u never goes there: the
+    loop's gain would change sign, and the walk, driven to full turns by a small error, stalled with its heading
+    held."""
 
     left: TurnSide
     right: TurnSide
