@@ -1,4 +1,10 @@
+import contextlib
 import importlib.util
+import io
+import logging
+import subprocess
+import sys
+import traceback
 
 import numpy as np
 import pytest
@@ -8,6 +14,39 @@ from stoch_pi.kmp.synthetic import synthetic_log
 
 HAVE_PYBULLET = importlib.util.find_spec("pybullet") is not None
 needs_pybullet = pytest.mark.skipif(not HAVE_PYBULLET, reason="pybullet not installed (the sim extra)")
+
+
+def stoch_pi(*args) -> subprocess.CompletedProcess:
+    """``stoch-pi ARGS`` as a user runs it, in this process: the same ``main``, exit code and output, without
+    the ~0.4 s a new interpreter spends importing (the suite runs the command line ~100 times). An exception
+    that escapes ``main`` is what a user would see as a traceback: exit 1 and the traceback on stderr. What needs
+    a process of its own (signals, environment, a terminal, a missing module) uses ``stoch_pi_process``."""
+    from stoch_pi.cli import main
+
+    argv = [str(a) for a in args]
+    out, err = io.StringIO(), io.StringIO()
+    logger = logging.getLogger("stoch_pi")  # run's logging setup replaces these: put them back after
+    saved = logger.handlers[:], logger.level, logger.propagate, sys.argv
+    sys.argv = ["stoch-pi", *argv]  # what provenance records as the command
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                code = main(argv)
+            except SystemExit as exc:  # argparse: usage errors and --help
+                code = exc.code if isinstance(exc.code, int) else 0 if exc.code is None else 1
+            except Exception:
+                traceback.print_exc()
+                code = 1
+    finally:
+        logger.handlers[:], logger.level, logger.propagate, sys.argv = saved
+    return subprocess.CompletedProcess(["stoch-pi", *argv], code, out.getvalue(), err.getvalue())
+
+
+def stoch_pi_process(*args, timeout=60, **kwargs) -> subprocess.CompletedProcess:
+    """``python -m stoch_pi ARGS`` in a new process (stdin closed unless given)."""
+    kwargs.setdefault("stdin", subprocess.DEVNULL)
+    return subprocess.run([sys.executable, "-m", "stoch_pi", *map(str, args)], capture_output=True, text=True,
+                          timeout=timeout, **kwargs)  # fmt: skip
 
 
 @pytest.fixture

@@ -7,29 +7,25 @@ every shipped file type (gait library, calibration, run configuration, console t
 import math
 import random
 import resource
-import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
+import yaml
 
 from stoch_pi.calibration import load_calibration
 from stoch_pi.config import load_config
 from stoch_pi.console.tcp import read_token
 from stoch_pi.data import default_gait_library, shipped_dir
 from stoch_pi.errors import InputError
+from stoch_pi.fileio import dump_yaml
 from stoch_pi.gait import load_library
 from stoch_pi.install import CONFIG
+from tests.conftest import stoch_pi
 
 LIBRARY = default_gait_library().read_text()
 CALIBRATION = (shipped_dir("calibration") / "emulated.yaml").read_text()
 TOKEN = "0123456789abcdef-token"
-
-
-def _cli(*args, timeout=30):
-    return subprocess.run([sys.executable, "-m", "stoch_pi", *map(str, args)], capture_output=True, text=True,
-                          timeout=timeout)  # fmt: skip
 
 
 def _one_line_exit_2(proc, *expect):
@@ -56,12 +52,12 @@ NOT_UTF8 = b"\xff\xfe not utf-8 \x80\n"
 
 def test_non_utf8_files_are_one_line_each(tmp_path):
     bad = _write(tmp_path, "bad.yaml", NOT_UTF8)
-    _one_line_exit_2(_cli("gaits", "list", "--library", bad), "not UTF-8")
-    _one_line_exit_2(_cli("calibrate", "--check", bad), "not UTF-8")
-    _one_line_exit_2(_cli("run", "--backend", "null", "--config", bad), "not UTF-8")
+    _one_line_exit_2(stoch_pi("gaits", "list", "--library", bad), "not UTF-8")
+    _one_line_exit_2(stoch_pi("calibrate", "--check", bad), "not UTF-8")
+    _one_line_exit_2(stoch_pi("run", "--backend", "null", "--config", bad), "not UTF-8")
     token = _write(tmp_path, "token", NOT_UTF8)
     token.chmod(0o600)
-    _one_line_exit_2(_cli("run", "--backend", "null", "--listen", "0.0.0.0:7699", "--token-file", token), "UTF-8")
+    _one_line_exit_2(stoch_pi("run", "--backend", "null", "--listen", "0.0.0.0:7699", "--token-file", token), "UTF-8")
 
 
 @pytest.mark.parametrize("key", ["1", "null", "[LF]"])
@@ -71,7 +67,7 @@ def test_phase_offsets_with_a_non_leg_key(tmp_path, key):
         "lib.yaml",
         LIBRARY.replace("phase_offsets:\n      LF:", f"phase_offsets:\n      {key}: 0.0\n      LF:", 1),
     )
-    _one_line_exit_2(_cli("gaits", "show", "trot", "--library", lib), "phase_offsets")
+    _one_line_exit_2(stoch_pi("gaits", "show", "trot", "--library", lib), "phase_offsets")
 
 
 @pytest.mark.parametrize(
@@ -93,14 +89,14 @@ def test_phase_offsets_with_a_non_leg_key(tmp_path, key):
 )
 def test_config_ranges_and_choices(tmp_path, config, field):
     path = _write(tmp_path, "c.yaml", config + "\n")
-    _one_line_exit_2(_cli("run", "--backend", "null", "--seconds", "1", "--config", path), field)
+    _one_line_exit_2(stoch_pi("run", "--backend", "null", "--seconds", "1", "--config", path), field)
 
 
 @pytest.mark.parametrize(
     ("flag", "value"), [("--seconds", "nan"), ("--seconds", "inf"), ("--deadman", "nan"), ("--rate", "-inf")]
 )
 def test_flags_go_through_the_same_ranges(flag, value):
-    _one_line_exit_2(_cli("run", "--backend", "null", flag, value), flag)
+    _one_line_exit_2(stoch_pi("run", "--backend", "null", flag, value), flag)
 
 
 def _bomb(levels=9, width=9):
@@ -118,7 +114,7 @@ def test_an_alias_bomb_is_refused_fast_and_small(tmp_path):
     for cmd, path in ((("gaits", "show", "trot", "--library"), _write(tmp_path, "lib.yaml", lib)),
                       (("calibrate", "--check"), _write(tmp_path, "cal.yaml", cal))):  # fmt: skip
         t0 = time.monotonic()
-        _one_line_exit_2(_cli(*cmd, path), "aliases")
+        _one_line_exit_2(stoch_pi(*cmd, path), "aliases")
         assert time.monotonic() - t0 < 2.0 + 1.5  # + the interpreter's own start-up
 
 
@@ -126,15 +122,15 @@ def test_huge_and_special_files_are_refused_before_reading(tmp_path):
     huge = tmp_path / "huge.yaml"
     with open(huge, "wb") as f:
         f.truncate(200 << 20)  # 200 MB (sparse)
-    _one_line_exit_2(_cli("gaits", "list", "--library", huge), "at most")
-    _one_line_exit_2(_cli("gaits", "list", "--library", "/dev/zero"), "not a regular file")
+    _one_line_exit_2(stoch_pi("gaits", "list", "--library", huge), "at most")
+    _one_line_exit_2(stoch_pi("gaits", "list", "--library", "/dev/zero"), "not a regular file")
 
 
 def test_a_synergy_that_overflows_to_nan_is_refused(tmp_path):
     i = LIBRARY.index("  P:\n") + len("  P:\n")
     j = LIBRARY.index("\n", i)
     lib = _write(tmp_path, "lib.yaml", LIBRARY[:i] + "  - [1.0e+308, 1.0e+308, 1.0e+308, 1.0e+308]" + LIBRARY[j:])
-    _one_line_exit_2(_cli("run", "--backend", "null", "--seconds", "1", "--library", lib), "overflows")
+    _one_line_exit_2(stoch_pi("run", "--backend", "null", "--seconds", "1", "--library", lib), "overflows")
 
 
 # ------------------------------------------------------------------------------------------------- fuzz
@@ -184,33 +180,43 @@ def _token_file(path: Path, data: bytes) -> Path:
     return path
 
 
-def _without_reference_cycles(text: str) -> str:
-    """The shipped library minus its optional ``reference_cycle`` rows: 90 % of its floats, and of the time a
-    load takes (PyYAML builds floats in Python), none of its structure."""
-    out, skipping = [], False
-    for line in text.splitlines():
-        if line.strip() == "reference_cycle:":
-            skipping = True
-            continue
-        if skipping and line.lstrip().startswith("- ["):
-            continue
-        skipping = False
-        out.append(line)
-    return "\n".join(out) + "\n"
+FUZZ_GAITS = ("trot", "walk", "trot-long")  # between them, every field a shipped gait has
+
+
+def _lean(text: str) -> str:
+    """The shipped library with three of its gaits and without their optional ``reference_cycle`` rows: every
+    field a gait may have, at a quarter of the load time (PyYAML builds floats in Python; most are those rows)."""
+    data = yaml.safe_load(text)
+    data["gaits"] = {n: {k: v for k, v in data["gaits"][n].items() if k != "reference_cycle"} for n in FUZZ_GAITS}
+    return dump_yaml(data)
 
 
 KINDS = {
-    "gait library": (_without_reference_cycles(LIBRARY), load_library),
+    "gait library": (_lean(LIBRARY), load_library),
     "calibration": (CALIBRATION, load_calibration),
     "configuration": (CONFIG, load_config),
     "token": (TOKEN + "\n", read_token),
 }
 
 
-def test_the_fuzzed_library_is_the_shipped_one_in_all_but_its_optional_rows():
-    full, lean = load_library(default_gait_library()), load_library_text(KINDS["gait library"][0])
-    assert lean.names() == full.names() and all(g.reference_cycle is None for g in lean)
-    assert all((lean[n].S == full[n].S).all() and (lean[n].Z == full[n].Z).all() for n in full.names())
+def _fields(x, at="") -> set[str]:
+    """Every key path in a mapping, nested ones included."""
+    if not isinstance(x, dict):
+        return set()
+    return set().union(*(_fields(v, f"{at}/{k}") | {f"{at}/{k}"} for k, v in x.items()))
+
+
+def _gait_fields(library: dict) -> set[str]:
+    return set().union(*(_fields(g) for g in library["gaits"].values()))
+
+
+def test_the_fuzzed_library_has_every_field_a_shipped_gait_has_but_its_optional_rows():
+    shipped, lean = yaml.safe_load(LIBRARY), yaml.safe_load(KINDS["gait library"][0])
+    assert _gait_fields(lean) == _gait_fields(shipped) - {"/reference_cycle"}
+    assert {k: v for k, v in lean.items() if k != "gaits"} == {k: v for k, v in shipped.items() if k != "gaits"}
+    full, loaded = load_library(default_gait_library()), load_library_text(KINDS["gait library"][0])
+    assert loaded.names() == list(FUZZ_GAITS) and all(g.reference_cycle is None for g in loaded)
+    assert all((loaded[n].S == full[n].S).all() and (loaded[n].Z == full[n].Z).all() for n in FUZZ_GAITS)
 
 
 def load_library_text(text: str):
@@ -223,7 +229,7 @@ def load_library_text(text: str):
 
 
 # 500 mutations of each small file; 300 of the lean library and 60 of the full one (PyYAML's construction is
-# two thirds of a library's load: these two are a tenth of the suite's time as it is)
+# two thirds of a library's load: the full library's 360 loads had been a sixth of the suite's time)
 @pytest.mark.parametrize(
     ("kind", "count"), [*((k, 300 if k == "gait library" else 500) for k in KINDS), ("full gait library", 60)]
 )
@@ -252,22 +258,17 @@ def test_fuzzed_files_load_or_give_one_input_error(tmp_path, kind, count):
 
 
 def test_fuzzed_files_through_the_command_line_never_trace_back(tmp_path):
-    """A sample of the same mutations through ``stoch-pi`` itself (in-process main: exit 0 or 2, nothing else)."""
-    import contextlib
-    import io
-
-    from stoch_pi.cli import main
-
+    """A sample of the same mutations through ``stoch-pi`` itself: exit 0 or 2, nothing else."""
     rng = random.Random("fuzz-cli")
     for i in range(60):
         kind = rng.choice(["library", "calibration"])
         path = tmp_path / f"{i}.yaml"
         path.write_bytes(_mutate(LIBRARY if kind == "library" else CALIBRATION, rng))
         argv = ["gaits", "list", "--library", str(path)] if kind == "library" else ["calibrate", "--check", str(path)]
-        err = io.StringIO()
-        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
-            code = main(argv)
-        assert code in (0, 2) and (code == 0 or len(err.getvalue().strip().splitlines()) == 1), err.getvalue()
+        proc = stoch_pi(*argv)
+        assert proc.returncode in (0, 2) and (proc.returncode == 0 or len(proc.stderr.strip().splitlines()) == 1), (
+            proc.stderr
+        )
 
 
 @pytest.mark.parametrize(

@@ -5,7 +5,6 @@ import os
 import pty
 import re
 import select
-import subprocess
 import sys
 import time
 
@@ -19,20 +18,16 @@ from stoch_pi.calibration import load_calibration, save_calibration
 from stoch_pi.data import shipped_dir
 from stoch_pi.errors import InputError
 from tests.calibration_person import Person
-from tests.conftest import needs_pybullet
+from tests.conftest import needs_pybullet, stoch_pi
 
 ZERO_TOL_US = 6.0  # about 0.5 deg
 SCALE_TOL = 0.03
 ENCODER_TOL_COUNTS = 2
 
 
-def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "stoch_pi", *map(str, args)], capture_output=True, text=True)
-
-
 @pytest.mark.parametrize("name", ["template.yaml", "emulated.yaml"])
 def test_check_accepts_the_shipped_files(name):
-    proc = _cli("calibrate", "--check", shipped_dir("calibration") / name)
+    proc = stoch_pi("calibrate", "--check", shipped_dir("calibration") / name)
     assert proc.returncode == 0, proc.stderr
     assert "LF_hip" in proc.stdout and "prescale" in proc.stdout
 
@@ -63,7 +58,7 @@ def test_check_rejects_each_kind_of_broken_file(tmp_path, kind):
     edit(data)
     bad = tmp_path / "bad.yaml"
     bad.write_text(yaml.safe_dump(data))
-    proc = _cli("calibrate", "--check", bad)
+    proc = stoch_pi("calibrate", "--check", bad)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1 and str(bad) in proc.stderr
     with pytest.raises(InputError, match=match):
@@ -90,7 +85,7 @@ def test_check_rejects_what_yaml_would_silently_accept(tmp_path, kind):
     edit, match = TEXT_BREAKAGES[kind]
     bad = tmp_path / "bad.yaml"
     bad.write_bytes(edit(text).encode("utf-8", "surrogateescape"))
-    proc = _cli("calibrate", "--check", bad)
+    proc = stoch_pi("calibrate", "--check", bad)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1 and match in proc.stderr
 

@@ -1,18 +1,17 @@
-"""The ``stoch-pi`` command line as a user runs it: a subprocess, exit codes, one-line errors."""
+"""The ``stoch-pi`` command line as a user runs it: exit codes, output, one-line errors."""
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from stoch_pi import robot
+from tests.conftest import stoch_pi
 
 
 def run(*args, check=True):
-    proc = subprocess.run([sys.executable, "-m", "stoch_pi", *map(str, args)], capture_output=True, text=True)
+    proc = stoch_pi(*args)
     if check and proc.returncode != 0:
         raise AssertionError(f"exit {proc.returncode}: {proc.stderr}")
     return proc
@@ -112,12 +111,9 @@ def test_extract_reads_the_footfall_phases_of_a_gait_it_has_no_name_for(extracte
     assert shown["phase_offsets"]["LF"] == 0.0 and len(set(shown["phase_offsets"].values())) > 1
 
 
-def test_gaits_show_gives_every_shipped_gait_its_steering(capsys):
-    from stoch_pi.cli import main
-
-    for gait in ("trot", "walk", "pace", "bound", "gallop"):  # in-process: five interpreters cost 1.5 s
-        assert main(["gaits", "show", gait, "--json"]) == 0
-        shown = json.loads(capsys.readouterr().out.splitlines()[-1])
+def test_gaits_show_gives_every_shipped_gait_its_steering():
+    for gait in ("trot", "walk", "pace", "bound", "gallop"):
+        shown = json.loads(run("gaits", "show", gait, "--json").stdout.splitlines()[-1])
         turning = shown["turning"]
         assert set(turning["synergies"]) == {"left_arc", "left_spin", "right_arc", "right_spin"}
         assert turning["response"]["u"][0] == -1.0 and turning["max_yaw_rate_deg_s"] > 0

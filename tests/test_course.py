@@ -1,14 +1,12 @@
 """``stoch-pi run --course``: a square walked by commanded velocity and heading only, scored by ground truth."""
 
 import json
-import subprocess
-import sys
 
 import pytest
 
 from stoch_pi.course import Leg, parse_course
 from stoch_pi.errors import InputError
-from tests.conftest import needs_pybullet
+from tests.conftest import needs_pybullet, stoch_pi
 
 
 def test_a_square_is_four_sides_and_four_left_corners():
@@ -24,7 +22,7 @@ def test_a_bad_course_is_one_line_of_error(spec):
 
 
 def _run(*args):
-    return subprocess.run([sys.executable, "-m", "stoch_pi", "run", *args], capture_output=True, text=True)
+    return stoch_pi("run", *args)
 
 
 @pytest.mark.parametrize(

@@ -1,18 +1,14 @@
 """``stoch-pi doctor`` against the emulated robot: all well, then one fault at a time injected into a chip."""
 
-import subprocess
-import sys
-
 import pytest
 
-from tests.conftest import needs_pybullet
+from tests.conftest import needs_pybullet, stoch_pi
 
 pytestmark = needs_pybullet
 
 
 def test_on_the_emulated_robot_every_check_passes():
-    proc = subprocess.run([sys.executable, "-m", "stoch_pi", "doctor", "--backend", "emulated"], capture_output=True,
-                          text=True, timeout=60)  # fmt: skip
+    proc = stoch_pi("doctor", "--backend", "emulated")
     assert proc.returncode == 0, proc.stdout + proc.stderr
     for name in ("python", "calibration", "PCA9685 at 0x40", "MPU-9150 at 0x68", "encoders", "service unit"):
         assert name in proc.stdout
@@ -55,9 +51,7 @@ def test_an_injected_fault_is_a_fail_with_advice(inject, check, says):
 def test_a_calibration_for_another_robot_fails_the_encoder_check():
     from stoch_pi.data import shipped_dir
 
-    proc = subprocess.run([sys.executable, "-m", "stoch_pi", "doctor", "--backend", "emulated", "--calibration",
-                           str(shipped_dir("calibration") / "template.yaml")], capture_output=True, text=True,
-                          timeout=60)  # fmt: skip
+    proc = stoch_pi("doctor", "--backend", "emulated", "--calibration", shipped_dir("calibration") / "template.yaml")
     assert proc.returncode == 1 and "[FAIL] encoders" in proc.stdout and "encoder_zero_count" in proc.stdout
 
 

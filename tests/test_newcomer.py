@@ -10,12 +10,7 @@ import time
 import pytest
 
 from stoch_pi.data import emulated_calibration
-from tests.conftest import needs_pybullet
-
-
-def _cli(*args, env=None, timeout=60, stdin=subprocess.DEVNULL):
-    return subprocess.run([sys.executable, "-m", "stoch_pi", *map(str, args)], capture_output=True, text=True,
-                          timeout=timeout, env=env, stdin=stdin)  # fmt: skip
+from tests.conftest import needs_pybullet, stoch_pi, stoch_pi_process
 
 
 def _one_line(proc, *expect):
@@ -26,40 +21,41 @@ def _one_line(proc, *expect):
 
 
 def test_usage_errors_name_the_program_once_and_the_choices():
-    _one_line(_cli("gaits"), "gaits:", "{list,show}")
-    _one_line(_cli("run", "--seconds", "x"), "run: argument --seconds")
+    _one_line(stoch_pi("gaits"), "gaits:", "{list,show}")
+    _one_line(stoch_pi("run", "--seconds", "x"), "run: argument --seconds")
 
 
 def test_calibrate_without_a_terminal_says_so_before_anything_moves():
-    _one_line(_cli("calibrate", "--backend", "emulated", "--out", "x.yaml"), "needs a terminal", "--check")
+    _one_line(stoch_pi_process("calibrate", "--backend", "emulated", "--out", "x.yaml"), "needs a terminal", "--check")
 
 
 @needs_pybullet
 def test_gui_without_a_display_says_what_to_do_instead():
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
-    _one_line(_cli("run", "--backend", "sim", "--gui", "--seconds", "1", env=env), "needs a display", "--record")
+    proc = stoch_pi_process("run", "--backend", "sim", "--gui", "--seconds", "1", env=env)
+    _one_line(proc, "needs a display", "--record")
 
 
 def test_calibrate_check_takes_many_files(tmp_path):
     from stoch_pi.data import shipped_dir
 
-    proc = _cli("calibrate", "--check", shipped_dir("calibration") / "template.yaml", emulated_calibration())
+    proc = stoch_pi("calibrate", "--check", shipped_dir("calibration") / "template.yaml", emulated_calibration())
     assert proc.returncode == 0 and proc.stdout.count("LF_hip") == 2, proc.stderr
 
 
 def test_help_answers():
-    run_help = _cli("run", "--help").stdout
+    run_help = stoch_pi("run", "--help").stdout
     for word in ("trot", "gallop", "emulated", "hardware", "--seed", "simulation seed", "real time"):
         assert word in run_help, word
-    console_help = _cli("console", "--help").stdout
+    console_help = stoch_pi("console", "--help").stdout
     for word in ("w walk", "left/right yaw rate", "vel VX WZ", "status", "speed X", "0.3..1.5", '"ok": false'):
         assert word in console_help, word
-    assert "positional arguments" in _cli("gaits", "show", "--help").stdout
-    assert "gait name" in _cli("gaits", "show", "--help").stdout
+    assert "positional arguments" in stoch_pi("gaits", "show", "--help").stdout
+    assert "gait name" in stoch_pi("gaits", "show", "--help").stdout
 
 
 def test_install_service_dry_run_prints_what_it_would_write(tmp_path):
-    proc = _cli("install-service", "--dry-run", "--root", tmp_path)
+    proc = stoch_pi("install-service", "--dry-run", "--root", tmp_path)
     assert proc.returncode == 0 and "[Service]" in proc.stdout and "backend: hardware" in proc.stdout
     assert not any(tmp_path.iterdir())  # a dry run writes nothing
 
@@ -85,8 +81,8 @@ def test_a_plain_sim_run_keeps_real_time():
 @needs_pybullet
 def test_a_recording_says_where_it_went_and_stays_out_of_the_loop_time(tmp_path):
     gif = tmp_path / "run.gif"
-    _one_line(_cli("run", "--backend", "sim", "--record", gif), "--record needs --seconds")
-    proc = _cli("run", "--backend", "sim", "--record", gif, "--seconds", "1.0", "--json")
+    _one_line(stoch_pi("run", "--backend", "sim", "--record", gif), "--record needs --seconds")
+    proc = stoch_pi("run", "--backend", "sim", "--record", gif, "--seconds", "1.0", "--json")
     summary = json.loads(proc.stdout.splitlines()[-1])
     assert proc.returncode == 0 and gif.exists() and f"recording written to {gif.resolve()}" in proc.stderr
     assert summary["ticks"] >= 100

@@ -12,11 +12,7 @@ import pytest
 
 from stoch_pi.control.telemetry import Telemetry, partial_path, read_telemetry
 from stoch_pi.soak import rss_mb
-
-
-def _cli(*args, timeout=60):
-    return subprocess.run([sys.executable, "-m", "stoch_pi", *map(str, args)], capture_output=True, text=True,
-                          timeout=timeout)  # fmt: skip
+from tests.conftest import stoch_pi
 
 
 def test_a_kill_9_loses_at_most_the_last_two_seconds(tmp_path):
@@ -131,7 +127,7 @@ def test_a_failed_start_never_replaces_the_previous_file(tmp_path):
         busy.bind(("127.0.0.1", 0))
         busy.listen()
         port = busy.getsockname()[1]
-        proc = _cli("run", "--backend", "null", "--listen", f"127.0.0.1:{port}", "--telemetry", previous)
+        proc = stoch_pi("run", "--backend", "null", "--listen", f"127.0.0.1:{port}", "--telemetry", previous)
     assert proc.returncode == 2 and "cannot listen" in proc.stderr
     assert previous.read_bytes() == before and not partial_path(previous).exists()
 
@@ -139,7 +135,7 @@ def test_a_failed_start_never_replaces_the_previous_file(tmp_path):
 @pytest.mark.parametrize("where", ["/proc/x.npz", "DIR"])
 def test_a_bad_telemetry_path_is_bad_input_before_anything_moves(tmp_path, where):
     path = tmp_path if where == "DIR" else where
-    proc = _cli("run", "--backend", "null", "--seconds", "1", "--telemetry", path, "--json")
+    proc = stoch_pi("run", "--backend", "null", "--seconds", "1", "--telemetry", path, "--json")
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1 and "telemetry" in proc.stderr
     assert "mode stand" not in proc.stderr and not proc.stdout
@@ -147,7 +143,7 @@ def test_a_bad_telemetry_path_is_bad_input_before_anything_moves(tmp_path, where
 
 def test_a_completed_run_leaves_one_npz_and_no_stream(tmp_path):
     tel = tmp_path / "run.npz"
-    proc = _cli("run", "--backend", "null", "--seconds", "2", "--telemetry", tel, "--json")
+    proc = stoch_pi("run", "--backend", "null", "--seconds", "2", "--telemetry", tel, "--json")
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout.splitlines()[-1])["ticks"] > 150
     data = read_telemetry(tel)

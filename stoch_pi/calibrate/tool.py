@@ -47,12 +47,14 @@ def open_rig(backend: str, start: Calibration, mounting: Path | None):
     raise InputError(f"calibrate runs on the hardware or the emulated backend, not {backend!r}")
 
 
+FRAME_S = 0.02  # the screen's refresh period
+
+
 def _loop(stdscr, session: Session, pace: float) -> None:
     """The screen, refreshed ~50 times a second. A real rig's session moves in wall-clock time; a simulated one
     in its own control periods, ``pace`` simulated seconds per wall second, so its physics and the session's
     slew and settle times stay in step whatever the pace."""
     curses.curs_set(0)
-    stdscr.timeout(20)
     rig = session.backend
     last = time.monotonic()
     owed = 0.0
@@ -71,6 +73,9 @@ def _loop(stdscr, session: Session, pace: float) -> None:
         for row, text in enumerate(session.lines()[: curses.LINES - 1]):
             stdscr.addstr(row, 0, text[: curses.COLS - 1])
         stdscr.refresh()
+        # wait for a key only for what is left of the frame: the stepping's own time counts (a fixed wait
+        # after it halved the pace of a simulated rig)
+        stdscr.timeout(max(0, round((FRAME_S - (time.monotonic() - now)) * 1e3)))
         key = stdscr.getch()
         if key == -1:
             continue
