@@ -5,10 +5,12 @@
 1. ``sim_backend.search``   a scripted trot foot path, judged through 4 kMPs over 10 s -> sources/trot.yaml
    (``--skip-search``: start from the committed gaits/sources/trot.yaml instead)
 2. ``stoch-pi learn``       ARS from that foot path (the learned trot), ending in 4800 logged ticks of it
-   -> sources/learned-trot/ (policy, checkpoint, reward curve, trot_log.npz)
+   -> sources/learned-trot/ (policy, checkpoint, reward curve, trot_log.npz); and a learned bound
+   (``LEARNED``) -> sources/learned-bound/
 3. ``stoch-pi kmp extract``  kMPs, the trot, plain phase-shifted derived gaits -> sources/phase_shifted.yaml
-4. ``sim_backend.reshape``  each derived gait reshaped until it walks -> sources/<gait>.yaml, and the paper's two
-   modified trots, the trot's own end-point paths reshaped (a longer stride, a higher step: ``MODIFIED``)
+4. ``sim_backend.reshape``  each derived gait reshaped until it walks -> sources/<gait>.yaml (the bound from the
+   learned bound's cycle over the trot's kMPs: ``--cycle-from``), and the paper's two modified trots, the
+   trot's own end-point paths reshaped (a longer stride, a higher step: ``MODIFIED``)
 5. ``stoch-pi kmp extract``  again, with the reshaped derive specs -> stoch.yaml
 6. every gait walked 10 s in simulation; a gait that falls is left out of the library, and said so.
 7. ``sim_backend.steering``  turning synergies, turning response and speed curve for every gait -> stoch.yaml
@@ -27,6 +29,10 @@ from pathlib import Path
 from stoch_pi.gait import load_library
 
 DERIVED = ("walk", "pace", "bound", "gallop")
+LEARNED = {"bound": 60}  # derived gaits reshaped from a gait learned on its own (ARS iterations): the learned
+# trot's kMPs phase-shifted into a bound made no headway (0.08 m/s); the learned bound's cycle over them does
+POSTURE = {"bound": "knee_bias_rad=-0.15:0.15"}  # near the trot's posture: a bound whose knees folded 23 deg more
+# fell in 5 of 12 switches from the trot (the posture is blended in one cycle)
 MODIFIED = {  # the paper's modified trots 1 and 2: the trot reshaped within these ranges
     "trot-long": "hip_amplitude=1.15:1.6",  # a longer stride: the hips swing at least 15 % further
     "trot-high": "knee_amplitude=1.2:1.6",  # a higher step: the knees fold at least 20 % more
@@ -56,11 +62,16 @@ def main(argv: list[str] | None = None) -> int:
     learned = src / "learned-trot"
     _run(py, "-m", "stoch_pi", "learn", "--gait", "trot", "--seed", seed, "--iterations", str(args.iterations),
          "--source", str(foot_path), "--out", str(learned))  # fmt: skip
+    for gait, iterations in LEARNED.items():
+        _run(py, "-m", "stoch_pi", "learn", "--gait", gait, "--seed", seed, "--iterations", str(iterations),
+             "--source", str(foot_path), "--out", str(src / f"learned-{gait}"))  # fmt: skip
     extract = [py, "-m", "stoch_pi", "kmp", "extract", str(learned / "trot_log.npz"), "--components", "4"]
     first = str(src / "phase_shifted.yaml")
     _run(*extract, "--out", first, "--derive", ",".join(DERIVED))
     for gait in DERIVED:
-        _run(py, "-m", "sim_backend.reshape", first, "--gait", gait, "--seed", seed,
+        own = ["--cycle-from", f"{src / f'learned-{gait}' / 'library.yaml'}:{gait}"] if gait in LEARNED else []
+        posture = ["--bound", POSTURE[gait]] if gait in POSTURE else []
+        _run(py, "-m", "sim_backend.reshape", first, "--gait", gait, *own, *posture, "--seed", seed,
              "--out", str(src / f"{gait}.yaml"))  # fmt: skip
     for name, bound in MODIFIED.items():
         _run(py, "-m", "sim_backend.reshape", first, "--gait", "trot", "--name", name, "--bound", bound,

@@ -14,6 +14,10 @@ The result is still a synergy over the same kMPs. It is written as a derive spec
 Reshaping the source gait itself (``--gait trot`` from the trot, under a new ``--name``) keeps its footfall
 phases and changes only the shape of its end-point paths: the paper's two *modified trots*. ``--bound`` narrows
 a parameter's range, which is what makes two modified trots different gaits (a longer stride, a higher step).
+
+``--cycle-from LIB:GAIT`` derives from a separately learned gait's cycle instead of the source's, aligned to the
+library's kMPs and carried in the spec (``kmp.derive.OwnSource``): the learned trot's cycle phase-shifted into a
+bound made no headway (0.08 m/s over 60 s), the learned bound's own cycle over the same kMPs 0.15.
 """
 
 from __future__ import annotations
@@ -30,7 +34,14 @@ from stoch_pi import robot
 from stoch_pi.errors import InputError
 from stoch_pi.fileio import dump_yaml, invoked_command, provenance, write_atomic
 from stoch_pi.gait import load_library
-from stoch_pi.kmp.derive import CANONICAL_PHASE_OFFSETS, DeriveSpec, spec_to_dict
+from stoch_pi.kmp.derive import (
+    CANONICAL_PHASE_OFFSETS,
+    DeriveSpec,
+    OwnSource,
+    aligned_to,
+    footfall_phases,
+    spec_to_dict,
+)
 from stoch_pi.kmp.extract import derived_gait
 
 
@@ -45,6 +56,7 @@ class ReshapeProblem:
     seconds: float
     name: str = ""  # the reshaped gait's name (default: ``gait``)
     bounds: dict[str, tuple[float, float]] = field(default_factory=dict)  # narrowed parameter ranges
+    own_source: OwnSource | None = None  # the source cycle is this one (carried into the spec)
     names = ("frequency_scale", "hip_amplitude", "knee_amplitude", "hip_bias_rad", "knee_bias_rad", "RF", "LH", "RH")
 
     def __post_init__(self):
@@ -81,6 +93,7 @@ class ReshapeProblem:
             description=f"{name}: {self.source_name} reshaped by sim_backend.reshape"
             if own
             else f"{name} derived from {self.source_name}: phase shifts, reshaped by sim_backend.reshape",
+            source=self.own_source,
         )
 
     def evaluate(self, x: np.ndarray) -> Scored:
@@ -96,6 +109,19 @@ class ReshapeProblem:
         return scored
 
 
+def _cycle_from(P: np.ndarray, where: str) -> OwnSource:
+    """``LIB:GAIT``'s cycle (its reference cycle, else its own reconstruction), aligned to the kMPs P."""
+    path, _, name = where.rpartition(":")
+    if not path or not name:
+        raise InputError(
+            f"--cycle-from {where}: expected LIB:GAIT, e.g. gaits/sources/learned-bound/library.yaml:bound"
+        )
+    gait = load_library(path)[name]
+    raw = gait.reference_cycle if gait.reference_cycle is not None else gait.q_many(np.arange(P.shape[0]) / P.shape[0])
+    cycle = aligned_to(P, raw)
+    return OwnSource(f"{name} of {path}", cycle, footfall_phases(cycle), gait.frequency_hz)
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m sim_backend.reshape", description=__doc__.split("\n\n")[0])
     p.add_argument("library", help="gait library with the source gait (its reference cycle) and the kMPs")
@@ -103,6 +129,8 @@ def main(argv: list[str] | None = None) -> int:
                    help="the footfall pattern; the source's own reshapes the source (give it a --name)")  # fmt: skip
     p.add_argument("--source", default="trot", help="the library's source gait (default trot)")
     p.add_argument("--name", default="", help="the reshaped gait's name (default: --gait)")
+    p.add_argument("--cycle-from", default="", metavar="LIB:GAIT",
+                   help="derive from this gait's cycle (a separately learned one), not --source's")  # fmt: skip
     shape = ", ".join(ReshapeProblem.names[:5])
     p.add_argument("--bound", action="append", default=[], metavar="PARAM=LO:HI",
                    help=f"narrow a shape parameter's range (repeatable): {shape}")  # fmt: skip
@@ -125,10 +153,12 @@ def main(argv: list[str] | None = None) -> int:
         except ValueError:
             p.error(f"--bound {text}: expected PARAM=LO:HI, e.g. hip_amplitude=1.15:1.6")
     lib = load_library(args.library)
-    src = lib[args.source]
     try:
-        problem = ReshapeProblem(lib.kmps.P, src.reference_cycle, src.phase_offsets, src.frequency_hz, args.source,
-                                 args.gait, args.seconds, args.name, bounds)  # fmt: skip
+        own = _cycle_from(lib.kmps.P, args.cycle_from) if args.cycle_from else None
+        src = own or lib[args.source]
+        cycle = src.cycle if own else src.reference_cycle
+        problem = ReshapeProblem(lib.kmps.P, cycle, src.phase_offsets, src.frequency_hz, src.name, args.gait,
+                                 args.seconds, args.name, bounds, own)  # fmt: skip
     except InputError as exc:
         p.error(str(exc))
     t0 = time.monotonic()

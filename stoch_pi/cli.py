@@ -203,7 +203,8 @@ def cmd_kmp_derive(args: argparse.Namespace) -> int:
         gait.provenance["made_by"] = made
         replaced = spec.name in lib.gaits
         lib.add(gait)
-        print(f"{spec.name}: {'replaced' if replaced else 'added'} ({gait.frequency_hz:.2f} Hz, from {src.name})")
+        origin = spec.source.name if spec.source else src.name
+        print(f"{spec.name}: {'replaced' if replaced else 'added'} ({gait.frequency_hz:.2f} Hz, from {origin})")
     lib.save(args.out)
     print(f"{args.out}: {', '.join(lib.names())}; the other gaits as they were")
     return 0

@@ -32,8 +32,10 @@ def stoch_pi(*args) -> subprocess.CompletedProcess:
         with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
             try:
                 code = main(argv)
-            except SystemExit as exc:  # argparse: usage errors and --help
+            except SystemExit as exc:  # argparse: usage errors and --help; sys.exit("why") prints why, exit 1
                 code = exc.code if isinstance(exc.code, int) else 0 if exc.code is None else 1
+                if not isinstance(exc.code, (int, type(None))):
+                    print(exc.code, file=sys.stderr)
             except Exception:
                 traceback.print_exc()
                 code = 1

@@ -180,7 +180,7 @@ def _token_file(path: Path, data: bytes) -> Path:
     return path
 
 
-FUZZ_GAITS = ("trot", "walk", "trot-long")  # between them, every field a shipped gait has
+FUZZ_GAITS = ("trot", "bound", "trot-long")  # between them, every field a shipped gait has
 
 
 def _lean(text: str) -> str:

@@ -1,3 +1,5 @@
+import re
+
 import numpy as np
 import pytest
 
@@ -249,3 +251,94 @@ def test_reshaping_the_source_gait_keeps_its_footfalls_within_the_narrowed_range
     for bad in ({"knee_amplitude": (1.2, 1.9)}, {"RF": (0.0, 0.1)}, {"hip_amplitude": (float("nan"), 1.0)}):
         with pytest.raises(InputError):
             ReshapeProblem(*args, "trot-high", bad)
+
+
+def _own_trot_source(library):
+    from stoch_pi.kmp.derive import OwnSource
+
+    trot = library["trot"]
+    return OwnSource("trot, carried", trot.reference_cycle, dict(trot.phase_offsets), trot.frequency_hz)
+
+
+def test_a_spec_that_carries_the_source_cycle_derives_what_the_library_source_does(synthetic_library):
+    from stoch_pi.kmp.extract import derived_gait
+
+    trot, P = synthetic_library["trot"], synthetic_library.kmps.P
+    plain = DeriveSpec.canonical("bound")
+    carried = DeriveSpec.canonical("bound")
+    carried.source = _own_trot_source(synthetic_library)
+    a = derived_gait(P, trot.reference_cycle, trot.phase_offsets, trot.frequency_hz, plain, "trot")
+    elsewhere = np.roll(trot.reference_cycle, 7, axis=0)  # a library source that the carried one must override
+    b = derived_gait(P, elsewhere, CANONICAL_PHASE_OFFSETS["pace"], 9.0, carried, "trot")
+    assert np.allclose(a.S, b.S) and np.allclose(a.Z, b.Z) and a.frequency_hz == b.frequency_hz
+    assert b.provenance["source"] == "derived from trot, carried" and b.provenance["source_cycle"] == "trot, carried"
+
+
+def test_a_carried_source_survives_the_spec_file_and_bad_ones_are_one_line(tmp_path, synthetic_library):
+    from stoch_pi.fileio import dump_yaml
+    from stoch_pi.kmp.derive import load_derive_specs, spec_to_dict
+
+    spec = DeriveSpec.canonical("bound")
+    spec.source = _own_trot_source(synthetic_library)
+    path = tmp_path / "bound.yaml"
+    path.write_text(dump_yaml({"format": "stoch-derive/1", "derive": [spec_to_dict(spec)]}))
+    (loaded,) = load_derive_specs(path)
+    assert np.allclose(loaded.source.cycle, spec.source.cycle, rtol=1e-8, atol=1e-12)
+    assert loaded.source.phase_offsets == spec.source.phase_offsets and loaded.source.name == "trot, carried"
+    good = spec_to_dict(spec)["source"]
+    nan_row = [[float("nan")] * 8, *good["cycle"][1:]]
+    nan_leg = {**good["phase_offsets"], "RH": float("nan")}
+    narrow, short = [row[:7] for row in good["cycle"]], good["cycle"][:8]
+    for field, bad in [("cycle", nan_row), ("cycle", narrow), ("cycle", short), ("frequency_hz", 0.0),
+                       ("phase_offsets", {"LF": 0.0}), ("phase_offsets", nan_leg)]:  # fmt: skip
+        broken = {**spec_to_dict(spec), "source": {**good, field: bad}}
+        path.write_text(dump_yaml({"format": "stoch-derive/1", "derive": [broken]}))
+        with pytest.raises(InputError, match=rf"derive\[0\]\.source\.{field}") as err:
+            load_derive_specs(path)
+        assert "\n" not in str(err.value) and str(path) in str(err.value)
+
+
+BAD_SPEC_VALUES = [("hip_amplitude", float("nan")), ("frequency_scale", 5.0), ("knee_bias_rad", True),
+                   ("phase_offsets", {"LF": 0.0, "RF": "x"})]  # fmt: skip
+
+
+@pytest.mark.parametrize(("field", "bad"), BAD_SPEC_VALUES)
+def test_a_bad_number_in_a_derive_spec_is_one_line(tmp_path, field, bad):
+    from stoch_pi.fileio import dump_yaml
+    from stoch_pi.kmp.derive import load_derive_specs, spec_to_dict
+
+    path = tmp_path / "spec.yaml"
+    path.write_text(
+        dump_yaml({"format": "stoch-derive/1", "derive": [{**spec_to_dict(DeriveSpec.canonical("walk")), field: bad}]})
+    )
+    with pytest.raises(InputError, match=rf"^{re.escape(str(path))}: derive\[0\]\.{field}"):
+        load_derive_specs(path)
+
+
+def test_a_cycle_is_aligned_to_the_start_the_kmps_reproduce():
+    from stoch_pi.data import default_gait_library
+    from stoch_pi.gait import load_library
+    from stoch_pi.kmp.derive import aligned_to
+
+    lib = load_library(default_gait_library())  # learned kMPs: their span is not shift-invariant (a sine's is)
+    P = lib.kmps.P
+    in_span = lib["bound"].q_many(np.arange(P.shape[0]) / P.shape[0])  # exactly P·S + Z
+
+    def lost(c):
+        d = c - c.mean(axis=0)
+        return float(np.sum((d - P @ np.linalg.pinv(P) @ d) ** 2))
+
+    rolled = np.roll(in_span, 37, axis=0)
+    aligned = aligned_to(P, rolled)
+    assert lost(aligned) < 1e-9 * lost(rolled)
+    assert any(np.allclose(aligned, np.roll(in_span, k, axis=0)) for k in range(P.shape[0]))
+
+
+def test_reshaping_from_a_carried_cycle_puts_it_in_every_spec(synthetic_library):
+    from sim_backend.reshape import ReshapeProblem
+
+    own = _own_trot_source(synthetic_library)
+    problem = ReshapeProblem(synthetic_library.kmps.P, own.cycle, own.phase_offsets, own.frequency_hz, own.name,
+                             "bound", 1.0, own_source=own)  # fmt: skip
+    spec = problem.decode(problem.start())
+    assert spec.source is own and spec.phase_offsets == CANONICAL_PHASE_OFFSETS["bound"]

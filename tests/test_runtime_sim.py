@@ -38,6 +38,19 @@ def _walk_up(rt):
     rt.run(1.0)
 
 
+def test_switching_from_the_fast_trot_into_the_bound_stands_at_any_phase():
+    """The trot at 0.9 m/s into the bound at 0.15: a bound searched with its knees 23 deg more folded than the
+    trot's (the posture blended in one cycle) fell in 5 of 12 switch phases, 0 to 33 ticks after walking up."""
+    for late in (0, 6, 30):
+        rt, truth, _ = _runtime()
+        with rt.backend:
+            _walk_up(rt)
+            rt.run(late / rt.backend.rate_hz)
+            rt.controller.request_gait("bound")
+            rt.run(3.0)
+        assert not truth.fell and rt.safety.faults == [], late
+
+
 @pytest.mark.parametrize("turn", [0.0, 8.0])
 def test_switching_trot_bound_walk_trot_while_walking(turn):
     """The controller's blend itself is continuous (checked before the limiter, which would clamp any jump),

@@ -141,16 +141,16 @@ def test_every_shipped_gait_walks_10_s_without_falling(gait):
         pytest.skip(f"{gait} is not shipped (see the library's provenance)")
     s = _walk(gait, seconds=10.5)
     assert not s["fell"] and s["faults"] == [], s
-    if gait in ("bound", "gallop"):  # reshaped from the learned trot's kMPs, they make no headway: say so
+    if gait == "gallop":  # reshaped from the learned trot's kMPs, it makes no headway: say so
         assert s["distance_m"] < 1.0, f"{gait} walks now ({s['distance_m']} m): make this test demand it"
-    else:
-        assert s["distance_m"] > 3.0, s
+    else:  # the bound, from the learned bound's cycle over those kMPs, is the slowest: 2.0 m
+        assert s["distance_m"] > (1.5 if gait == "bound" else 3.0), s
 
 
 @pytest.mark.parametrize("gait", ["trot", "walk", "pace", "bound", "gallop", "trot-long", "trot-high"])
 def test_joint_tracking_stays_within_its_bound(gait):
     """Walking through the runtime: RMS tracking error under 5 deg, the worst tick under 25 deg (a touch-down).
-    (Measured: trot 2.5 / 11.0 deg, walk 3.4 / 24.2, pace 2.8 / 14.7, bound 2.0 / 9.3, gallop 3.2 / 17.1,
+    (Measured: trot 2.5 / 11.0 deg, walk 3.4 / 24.2, pace 2.8 / 14.7, bound 4.1 / 18.5, gallop 3.2 / 17.1,
     trot-long 3.1 / 20.8, trot-high 3.3 / 14.6.)"""
     from sim_backend.search import walk_gait
     from stoch_pi.data import default_gait_library

@@ -6,6 +6,12 @@ columns circularly by (target - source); the shift is done in the Fourier domain
 exact for the band-limited mean cycle. Reshaping (amplitude per joint kind, posture bias, frequency) is the
 paper's "reshaped the end point trajectories in small amounts". The result is always re-projected onto the
 same kMPs: a derived gait is a synergy over one shared kMP set.
+
+A spec may bring a source cycle of its own (``OwnSource``: a separately learned gait's mean cycle): the gait is
+then derived from that cycle, not from the library's source gait, and still projected onto the library's kMPs,
+as the paper reproduces separately learned gaits from one set of kMPs. A trot's kMPs, phase-shifted into a
+bound, mostly do not bound (the shifted cycle is far from the span the projection keeps); a learned bound's
+cycle, circularly aligned to the span (``aligned_to``), is what those kMPs can reproduce best.
 """
 
 from __future__ import annotations
@@ -15,7 +21,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from stoch_pi import robot
-from stoch_pi.errors import InputError
+from stoch_pi.errors import InputError, field_error
+from stoch_pi.kmp.compare import resample_cycle
+from stoch_pi.validate import number, text
 
 # Footfall phases in cycles, LF = 0 (KMP.md §1; transverse gallop re-based from LH = 0 to LF = 0).
 CANONICAL_PHASE_OFFSETS: dict[str, dict[str, float]] = {
@@ -38,8 +46,37 @@ def footfall_phases(cycle: np.ndarray) -> dict[str, float]:
 
 
 @dataclass
+class OwnSource:
+    """A spec's own source cycle: (N, 8) rad over one cycle, its footfall phases and its frequency."""
+
+    name: str
+    cycle: np.ndarray
+    phase_offsets: dict[str, float]
+    frequency_hz: float
+
+    def as_dict(self) -> dict:
+        return {
+            "name": self.name,
+            "frequency_hz": float(self.frequency_hz),
+            "phase_offsets": {leg: float(self.phase_offsets[leg]) for leg in robot.LEGS},
+            "cycle": [[float(f"{v:.9g}") for v in row] for row in np.asarray(self.cycle, float)],
+        }
+
+
+def aligned_to(P: np.ndarray, cycle: np.ndarray) -> np.ndarray:
+    """``cycle`` (resampled to P's grid) circularly shifted to the start that the kMPs P reproduce best: a
+    cycle's start is arbitrary (a log's cycles begin at its own LF hip peak), and P's span is not
+    shift-invariant."""
+    c = resample_cycle(np.asarray(cycle, float), P.shape[0])
+    centred = c - c.mean(axis=0)
+    keep = P @ np.linalg.pinv(P)  # the projection onto the kMPs' span
+    lost = [np.sum((x - keep @ x) ** 2) for x in (np.roll(centred, -k, axis=0) for k in range(len(c)))]
+    return np.roll(c, -int(np.argmin(lost)), axis=0)
+
+
+@dataclass
 class DeriveSpec:
-    """How to derive one gait from the source cycle."""
+    """How to derive one gait from the source cycle (the library's, or ``source``: the spec's own)."""
 
     name: str
     phase_offsets: dict[str, float]
@@ -49,6 +86,7 @@ class DeriveSpec:
     hip_bias_rad: float = 0.0
     knee_bias_rad: float = 0.0
     description: str = ""
+    source: OwnSource | None = None
     extra: dict = field(default_factory=dict)
 
     @classmethod
@@ -59,11 +97,14 @@ class DeriveSpec:
         return cls(name=name, phase_offsets=dict(CANONICAL_PHASE_OFFSETS[name]))
 
     def as_record(self) -> dict:
-        """The parameters, for the derived gait's provenance."""
-        return {k: v for k, v in spec_to_dict(self).items() if k not in ("name", "description")}
+        """The parameters, for the derived gait's provenance (an own source by its name: the cycle is the
+        gait's reference cycle)."""
+        record = {k: v for k, v in spec_to_dict(self).items() if k not in ("name", "description", "source")}
+        return record if self.source is None else {"source_cycle": self.source.name, **record}
 
 
 _SPEC_NUMBERS = ("frequency_scale", "hip_amplitude", "knee_amplitude", "hip_bias_rad", "knee_bias_rad")
+_SPEC_RANGES = {"frequency_scale": (0.1, 3.0)}  # the others: any finite number within +-10
 DERIVE_FORMAT = "stoch-derive/1"
 
 
@@ -74,7 +115,33 @@ def spec_to_dict(spec: DeriveSpec) -> dict:
         "phase_offsets": {leg: float(spec.phase_offsets[leg]) for leg in robot.LEGS},
         **{k: float(getattr(spec, k)) for k in _SPEC_NUMBERS},
         **spec.extra,
+        **({} if spec.source is None else {"source": spec.source.as_dict()}),
     }
+
+
+def _offsets(src: str, where: str, value) -> dict[str, float]:
+    if not isinstance(value, dict) or set(value) != set(robot.LEGS):
+        raise field_error(src, where, f"expected one value per leg {', '.join(robot.LEGS)}")
+    return {leg: number(src, f"{where}.{leg}", value[leg], -1.0, 2.0) % 1.0 for leg in robot.LEGS}
+
+
+def _own_source(src: str, where: str, raw) -> OwnSource:
+    if not isinstance(raw, dict):
+        raise field_error(src, where, "expected a mapping with name, frequency_hz, phase_offsets and cycle")
+    try:
+        cycle = np.array(raw.get("cycle"), dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        cycle = np.empty(0)
+    if cycle.ndim != 2 or cycle.shape[1] != robot.N_JOINTS or cycle.shape[0] < 16:
+        raise field_error(src, f"{where}.cycle", f"expected at least 16 rows of {robot.N_JOINTS} joint angles (rad)")
+    if not robot.plausible(cycle).all():  # NaN is not plausible either
+        raise field_error(src, f"{where}.cycle", "every angle must be finite and inside the joints' range")
+    return OwnSource(
+        text(src, f"{where}.name", raw.get("name"), 200),
+        cycle,
+        _offsets(src, f"{where}.phase_offsets", raw.get("phase_offsets")),
+        number(src, f"{where}.frequency_hz", raw.get("frequency_hz"), 0.1, 10.0),
+    )
 
 
 def load_derive_specs(path) -> list[DeriveSpec]:
@@ -90,25 +157,23 @@ def load_derive_specs(path) -> list[DeriveSpec]:
         raise InputError(f"{src}: derive: expected a list of derived gaits")
     specs = []
     for i, item in enumerate(items):
-        where = f"{src}: derive[{i}]"
+        at = f"derive[{i}]"
         if not isinstance(item, dict) or not isinstance(item.get("name"), str):
-            raise InputError(f"{where}: expected a mapping with at least a name")
-        offsets = item.get("phase_offsets", CANONICAL_PHASE_OFFSETS.get(item["name"]))
-        if not isinstance(offsets, dict) or sorted(offsets) != sorted(robot.LEGS):
-            raise InputError(f"{where}.phase_offsets: expected one value per leg {', '.join(robot.LEGS)}")
-        numbers = {}
-        for key in _SPEC_NUMBERS:
-            value = item.get(key, getattr(DeriveSpec, key))
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise InputError(f"{where}.{key}: must be a number")
-            numbers[key] = float(value)
-        if not 0.1 <= numbers["frequency_scale"] <= 3.0:
-            raise InputError(f"{where}.frequency_scale: must be in 0.1..3")
+            raise field_error(src, at, "expected a mapping with at least a name")
+        offsets = _offsets(
+            src, f"{at}.phase_offsets", item.get("phase_offsets", CANONICAL_PHASE_OFFSETS.get(item["name"]))
+        )
+        numbers = {
+            key: number(src, f"{at}.{key}", item.get(key, getattr(DeriveSpec, key)), *_SPEC_RANGES.get(key, (-10, 10)))
+            for key in _SPEC_NUMBERS
+        }
+        source = None if item.get("source") is None else _own_source(src, f"{at}.source", item["source"])
         specs.append(
             DeriveSpec(
                 name=item["name"],
-                phase_offsets={leg: float(offsets[leg]) % 1.0 for leg in robot.LEGS},
+                phase_offsets=offsets,
                 description=str(item.get("description", "")),
+                source=source,
                 **numbers,
             )
         )

@@ -8,6 +8,7 @@ import numpy as np
 
 from stoch_pi import robot
 from stoch_pi.gait import Gait, GaitLibrary, Kmps, build_table
+from stoch_pi.kmp.compare import resample_cycle
 from stoch_pi.kmp.cycles import CycleSet, segment_cycles
 from stoch_pi.kmp.derive import CANONICAL_PHASE_OFFSETS, DeriveSpec, derive_cycle, footfall_phases
 from stoch_pi.kmp.log import JointLog
@@ -89,7 +90,12 @@ def derived_gait(
     spec: DeriveSpec,
     source_name: str,
 ) -> Gait:
-    """One derived gait: the modified cycle projected onto the shared kMPs."""
+    """One derived gait: the modified cycle projected onto the shared kMPs (the spec's own source cycle, where
+    it brings one, in place of the library's source gait)."""
+    if spec.source is not None:
+        own = spec.source
+        source_cycle, source_offsets = resample_cycle(own.cycle, P.shape[0]), own.phase_offsets
+        source_frequency_hz, source_name = own.frequency_hz, own.name
     target = derive_cycle(source_cycle, source_offsets, spec)
     S, Z = synergy(P, target)
     gait = Gait(
