@@ -9,9 +9,10 @@ same kMPs: a derived gait is a synergy over one shared kMP set.
 
 A spec may bring a source cycle of its own (``OwnSource``: a separately learned gait's mean cycle): the gait is
 then derived from that cycle, not from the library's source gait, and still projected onto the library's kMPs,
-as the paper reproduces separately learned gaits from one set of kMPs. A trot's kMPs, phase-shifted into a
-bound, mostly do not bound (the shifted cycle is far from the span the projection keeps); a learned bound's
-cycle, circularly aligned to the span (``aligned_to``), is what those kMPs can reproduce best.
+as the paper reproduces separately learned gaits from one set of kMPs. The learned trot's cycle phase-shifted
+into a bound made 0.08 m/s over 60 s in simulation, a separately learned bound's cycle over the same kMPs 0.15
+(both reshaped by search). A cycle's start is arbitrary, so it is first rolled to the start those kMPs
+reproduce best (``aligned_to``).
 """
 
 from __future__ import annotations
