@@ -18,17 +18,19 @@ class Person:
     step, see which way and how far the joint went, then press what the rest of the way needs. ``press``
     takes a string of keys, pressed in order."""
 
-    def __init__(self, press, screen, wait):
+    def __init__(self, press, screen, wait, look_s=0.05):
         self.press, self.screen, self.wait = press, screen, wait
+        self.look_s = look_s  # the robot's time between two looks (a screen at 16x pace shows 0.3 s a frame)
 
     def eyes(self):
-        """Look until the joint has stopped moving (three looks over 0.1 s agree), as a person would; at most
-        2 s (a long jog takes the slew a while)."""
+        """Look until the joint has stopped moving (the looks over the last 0.1 s agree: three 50 ms apart, two
+        where a look takes longer), as a person would; at most 40 looks (a long jog takes the slew a while)."""
+        same = 3 if self.look_s < 0.1 else 2
         looks: list[float] = []
         for _ in range(40):
-            self.wait(0.05)
+            self.wait(self.look_s)
             looks.append(float(read(self.screen(), r"eyes .*?:\s*([+-]?\d+\.\d+) deg")))
-            if len(looks) >= 3 and looks[-1] == looks[-2] == looks[-3]:
+            if len(looks) >= same and len(set(looks[-same:])) == 1:
                 break
         return looks[-1]
 

@@ -231,7 +231,7 @@ def test_the_encoder_assisted_session_through_a_pty_recovers_it_and_reports_the_
         os.write(fd, keys.replace("\n", "\r").encode())
         wait(0.05)
 
-    person = Person(press, lambda: list(screen.display), wait)
+    person = Person(press, lambda: list(screen.display), wait, look_s=0.025 * PTY_PACE)  # a frame, at the least
     try:
 
         def shown(text, within=10.0):  # as a person waits for the screen to change (a busy machine is slow)
