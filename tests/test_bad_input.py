@@ -115,7 +115,7 @@ def test_an_alias_bomb_is_refused_fast_and_small(tmp_path):
                       (("calibrate", "--check"), _write(tmp_path, "cal.yaml", cal))):  # fmt: skip
         t0 = time.monotonic()
         _one_line_exit_2(stoch_pi(*cmd, path), "aliases")
-        assert time.monotonic() - t0 < 2.0 + 1.5  # + the interpreter's own start-up
+        assert time.monotonic() - t0 < 2.0 + 1.5  # + slack for a busy machine
 
 
 def test_huge_and_special_files_are_refused_before_reading(tmp_path):

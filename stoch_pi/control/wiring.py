@@ -69,10 +69,11 @@ class WiringCheck:
         self._rows = k + 1
         self._moving_s += step
         self._since_judge += step
-        if self._rows < self._a.size and (self._moving_s < self.settle_s or self._since_judge < self.judge_s):
+        due = self._moving_s >= self.settle_s and self._since_judge >= self.judge_s
+        if not due and self._rows < self._a.size:
             return None
-        self._average()
-        if self._moving_s < self.settle_s or self._since_judge < self.judge_s:
+        self._average()  # a judgement is due, or the rows are full (while settling)
+        if not due:
             return None
         self._since_judge = 0.0
         return self._judge()
