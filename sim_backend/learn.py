@@ -16,7 +16,10 @@ environment's reward with the speed counted (floor 0) and bullet3's minitaur ene
 the paper's floor of 0.1 m per step makes the speed term a sign, and at w_E = 0.05 standing beats walking.
 
 A trot, pace or bound acts in 4-D with legs in sync sharing an action, so its joint cycle has at most four
-independent motions: its 4 kMPs reproduce it exactly, and the rollouts already run what will be shipped. Every
+independent motions: its 4 kMPs reproduce it exactly, and the rollouts already run what will be shipped. A
+gallop is the bound's two pairs with each pair's right leg a tenth of a cycle behind its left (the transverse
+gallop's footfalls, ``LAGGED``): still one learned motion per pair, the lag applied to the phase clock, so the
+environment takes it in 8-D and its 4 kMPs only approximate it (the replays below judge it through them). Every
 ``--eval-every`` iterations the current policy is also replayed the shipped way, through the kMPs and the whole
 runtime (soft start, safety) on held-out randomised robots for 20 s, and the policy that does best there (median
 speed, minus the falls) is the one kept.
@@ -43,7 +46,8 @@ from stoch_pi import robot
 from stoch_pi.errors import InputError
 from stoch_pi.fileio import invoked_command, provenance
 
-GAITS = ("trot", "pace", "bound")
+GAITS = ("trot", "pace", "bound", "gallop")
+LAGGED = {"gallop": ("bound", 0.1)}  # learned as that gait's leg pairs, each right leg this many cycles behind
 EVAL_ROBOTS = range(200, 300)  # held out: the shipped figures use robots 0..19, the steering search 100
 
 
@@ -64,13 +68,20 @@ class PhasePolicy:
         return np.hstack([np.ones((a.shape[0], 1)), np.cos(a), np.sin(a)])
 
     def actions(self, phase: np.ndarray) -> np.ndarray:
-        return np.clip(self.features(phase) @ self.W.T, -1.0, 1.0)
+        """The environment's actions at these phases: one row per phase, (r, alpha) per leg group of
+        ``env_gait`` (a lagged gait's pairs split into single legs, LF RF LH RH)."""
+        a = np.clip(self.features(phase) @ self.W.T, -1.0, 1.0)
+        if self.gait not in LAGGED:
+            return a
+        b = np.clip(self.features(np.asarray(phase) - LAGGED[self.gait][1]) @ self.W.T, -1.0, 1.0)
+        return np.hstack([a[:, :2], b[:, :2], a[:, 2:], b[:, 2:]])
 
     def joint_cycle(self, samples: int = 128) -> np.ndarray:
         """The joint angles it commands over one cycle, (samples, 8)."""
         from sim_backend.gym_env import polar_action_to_joints
 
-        return np.array([polar_action_to_joints(self.gait, a) for a in self.actions(np.arange(samples) / samples)])
+        gait = env_gait(self.gait)
+        return np.array([polar_action_to_joints(gait, a) for a in self.actions(np.arange(samples) / samples)])
 
     def peak_joint_speed(self) -> float:
         """rad/s: the fastest joint's speed over the cycle, at this cadence."""
@@ -95,18 +106,25 @@ class PhasePolicy:
         return {"gait": self.gait, "frequency_hz": self.frequency_hz, "W": self.W.tolist()}
 
 
+def env_gait(gait: str) -> str:
+    """The environment's action layout for a learned gait: its own groups, every leg its own where lagged."""
+    return "free" if gait in LAGGED else gait
+
+
 def warm_start(gait: str, source: Path, harmonics: int) -> PhasePolicy:
-    """The scripted foot path as a phase policy, by least squares on the Fourier features."""
+    """The scripted foot path as a phase policy, by least squares on the Fourier features (a lagged gait's
+    pairs start as those of the gait it lags)."""
     from sim_backend.gym_env import GROUPS
     from sim_backend.record import load_source
     from stoch_pi.kmp.derive import CANONICAL_PHASE_OFFSETS
 
     path, _, _ = load_source(str(source))
-    offsets = CANONICAL_PHASE_OFFSETS[gait]
+    pairs = LAGGED[gait][0] if gait in LAGGED else gait
+    offsets = CANONICAL_PHASE_OFFSETS[pairs]
     phase = np.arange(256) / 256
     (r_lo, r_hi), (al_lo, al_hi) = robot.R_RANGE_M, robot.ALPHA_RANGE_RAD
     targets = []
-    for legs in GROUPS[gait]:
+    for legs in GROUPS[pairs]:
         r, alpha = path.polar(phase - offsets[legs[0]])
         targets += [2.0 * (r - r_lo) / (r_hi - r_lo) - 1.0, 2.0 * (alpha - al_lo) / (al_hi - al_lo) - 1.0]
     policy = PhasePolicy(gait, path.frequency_hz, np.zeros((len(targets), 1 + 2 * harmonics)))
@@ -122,7 +140,7 @@ def rollout(policy: PhasePolicy, robot_seed: int, steps: int, w_energy: float) -
     """One episode's return on a randomised robot."""
     from sim_backend.gym_env import StochEnv
 
-    env = StochEnv(policy.gait, max_steps=steps, w_energy=w_energy, reward_floor_m=0.0, randomise=True)
+    env = StochEnv(env_gait(policy.gait), max_steps=steps, w_energy=w_energy, reward_floor_m=0.0, randomise=True)
     try:
         env.reset(seed=robot_seed)
         total, phase_step = 0.0, policy.frequency_hz / env.rate_hz

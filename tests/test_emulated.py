@@ -102,18 +102,19 @@ def test_a_servo_zero_35_deg_off_is_a_tracking_fault():
 
 
 def test_swapped_hip_and_knee_channels_are_a_wiring_fault():
-    """In the gallop. The learned trot's hip and knee commands move nearly together (r ~0.85), and so do the
-    walk's, pace's and bound's derived from it: a swapped pair follows either command almost equally well and
-    the correlation check cannot tell (it stays silent rather than guess)."""
+    """The LH pair, in the bound. In most legs of every shipped gait hip and knee commands move nearly together
+    (the learned trot's r ~0.85, the gallop's front legs 0.96), so a swapped pair follows either command almost
+    equally well and the correlation check stays silent rather than guess (it does, for LF in the trot, the
+    bound and the gallop); the bound's hind legs move theirs apart (r = -0.57)."""
     from sim_backend.emulated import true_mounting
     from stoch_pi.control.controller import Mode
 
     m = true_mounting().joints
-    swapped = {"LF_hip": {"channel": m["LF_knee"].channel}, "LF_knee": {"channel": m["LF_hip"].channel}}
-    rt = _runtime(_edited_calibration(**swapped), walk_s=6.0, gait="gallop")
+    swapped = {"LH_hip": {"channel": m["LH_knee"].channel}, "LH_knee": {"channel": m["LH_hip"].channel}}
+    rt = _runtime(_edited_calibration(**swapped), walk_s=6.0, gait="bound")
     with rt.backend:
         first = rt.safety.faults[0] if rt.safety.faults else None
-        assert first is not None and first.kind == "wiring" and "LF_" in first.detail, rt.safety.faults
+        assert first is not None and first.kind == "wiring" and "LH_" in first.detail, rt.safety.faults
         assert rt.controller.mode is Mode.FAULT and _outputs_off(rt.backend)
 
 

@@ -16,7 +16,8 @@ ROOT = Path(__file__).resolve().parents[1]
 def installed(tmp_path_factory):
     d = tmp_path_factory.mktemp("wheel")
     build = subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(d), str(ROOT)],
+        # the test extra's hatchling, not a fresh build environment (which would install it again: 5 s a run)
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(d), str(ROOT)],
         capture_output=True,
         text=True,
     )
@@ -36,6 +37,7 @@ def test_the_wheel_contains_the_data_and_both_packages(installed):
                    "stoch_pi/_data/calibration/template.yaml", "stoch_pi/_data/systemd/stoch-pi.service",
                    "sim_backend/stoch.urdf", "stoch_pi/cli.py"):  # fmt: skip
         assert needed in names, needed
+    assert not [n for n in names if n.startswith("stoch_pi/_data/gaits/sources")]  # the robot needs the library only
 
 
 def test_an_installed_stoch_pi_finds_its_shipped_files_outside_a_checkout(installed, tmp_path):
