@@ -5,12 +5,12 @@
 1. ``sim_backend.search``   a scripted trot foot path, judged through 4 kMPs over 10 s -> sources/trot.yaml
    (``--skip-search``: start from the committed gaits/sources/trot.yaml instead)
 2. ``stoch-pi learn``       ARS from that foot path (the learned trot), ending in 4800 logged ticks of it
-   -> sources/learned-trot/ (policy, checkpoint, reward curve, trot_log.npz); and a learned bound
-   (``LEARNED``) -> sources/learned-bound/
+   -> sources/learned-trot/ (policy, checkpoint, reward curve, trot_log.npz); and a learned bound and gallop
+   (``LEARNED``) -> sources/learned-bound/, sources/learned-gallop/
 3. ``stoch-pi kmp extract``  kMPs, the trot, plain phase-shifted derived gaits -> sources/phase_shifted.yaml
-4. ``sim_backend.reshape``  each derived gait reshaped until it walks -> sources/<gait>.yaml (the bound from the
-   learned bound's cycle over the trot's kMPs: ``--cycle-from``), and the paper's two modified trots, the
-   trot's own end-point paths reshaped (a longer stride, a higher step: ``MODIFIED``)
+4. ``sim_backend.reshape``  each derived gait reshaped until it walks -> sources/<gait>.yaml (the bound and the
+   gallop from the learned ones' cycles over the trot's kMPs: ``--cycle-from``), and the paper's two modified
+   trots, the trot's own end-point paths reshaped (a longer stride, a higher step: ``MODIFIED``)
 5. ``stoch-pi kmp extract``  again, with the reshaped derive specs -> stoch.yaml
 6. every gait walked 10 s in simulation; a gait that falls is left out of the library, and said so.
 7. ``sim_backend.steering``  turning synergies, turning response and speed curve for every gait -> stoch.yaml
@@ -29,10 +29,11 @@ from pathlib import Path
 from stoch_pi.gait import load_library
 
 DERIVED = ("walk", "pace", "bound", "gallop")
-LEARNED = {"bound": 60}  # derived gaits reshaped from a gait learned on its own (ARS iterations): the learned
-# trot's kMPs phase-shifted into a bound made no headway (0.08 m/s); the learned bound's cycle over them does
-POSTURE = {"bound": "knee_bias_rad=-0.15:0.15"}  # near the trot's posture: a bound whose knees folded 23 deg more
-# fell in 5 of 12 switches from the trot (the posture is blended in one cycle)
+LEARNED = {"bound": 150, "gallop": 60}  # derived gaits reshaped from a gait learned on its own (ARS iterations):
+# the learned trot's kMPs phase-shifted into a bound or a gallop made no headway (0.08 and 0.00 m/s); the
+# separately learned gait's cycle over them does
+POSTURE = {g: "knee_bias_rad=-0.15:0.15" for g in LEARNED}  # near the trot's posture: a bound whose knees folded
+# 23 deg more fell in 5 of 12 switches from the trot (the posture is blended in one cycle)
 MODIFIED = {  # the paper's modified trots 1 and 2: the trot reshaped within these ranges
     "trot-long": "hip_amplitude=1.15:1.6",  # a longer stride: the hips swing at least 15 % further
     "trot-high": "knee_amplitude=1.2:1.6",  # a higher step: the knees fold at least 20 % more

@@ -17,7 +17,8 @@ a parameter's range, which is what makes two modified trots different gaits (a l
 
 ``--cycle-from LIB:GAIT`` derives from a separately learned gait's cycle instead of the source's, aligned to the
 library's kMPs and carried in the spec (``kmp.derive.OwnSource``): the learned trot's cycle phase-shifted into a
-bound made no headway (0.08 m/s over 60 s), the learned bound's own cycle over the same kMPs 0.15.
+bound or a gallop made no headway (0.08 and 0.00 m/s over 60 s), the learned ones' own cycles over the same kMPs
+0.35 and 0.31.
 """
 
 from __future__ import annotations

@@ -39,7 +39,7 @@ def _walk_up(rt):
 
 
 def test_switching_from_the_fast_trot_into_the_bound_stands_at_any_phase():
-    """The trot at 0.9 m/s into the bound at 0.15: a bound searched with its knees 23 deg more folded than the
+    """The trot at 0.9 m/s into the bound at 0.35: a bound searched with its knees 23 deg more folded than the
     trot's (the posture blended in one cycle) fell in 5 of 12 switch phases, 0 to 33 ticks after walking up."""
     for late in (0, 6, 30):
         rt, truth, _ = _runtime()

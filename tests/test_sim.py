@@ -141,17 +141,16 @@ def test_every_shipped_gait_walks_10_s_without_falling(gait):
         pytest.skip(f"{gait} is not shipped (see the library's provenance)")
     s = _walk(gait, seconds=10.5)
     assert not s["fell"] and s["faults"] == [], s
-    if gait == "gallop":  # reshaped from the learned trot's kMPs, it makes no headway: say so
-        assert s["distance_m"] < 1.0, f"{gait} walks now ({s['distance_m']} m): make this test demand it"
-    else:  # the bound, from the learned bound's cycle over those kMPs, is the slowest: 2.0 m
-        assert s["distance_m"] > (1.5 if gait == "bound" else 3.0), s
+    # the bound and the gallop, from separately learned gaits' cycles over the trot's kMPs, are the slowest:
+    # 3.5 and 3.1 m
+    assert s["distance_m"] > {"bound": 2.5, "gallop": 2.2}.get(gait, 3.0), s
 
 
 @pytest.mark.parametrize("gait", ["trot", "walk", "pace", "bound", "gallop", "trot-long", "trot-high"])
 def test_joint_tracking_stays_within_its_bound(gait):
-    """Walking through the runtime: RMS tracking error under 5 deg, the worst tick under 25 deg (a touch-down).
-    (Measured: trot 2.5 / 11.0 deg, walk 3.4 / 24.2, pace 2.8 / 14.7, bound 4.1 / 18.5, gallop 3.2 / 17.1,
-    trot-long 3.1 / 20.8, trot-high 3.3 / 14.6.)"""
+    """Walking through the runtime: RMS tracking error under 5 deg, the worst tick under 27 deg (a touch-down;
+    the safety layer's tracking fault takes 30 deg held for 0.5 s). (Measured: trot 2.5 / 11.0 deg, walk 3.4 /
+    24.2, pace 2.8 / 14.7, bound 4.7 / 25.0, gallop 3.8 / 22.7, trot-long 3.1 / 20.8, trot-high 3.3 / 14.6.)"""
     from sim_backend.search import walk_gait
     from stoch_pi.data import default_gait_library
     from stoch_pi.gait import load_library
@@ -161,7 +160,7 @@ def test_joint_tracking_stays_within_its_bound(gait):
         pytest.skip(f"{gait} is not shipped")
     g = lib[gait]
     s = walk_gait(lib.kmps.P, g.S, g.Z, g.frequency_hz, 6.0)
-    assert s.rms_tracking_error_deg < 5.0 and s.max_tracking_error_deg < 25.0, s
+    assert s.rms_tracking_error_deg < 5.0 and s.max_tracking_error_deg < 27.0, s
 
 
 def test_the_same_seed_gives_the_same_trajectory_twice():

@@ -10,9 +10,9 @@ same kMPs: a derived gait is a synergy over one shared kMP set.
 A spec may bring a source cycle of its own (``OwnSource``: a separately learned gait's mean cycle): the gait is
 then derived from that cycle, not from the library's source gait, and still projected onto the library's kMPs,
 as the paper reproduces separately learned gaits from one set of kMPs. The learned trot's cycle phase-shifted
-into a bound made 0.08 m/s over 60 s in simulation, a separately learned bound's cycle over the same kMPs 0.15
-(both reshaped by search). A cycle's start is arbitrary, so it is first rolled to the start those kMPs
-reproduce best (``aligned_to``).
+into a bound or a gallop made 0.08 and 0.00 m/s over 60 s in simulation, separately learned ones' cycles over
+the same kMPs 0.35 and 0.31 (all reshaped by search). A cycle's start is arbitrary, so it is first rolled to
+the start those kMPs reproduce best (``aligned_to``).
 """
 
 from __future__ import annotations
