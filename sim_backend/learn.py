@@ -216,6 +216,7 @@ class Learner:
         self.iteration = 0
         self.history: list[dict] = []
         self.best: dict | None = None  # {"theta", "iteration", ...robust score}
+        self.resumed_at: int | None = None  # the checkpoint's iteration, when this run continued one
 
     def policy(self, theta: np.ndarray) -> PhasePolicy:
         return PhasePolicy.from_theta(self.gait, theta, self.f0, self.shape)
@@ -277,6 +278,7 @@ class Learner:
         self.out.mkdir(parents=True, exist_ok=True)
         if resume and (self.out / "checkpoint.npz").exists():
             self.load_checkpoint()
+            self.resumed_at = self.iteration
             self.log(f"resumed at iteration {self.iteration}")
         t0 = time.monotonic()
         with mp.get_context("fork").Pool(self.workers) as pool:
@@ -380,7 +382,7 @@ def run(args: argparse.Namespace) -> int:
     best = learner.best
     wall = round(time.monotonic() - t0, 1)
     prov = provenance(invoked_command(), args.seed, method="ARS V1-t", config=vars(cfg), workers=args.workers,
-                      learn_wall_s=wall, kept_iteration=best["iteration"],
+                      learn_wall_s=wall, resumed_at_iteration=learner.resumed_at, kept_iteration=best["iteration"],
                       replay={k: best[k] for k in ("median_mps", "worst_mps", "falls")})  # fmt: skip
     (args.out / "policy.json").write_text(json.dumps({**policy.as_dict(), "provenance": prov}, indent=1) + "\n")
     from sim_backend.record import record_cycle

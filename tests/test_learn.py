@@ -138,6 +138,8 @@ def test_the_same_seed_gives_the_same_policy_for_any_worker_count_and_after_a_re
             theta[d.name] = z["theta"]
     assert np.array_equal(theta["one"], theta["resumed"])
     assert _policy(one)["W"] == _policy(resumed)["W"]
+    assert _policy(one)["provenance"]["resumed_at_iteration"] is None  # a resumed run's wall time is its own part
+    assert _policy(resumed)["provenance"]["resumed_at_iteration"] == 1
     main(["learn", *TINY, "--seed", "1", "--workers", "1", "--out", str(tmp_path / "other")])
     with np.load(tmp_path / "other" / "checkpoint.npz") as z:
         assert not np.array_equal(z["theta"], theta["one"])

@@ -147,7 +147,7 @@ kmps:
       numpy: 2.4.6
       scipy: 1.17.1
       pybullet: 3.2.7
-    date: '2026-12-15T12:38:07+00:00'
+    date: '2026-12-15T13:28:46+00:00'
     log: gaits/sources/learned-bound/bound_log.npz
     cycles_used: 63
     cycles_rejected: 0
@@ -310,4 +310,4 @@ provenance:
     numpy: 2.4.6
     scipy: 1.17.1
     pybullet: 3.2.7
-  date: '2026-12-15T12:38:07+00:00'
+  date: '2026-12-15T13:28:46+00:00'
