@@ -33,7 +33,8 @@ def test_a_gallop_is_the_bounds_pairs_with_each_right_leg_a_tenth_of_a_cycle_beh
     from sim_backend.learn import rollout, warm_start
     from stoch_pi import robot
 
-    policy = warm_start("gallop", Path("gaits/sources/trot.yaml"), harmonics=3)
+    source = Path(__file__).resolve().parents[1] / "gaits" / "sources" / "trot.yaml"
+    policy = warm_start("gallop", source, harmonics=3)
     assert policy.W.shape == (4, 7)  # one motion per pair, as the bound's
     cycle = policy.joint_cycle(100)  # LF RF LH RH, hip and knee each
     lagged = np.roll(cycle, 10, axis=0)  # the cycle a tenth later
@@ -41,7 +42,7 @@ def test_a_gallop_is_the_bounds_pairs_with_each_right_leg_a_tenth_of_a_cycle_beh
         (lh, lk), (rh, rk) = robot.leg_columns(left), robot.leg_columns(right)
         assert np.allclose(cycle[:, [rh, rk]], lagged[:, [lh, lk]])
         assert not np.allclose(cycle[:, [rh, rk]], cycle[:, [lh, lk]], atol=0.05)  # not simply in step
-    bound = warm_start("bound", Path("gaits/sources/trot.yaml"), harmonics=3)
+    bound = warm_start("bound", source, harmonics=3)
     assert np.array_equal(bound.W, policy.W)  # the gallop starts as the bound
     assert policy.actions(np.zeros(1)).shape == (1, 8)  # and acts in 8-D: every leg its own
     assert math.isfinite(rollout(policy, robot_seed=1, steps=20, w_energy=0.005))

@@ -7,9 +7,9 @@ measurement and every joint's command are kept; a joint whose measurement follow
 than its own by more than ``margin``, and follows it closely (``r >= min_other_r``: a swapped joint tracks the
 other command through an affine map, r ~0.95), for ``persist_s`` in a row, is reported. In simulation over every
 shipped gait, nominal and with 15 % payload, the margin never exceeded 0.12; a swapped LF hip/knee pair gave 0.41
-and 0.73 (measured before the gallop from a learned gallop's cycle, which raised no fault over 60 s nominal
-and 20 randomised robots). On randomised robots (servo gains down 33 %) a struggling bound's hind hip briefly
-reached a margin of 0.32 with r = 0.59 to another command: hence the last two conditions.
+and 0.73 (measured before the bound and the gallop from learned gaits' cycles, which raised no fault over 60 s
+nominal and 20 randomised robots each). On randomised robots (servo gains down 33 %) a struggling bound's hind
+hip briefly reached a margin of 0.32 with r = 0.59 to another command: hence the last two conditions.
 
 Joints with identical commands (a trot's diagonal pairs) tie, and a tie is not a fault. Commands that hardly
 move (standing) say nothing, so joints whose command moves less than ``min_std_rad`` are not judged. It samples
