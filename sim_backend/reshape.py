@@ -16,9 +16,8 @@ phases and changes only the shape of its end-point paths: the paper's two *modif
 a parameter's range, which is what makes two modified trots different gaits (a longer stride, a higher step).
 
 ``--cycle-from LIB:GAIT`` derives from a separately learned gait's cycle instead of the source's, aligned to the
-library's kMPs and carried in the spec (``kmp.derive.OwnSource``): the learned trot's cycle phase-shifted into a
-bound or a gallop made no headway (0.08 and 0.00 m/s over 60 s), the learned ones' own cycles over the same kMPs
-0.35 and 0.31.
+library's kMPs and carried in the spec (``kmp.derive.OwnSource``, whose module says what it gained the bound and
+the gallop).
 """
 
 from __future__ import annotations
