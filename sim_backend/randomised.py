@@ -40,8 +40,13 @@ def draw(rng: np.random.Generator) -> dict:
                 calibration_error_rad=offsets)  # fmt: skip
 
 
+def options(k: int) -> dict:
+    """Robot k's SimBackend options (its draws, seeded by k)."""
+    return dict(rate_hz=100.0, seed=k, **draw(np.random.default_rng(1000 + k)))
+
+
 def robot(k: int) -> SimBackend:
-    return SimBackend(rate_hz=100.0, seed=k, **draw(np.random.default_rng(1000 + k)))
+    return SimBackend(**options(k))
 
 
 def trial(library, gait: str, k: int | None, seconds: float) -> tuple[list[str], bool, float]:

@@ -57,6 +57,7 @@ class ReshapeProblem:
     name: str = ""  # the reshaped gait's name (default: ``gait``)
     bounds: dict[str, tuple[float, float]] = field(default_factory=dict)  # narrowed parameter ranges
     own_source: OwnSource | None = None  # the source cycle is this one (carried into the spec)
+    robots: tuple[int, ...] = ()  # randomised robots every candidate also walks (search.judge)
     names = ("frequency_scale", "hip_amplitude", "knee_amplitude", "hip_bias_rad", "knee_bias_rad", "RF", "LH", "RH")
 
     def __post_init__(self):
@@ -104,7 +105,7 @@ class ReshapeProblem:
         q = gait.table.knots()
         if not robot.within_limits(q).all():
             return Scored(INFEASIBLE, None, ["joint limits exceeded"])
-        scored = judge(self.P, gait.S, gait.Z, gait.frequency_hz, self.seconds)
+        scored = judge(self.P, gait.S, gait.Z, gait.frequency_hz, self.seconds, self.robots)
         scored.summary["frequency_hz"] = round(gait.frequency_hz, 4)
         return scored
 
@@ -135,6 +136,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--bound", action="append", default=[], metavar="PARAM=LO:HI",
                    help=f"narrow a shape parameter's range (repeatable): {shape}")  # fmt: skip
     p.add_argument("--seconds", type=float, default=10.0)
+    p.add_argument("--robots", type=lambda s: tuple(int(v) for v in s.split(",") if v), default=(),
+                   help="randomised robots every candidate also walks, scored by the mean and the worst "
+                   "(e.g. 100,101,102; default none)")  # fmt: skip
     p.add_argument("--iterations", type=int, default=10)
     p.add_argument("--population", type=int, default=24)
     p.add_argument("--elites", type=int, default=6)
@@ -158,7 +162,7 @@ def main(argv: list[str] | None = None) -> int:
         src = own or lib[args.source]
         cycle = src.cycle if own else src.reference_cycle
         problem = ReshapeProblem(lib.kmps.P, cycle, src.phase_offsets, src.frequency_hz, src.name, args.gait,
-                                 args.seconds, args.name, bounds, own)  # fmt: skip
+                                 args.seconds, args.name, bounds, own, args.robots)  # fmt: skip
     except InputError as exc:
         p.error(str(exc))
     t0 = time.monotonic()
@@ -172,7 +176,8 @@ def main(argv: list[str] | None = None) -> int:
             args.seed,
             library=args.library,
             search_wall_s=round(time.monotonic() - t0, 1),
-            method=f"cross-entropy, {args.iterations} iterations x {args.population}, {args.elites} elites",
+            method=f"cross-entropy, {args.iterations} iterations x {args.population}, {args.elites} elites"
+            + (f", nominal + payload + randomised robots {list(args.robots)}" if args.robots else ""),
         ),
     }
     write_atomic(args.out, dump_yaml(record), header="# a reshaped derived gait found by sim_backend.reshape\n")

@@ -67,10 +67,22 @@ def walk_gait(P: np.ndarray, S: np.ndarray, Z: np.ndarray, frequency_hz: float, 
         return metrics.summary()
 
 
-def judge(P: np.ndarray, S: np.ndarray, Z: np.ndarray, frequency_hz: float, seconds: float) -> Scored:
+def judge(
+    P: np.ndarray, S: np.ndarray, Z: np.ndarray, frequency_hz: float, seconds: float, robots: tuple[int, ...] = ()
+) -> Scored:
+    """Walk the CONDITIONS, and the randomised ``robots`` (sim_backend.randomised's numbers) if any; the score is
+    the mean, or with robots the mean of the mean and the worst (a gait is judged by the robot it fails)."""
+    from sim_backend.randomised import options
+
     runs = [walk_gait(P, S, Z, frequency_hz, seconds, **c) for c in CONDITIONS]
+    others = [walk_gait(P, S, Z, frequency_hz, seconds, **options(k)) for k in robots]
+    scores = [score_summary(r) for r in runs + others]
+    score = float(np.mean(scores)) if not robots else 0.5 * (float(np.mean(scores)) + min(scores))
     summary = runs[0].as_dict() | {"payload_speed_mps": round(runs[1].speed_mps, 4), "payload_fell": runs[1].fell}
-    return Scored(float(np.mean([score_summary(r) for r in runs])), summary, [])
+    if robots:
+        summary |= {"robots": list(robots), "robots_speed_mps": [round(r.speed_mps, 4) for r in others],
+                    "robots_fell": [r.fell for r in others]}  # fmt: skip
+    return Scored(score, summary, [])
 
 
 @dataclass

@@ -147,18 +147,20 @@ def tracking(args, pool) -> None:
 def hold(args, pool) -> None:
     lib = _library()
     print(f"| gait | steering | nominal max heading error ({args.seconds:g} s) | randomised median | worst "
-          f"({args.trials} trials) | speed nominal / randomised median m/s | falls | faults |")  # fmt: skip
-    print("|---|---|---|---|---|---|---|---|")
+          f"({args.trials} trials) | speed nominal / randomised median / worst m/s | backwards | falls | "
+          "faults |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|---|---|")
     for gait in args.gaits or lib.names():
         for hold in (True, False):
             rows = pool.map(_hold, [(gait, k, args.seconds, hold) for k in (None, *range(args.trials))])
             nominal, rand = rows[0], rows[1:]
             errs = [r[2] for r in rand]
             faults = sorted({f for r in rows for f in r[5]})
-            speed = np.median([r[3] for r in rand])
+            speeds = [r[3] for r in rand]
             print(f"| {gait} | {'turn 0' if hold else 'off'} | {nominal[2]:.1f} deg | {np.median(errs):.1f} deg | "
-                  f"{max(errs):.1f} deg | {nominal[3]:.2f} / {speed:.2f} | {sum(r[4] for r in rows)} | "
-                  f"{faults or 'none'} |", flush=True)  # fmt: skip
+                  f"{max(errs):.1f} deg | {nominal[3]:.2f} / {np.median(speeds):.2f} / {min(speeds):.2f} | "
+                  f"{sum(v < 0.0 for v in speeds)} | {sum(r[4] for r in rows)} | {faults or 'none'} |",
+                  flush=True)  # fmt: skip
 
 
 def step(args, pool) -> None:

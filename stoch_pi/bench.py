@@ -89,12 +89,12 @@ def _walking_runtime(library: Path | None, rate_hz: float, realtime: bool, gait:
     return rt
 
 
-def _whole_ticks(rt, samples: np.ndarray) -> int:
+def _whole_ticks(rt, samples: np.ndarray, blending: np.ndarray) -> None:
     """Time len(samples) whole ticks, starting a gait switch whenever the last one has lasted as long as the
-    plain ticks after it (half the ticks inside a blend); returns how many ticks were blending."""
+    plain ticks after it (half the ticks inside a blend); ``blending`` says which ticks were inside one."""
     c = rt.controller
     names = c.library.names()
-    blending = blend_ticks = plain_ticks = 0
+    blend_ticks = plain_ticks = 0
     for k in range(samples.size):
         if c.status()["blending"]:
             blend_ticks += 1
@@ -106,8 +106,7 @@ def _whole_ticks(rt, samples: np.ndarray) -> int:
         t0 = time.perf_counter()
         rt.tick()
         samples[k] = time.perf_counter() - t0
-        blending += c.status()["blending"]
-    return blending
+        blending[k] = c.status()["blending"]
 
 
 def bench_tick(library: Path | None, repeats: int, ticks: int = 10_000, rate_hz: float = 100.0) -> dict[str, Any]:
@@ -115,7 +114,10 @@ def bench_tick(library: Path | None, repeats: int, ticks: int = 10_000, rate_hz:
     but the bus I/O: read, inbox, safety checks, controller, steering, limiter, write, observers), walking and
     turning (a yaw-rate command held: the steered cycle is evaluated every tick), with a gait switch in progress
     about half of the time (two gaits evaluated: the costlier case; the fraction is reported).
-    ``tick_no_steering_us_p50``: the same, interleaved with it, on the library stripped of its turning synergies.
+    ``tick_walking_us_p50`` and ``tick_blending_us_p50``: the same run's ticks outside a gait switch (the usual
+    tick: one gait) and inside one.
+    ``tick_no_steering_us_p50``: the same, interleaved with it, on the library stripped of its turning synergies;
+    ``tick_steering_cost_us_p50`` the difference, ``tick_walking_steering_cost_us_p50`` that outside the switches.
     ``tick_parts_us_p50``: the controller + limiter + calibration-to-counts part alone, on a stale state."""
     from stoch_pi.calibration import load_calibration
     from stoch_pi.control.telemetry import Telemetry
@@ -123,7 +125,8 @@ def bench_tick(library: Path | None, repeats: int, ticks: int = 10_000, rate_hz:
 
     calibration = load_calibration(shipped_dir("calibration") / "template.yaml")
     whole: dict[bool, list[np.ndarray]] = {True: [], False: []}
-    blending = 0
+    apart: dict[bool, list[tuple[float, float]]] = {True: [], False: []}  # p50 outside and inside a blend
+    blend_ticks = 0
     with tempfile.TemporaryDirectory() as d:
         runs = {}
         for steering in (True, False):
@@ -134,12 +137,13 @@ def bench_tick(library: Path | None, repeats: int, ticks: int = 10_000, rate_hz:
             if steering:
                 rt.controller.request_turn(5.0)
             runs[steering] = (rt, telemetry)
-        samples = np.empty(ticks)
+        samples, blending = np.empty(ticks), np.zeros(ticks, bool)
         for _ in range(repeats):
             for steering, (rt, _) in runs.items():  # side by side: the machine's mood hits both alike
-                n = _whole_ticks(rt, samples)
-                blending += n if steering else 0
+                _whole_ticks(rt, samples, blending)
                 whole[steering].append(np.percentile(samples, [50, 99]) * 1e6)
+                blend_ticks += int(blending.sum()) if steering else 0
+                apart[steering].append((np.median(samples[~blending]) * 1e6, np.median(samples[blending]) * 1e6))
         for _, telemetry in runs.values():
             telemetry.close()
     parts = _walking_runtime(library, rate_hz, realtime=False)  # its own loop: its clock must not be rewound
@@ -161,9 +165,14 @@ def bench_tick(library: Path | None, repeats: int, ticks: int = 10_000, rate_hz:
     return {
         "tick_us_p50": round(float(np.median(steered[:, 0])), 2),
         "tick_us_p99": round(float(np.median(steered[:, 1])), 2),
+        "tick_walking_us_p50": round(float(np.median([w for w, _ in apart[True]])), 2),
+        "tick_blending_us_p50": round(float(np.median([b for _, b in apart[True]])), 2),
         "tick_no_steering_us_p50": round(float(np.median(plain[:, 0])), 2),
         "tick_steering_cost_us_p50": round(float(np.median(steered[:, 0] - plain[:, 0])), 2),
-        "tick_blend_fraction": round(blending / (ticks * repeats), 2),
+        "tick_walking_steering_cost_us_p50": round(
+            float(np.median([s[0] - p[0] for s, p in zip(apart[True], apart[False], strict=True)])), 2
+        ),
+        "tick_blend_fraction": round(blend_ticks / (ticks * repeats), 2),
         "tick_parts_us_p50": round(statistics.median(parts_p50), 2),
     }
 

@@ -208,3 +208,21 @@ def test_a_ground_slope_tilts_the_plane():
         _, orn = pb.getBasePositionAndOrientation(b.plane, physicsClientId=b.client)
         pitch = pb.getEulerFromQuaternion(orn)[1]
     assert pitch == pytest.approx(-math.radians(5.0))
+
+
+def test_a_search_judged_on_randomised_robots_scores_by_the_mean_and_the_worst():
+    """``judge`` with robots walks them as ``sim_backend.randomised`` makes them, and a gait that fails one of
+    them scores lower than its mean: the score is the mean of the mean and the worst."""
+    from sim_backend.randomised import options
+    from sim_backend.search import judge, score_summary, walk_gait
+    from stoch_pi.data import default_gait_library
+    from stoch_pi.gait import load_library
+
+    lib = load_library(default_gait_library())
+    trot = lib["trot"]
+    args = (lib.kmps.P, trot.S, trot.Z, trot.frequency_hz, 0.5)
+    scored = judge(*args, robots=(7,))
+    assert scored.summary["robots"] == [7] and len(scored.summary["robots_speed_mps"]) == 1
+    runs = [walk_gait(*args, payload_kg=0.0), walk_gait(*args, payload_kg=0.3), walk_gait(*args, **options(7))]
+    each = [score_summary(r) for r in runs]
+    assert scored.score == pytest.approx(0.5 * (np.mean(each) + min(each)))
