@@ -29,11 +29,13 @@ from pathlib import Path
 from stoch_pi.gait import load_library
 
 DERIVED = ("walk", "pace", "bound", "gallop")
-LEARNED = {"bound": 150, "gallop": 60}  # derived gaits reshaped from a gait learned on its own (ARS iterations):
+LEARNED = {"bound": 150, "gallop": 150}  # derived gaits reshaped from a gait learned on its own (ARS iterations):
 # the learned trot's kMPs phase-shifted into a bound or a gallop made no headway (0.08 and 0.00 m/s); the
 # separately learned gait's cycle over them does
 POSTURE = {g: "knee_bias_rad=-0.15:0.15" for g in LEARNED}  # near the trot's posture: a bound whose knees folded
 # 23 deg more fell in 5 of 12 switches from the trot (the posture is blended in one cycle)
+STEERING_SEED_OFFSET = {"gallop": 1}  # seed 0's search gave the gallop a right arc that turned left at u = -0.25
+# (its measured cap 0: no right turn at all); the next seed's turns both ways (cap 5.9 deg/s)
 MODIFIED = {  # the paper's modified trots 1 and 2: the trot reshaped within these ranges
     "trot-long": "hip_amplitude=1.15:1.6",  # a longer stride: the hips swing at least 15 % further
     "trot-high": "knee_amplitude=1.2:1.6",  # a higher step: the knees fold at least 20 % more
@@ -81,7 +83,12 @@ def main(argv: list[str] | None = None) -> int:
     specs = [arg for g in (*DERIVED, *MODIFIED) for arg in ("--derive-spec", str(src / f"{g}.yaml"))]
     _run(*extract, "--out", str(out), *specs)
     verify(out)
-    _run(py, "-m", "sim_backend.steering", str(out), "--out", str(out), "--seed", seed)
+    steer = [py, "-m", "sim_backend.steering", str(out), "--out", str(out)]
+    names = load_library(out).names()
+    _run(*steer, "--gaits", ",".join(g for g in names if g not in STEERING_SEED_OFFSET), "--seed", seed)
+    for gait, offset in STEERING_SEED_OFFSET.items():
+        if gait in names:
+            _run(*steer, "--gaits", gait, "--seed", str(args.seed + offset))
     _run(py, "-m", "sim_backend.randomised", str(out), "--record")
     return 0
 
