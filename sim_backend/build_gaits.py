@@ -34,8 +34,9 @@ LEARNED = {"bound": 150, "gallop": 150}  # derived gaits reshaped from a gait le
 # separately learned gait's cycle over them does
 POSTURE = {g: "knee_bias_rad=-0.15:0.15" for g in LEARNED}  # near the trot's posture: a bound whose knees folded
 # 23 deg more fell in 5 of 12 switches from the trot (the posture is blended in one cycle)
-STEERING_SEED_OFFSET = {"gallop": 1}  # seed 0's search gave the gallop a right arc that turned left at u = -0.25
-# (its measured cap 0: no right turn at all); the next seed's turns both ways (cap 5.9 deg/s)
+STEERING_SEED_OFFSET = {"bound": 1, "gallop": 1}  # the turning searches restarted with the next seed: seed 0's
+# gave the gallop a right arc that turned left at u = -0.25 (its measured cap 0: no right turn at all) and the
+# bound a cap of 4.5 deg/s; the next seed's turn both ways, capped at 5.9 and 6.2 deg/s
 MODIFIED = {  # the paper's modified trots 1 and 2: the trot reshaped within these ranges
     "trot-long": "hip_amplitude=1.15:1.6",  # a longer stride: the hips swing at least 15 % further
     "trot-high": "knee_amplitude=1.2:1.6",  # a higher step: the knees fold at least 20 % more
