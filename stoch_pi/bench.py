@@ -330,8 +330,13 @@ def run_bench(
         result.update(bench_emulated(library, repeats))
     elif backend != "null":
         raise ValueError(f"bench runs on the null or the emulated backend, not {backend!r}")
+    result["peak_rss_mb_robot_benches"] = _peak_rss_mb()  # the runtime's parts: what the Pi's service holds
     if offline:
         print("bench: kMP extraction (the 720 000-step log takes a while)...", file=sys.stderr, flush=True)
         result.update(bench_extraction(repeats))
-    result["peak_rss_mb"] = round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)
+        result["peak_rss_mb_with_offline_extraction"] = _peak_rss_mb()  # an offline tool's, not the robot's
     return result
+
+
+def _peak_rss_mb() -> float:
+    return round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)
