@@ -11,7 +11,7 @@ A spec may bring a source cycle of its own (``OwnSource``: a separately learned 
 then derived from that cycle, not from the library's source gait, and still projected onto the library's kMPs,
 as the paper reproduces separately learned gaits from one set of kMPs. The learned trot's cycle phase-shifted
 into a bound or a gallop made 0.08 and 0.00 m/s over 60 s in simulation, separately learned ones' cycles over
-the same kMPs 0.35 and 0.31 (all reshaped by search). A cycle's start is arbitrary, so it is first rolled to
+the same kMPs 0.35 and 0.30 (all reshaped by search). A cycle's start is arbitrary, so it is first rolled to
 the start those kMPs reproduce best (``aligned_to``).
 """
 
