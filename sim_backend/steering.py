@@ -63,9 +63,10 @@ class Walked:
 
 
 def walk(library: GaitLibrary, gait: str, u: float | None, seconds: float, speed: float = 1.0, backend=None,
-         yaw_rate_deg_s: float | None = None, config=None, settle_s: float = SETTLE_S) -> Walked:  # fmt: skip
+         yaw_rate_deg_s: float | None = None, config=None, settle_s: float = SETTLE_S,
+         velocity: tuple[float, float] | None = None) -> Walked:  # fmt: skip
     """Walk ``gait`` with the turning amount held at ``u`` (open loop) or, with ``yaw_rate_deg_s``, the closed
-    loop tracking that command; measured from ``settle_s`` on."""
+    loop tracking that command, or as ``vel VX WZ`` (``velocity``) asks; measured from ``settle_s`` on."""
     from sim_backend.backend import SimBackend
     from sim_backend.evaluate import GaitMetrics
     from stoch_pi.control.controller import Controller, Mode
@@ -91,6 +92,8 @@ def walk(library: GaitLibrary, gait: str, u: float | None, seconds: float, speed
     controller.request_speed(speed)
     if yaw_rate_deg_s is not None:
         controller.request_turn(yaw_rate_deg_s)
+    if velocity is not None:
+        controller.request_velocity(*velocity)
     with b:
         rt.run(seconds, until=lambda r: metrics.fell)
     span = metrics.t - acc.get("t0", metrics.t)

@@ -4,9 +4,12 @@
     python -m sim_backend.steering_bench hold --trials 20    # heading hold: 30 s nominal and on randomised robots
     python -m sim_backend.steering_bench course --trials 10  # square:2 closing error, nominal and randomised
     python -m sim_backend.steering_bench step                # what bounds the hold: dead time and own wander
+    python -m sim_backend.steering_bench arcs                # the trot's fastest turns while walking on (vel)
 
 Heading error is the true heading's largest deviation from the one walking started with (ground truth), while
-walking with ``turn 0`` (and, to compare, open loop: no steering). Randomised robots are
+walking with ``turn 0`` (and, to compare, open loop: no steering): instantaneous, and cycle-averaged (the body
+yaws back and forth within every stride by the gait's own design, the walk by +-4 deg at 2.1 Hz; the average over
+one gait cycle is where the robot is heading; ``heading_errors``). Randomised robots are
 ``sim_backend.randomised``'s (seeded: trial k is the same robot in every run). Results are Markdown tables.
 
 ``step`` measures the two things no heading loop can beat: how long after a step of u (0 to the arc, +-0.5, at
@@ -51,20 +54,26 @@ def _track(job):
     return gait, command, w
 
 
+def heading_errors(yaw_deg, rate_hz: float, frequency_hz: float) -> tuple[float, float]:
+    """The largest |heading - first heading| of a trace (deg, one sample a tick): instantaneous, and of the
+    heading averaged over one gait cycle (the stride's own yaw swing averaged out)."""
+    yaw = np.asarray(yaw_deg, dtype=float) - yaw_deg[0]
+    n = max(1, round(rate_hz / frequency_hz))
+    mean = np.convolve(yaw, np.ones(n) / n, mode="valid") if yaw.size >= n else yaw[:1]
+    return float(np.abs(yaw).max()), float(np.abs(mean).max())
+
+
 def _hold(job):
     gait, k, seconds, hold = job
     backend = SimBackend() if k is None else randomised_robot(k)
     truth = TruthTracker(backend)
     controller = Controller(_library(), gait)
-    worst, start = 0.0, []
+    yaw = []
 
     def observe(rt, state, command):
-        nonlocal worst
         truth.after_tick()
         if controller.mode is Mode.WALK and not controller.status()["pose_move"]:
-            if not start:
-                start.append(truth.yaw_unwrapped)
-            worst = max(worst, abs(math.degrees(truth.yaw_unwrapped - start[0])))
+            yaw.append(math.degrees(truth.yaw_unwrapped))
 
     rt = Runtime(backend, controller, observers=[observe])
     controller.request_mode(Mode.WALK)
@@ -72,7 +81,8 @@ def _hold(job):
         controller.request_turn(0.0)
     with backend:
         rt.run(seconds, until=lambda r: truth.fell)
-    return gait, k, worst, truth.distance() / seconds, truth.fell, [f.kind for f in rt.safety.faults]
+    worst, averaged = heading_errors(yaw or [0.0], backend.rate_hz, controller.library[gait].frequency_hz)
+    return gait, k, worst, averaged, truth.distance() / seconds, truth.fell, [f.kind for f in rt.safety.faults]
 
 
 def step_figures(yaw_deg, rate_hz: float, frequency_hz: float) -> tuple[float, float, float]:
@@ -115,6 +125,16 @@ def _step(job):
     return gait, u, *step_figures(yaw, backend.rate_hz, controller.library[gait].frequency_hz), truth.fell
 
 
+ARC_COMMANDS = [(vx, wz) for wz in (15.0, -15.0, 18.0, -18.0, 20.0, -20.0) for vx in (0.2, 0.3, 0.4)]
+
+
+def _arc(job):
+    gait, vx, wz = job
+    velocity = (vx, wz)
+    return gait, vx, wz, walk(_library(), gait, None, TRACK_SETTLE_S + TRACK_SECONDS, velocity=velocity,
+                              settle_s=TRACK_SETTLE_S)  # fmt: skip
+
+
 def _course(job):
     gait, k, spec = job
     backend = SimBackend() if k is None else randomised_robot(k)
@@ -146,20 +166,22 @@ def tracking(args, pool) -> None:
 
 def hold(args, pool) -> None:
     lib = _library()
-    print(f"| gait | steering | nominal max heading error ({args.seconds:g} s) | randomised median | worst "
-          f"({args.trials} trials) | speed nominal / randomised median / worst m/s | backwards | falls | "
-          "faults |")  # fmt: skip
+    print(f"| gait | steering | max heading error ({args.seconds:g} s), instantaneous / cycle-averaged: nominal | "
+          f"randomised median | worst ({args.trials} trials) | speed nominal / randomised median / worst m/s | "
+          "backwards | falls | faults |")  # fmt: skip
     print("|---|---|---|---|---|---|---|---|---|")
     for gait in args.gaits or lib.names():
         for hold in (True, False):
             rows = pool.map(_hold, [(gait, k, args.seconds, hold) for k in (None, *range(args.trials))])
             nominal, rand = rows[0], rows[1:]
-            errs = [r[2] for r in rand]
-            faults = sorted({f for r in rows for f in r[5]})
-            speeds = [r[3] for r in rand]
-            print(f"| {gait} | {'turn 0' if hold else 'off'} | {nominal[2]:.1f} deg | {np.median(errs):.1f} deg | "
-                  f"{max(errs):.1f} deg | {nominal[3]:.2f} / {np.median(speeds):.2f} / {min(speeds):.2f} | "
-                  f"{sum(v < 0.0 for v in speeds)} | {sum(r[4] for r in rows)} | {faults or 'none'} |",
+            errs, averaged = [r[2] for r in rand], [r[3] for r in rand]
+            faults = sorted({f for r in rows for f in r[6]})
+            speeds = [r[4] for r in rand]
+            print(f"| {gait} | {'turn 0' if hold else 'off'} | {nominal[2]:.1f} / {nominal[3]:.1f} deg | "
+                  f"{np.median(errs):.1f} / {np.median(averaged):.1f} deg | "
+                  f"{max(errs):.1f} / {max(averaged):.1f} deg | "
+                  f"{nominal[4]:.2f} / {np.median(speeds):.2f} / {min(speeds):.2f} | "
+                  f"{sum(v < 0.0 for v in speeds)} | {sum(r[5] for r in rows)} | {faults or 'none'} |",
                   flush=True)  # fmt: skip
 
 
@@ -172,6 +194,17 @@ def step(args, pool) -> None:
         _step, [(g, u) for g in args.gaits or lib.names() for u in (0.5, -0.5)]
     ):
         print(f"| {gait} | 0 -> {u:+g} | {dead:.2f} s | {rate:+.1f} deg/s | {wander:.1f} deg | {fell} |", flush=True)
+
+
+def arcs(args, pool) -> None:
+    """``vel VX WZ`` at fast yaw rates: how fast a gait turns while still walking on (the trot at least 15 deg/s
+    at 0.2 m/s or more is asked of it)."""
+    window = f"{TRACK_SETTLE_S:g}..{TRACK_SETTLE_S + TRACK_SECONDS:g} s"
+    print(f"| gait | vel VX WZ | achieved deg/s (mean over {window}) | forward m/s | fell |")
+    print("|---|---|---|---|---|")
+    jobs = [(g, vx, wz) for g in args.gaits or ["trot"] for vx, wz in ARC_COMMANDS]
+    for gait, vx, wz, w in pool.imap(_arc, jobs):
+        print(f"| {gait} | {vx:g} {wz:+g} | {w.yaw_rate_deg_s:+.2f} | {w.forward_mps:.3f} | {w.fell} |", flush=True)
 
 
 def course(args, pool) -> None:
@@ -190,7 +223,7 @@ def course(args, pool) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m sim_backend.steering_bench", description=__doc__.split("\n\n")[0])
-    p.add_argument("figure", choices=["tracking", "hold", "course", "step"])
+    p.add_argument("figure", choices=["tracking", "hold", "course", "step", "arcs"])
     p.add_argument("--gaits", type=lambda s: [g for g in s.split(",") if g], default=[])
     p.add_argument("--trials", type=int, default=20, help="randomised robots (hold, course)")
     p.add_argument("--seconds", type=float, default=30.0, help="heading-hold horizon")
@@ -198,7 +231,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--workers", type=int, default=max(1, mp.cpu_count()))
     args = p.parse_args(argv)
     with mp.get_context("fork").Pool(args.workers) as pool:
-        {"tracking": tracking, "hold": hold, "course": course, "step": step}[args.figure](args, pool)
+        {"tracking": tracking, "hold": hold, "course": course, "step": step, "arcs": arcs}[args.figure](args, pool)
     return 0
 
 

@@ -308,3 +308,18 @@ def test_the_step_figures_recover_a_known_dead_time_rate_and_wander(lag, rate, d
     assert dead == pytest.approx(lag, abs=0.1)  # a quarter cycle: the cycle average smears the corner
     assert achieved == pytest.approx(rate, rel=0.03)
     assert wander == pytest.approx(drift, abs=0.05)
+
+
+def test_the_hold_figures_average_out_the_strides_own_yaw_swing():
+    """steering_bench hold's two heading errors on a synthetic heading: a stride's swing of +-4 deg about a
+    heading that drifts to 2 deg reads 6 deg instantaneous and 2 deg (to within the last cycle's drift)
+    cycle-averaged."""
+    from sim_backend.steering_bench import heading_errors
+
+    hz, f = 100.0, 2.0
+    t = np.arange(round(30.0 * hz)) / hz
+    yaw = 4.0 * np.sin(2 * np.pi * f * t) + 2.0 * t / t[-1] + 10.0  # any start: the error is from the first
+    instantaneous, averaged = heading_errors(yaw, hz, f)
+    assert instantaneous == pytest.approx(6.0, abs=0.05)
+    assert averaged == pytest.approx(2.0, abs=0.05) and averaged < instantaneous
+    assert heading_errors([3.0], hz, f) == (0.0, 0.0)  # a trial that fell at once

@@ -55,7 +55,7 @@ class ControllerConfig:
 
 
 def smoothstep(u: float) -> float:
-    u = min(max(u, 0.0), 1.0)
+    u = 0.0 if u < 0.0 else 1.0 if u > 1.0 else u  # as min(max(u, 0), 1), NaN included, at a fifth of the cost
     return u * u * (3.0 - 2.0 * u)
 
 
@@ -82,6 +82,8 @@ def rest_pose(r: float) -> np.ndarray:
     return np.tile([float(hip), float(knee)], len(robot.LEGS))
 
 
+# The tick compares modes often: an enum's class attribute costs ~140 ns a lookup here, a module global ~10.
+LIMP, STAND, WALK, REST, FAULT = Mode.LIMP, Mode.STAND, Mode.WALK, Mode.REST, Mode.FAULT
 MAX_TURN_DEG_S = 360.0  # a yaw-rate command beyond this is a typo, not a request (gaits cap far lower)
 
 
@@ -290,7 +292,8 @@ class Controller:
         target = gaits[self._blend_to]
         steering = self.steering
         steering.sense(state.imu, dt)
-        walking = self.mode is Mode.WALK and self._move is None
+        mode = self.mode
+        walking = mode is WALK and self._move is None
         u = steering.update(target, self.speed, walking, state.imu.valid, dt)
         if len(mix) > 1:
             base = sum(w * gaits[g].frequency_hz * gaits[g].frequency_factor(u) for g, w in mix.items())
@@ -304,20 +307,21 @@ class Controller:
             q = self._move.at(t)
             if self._move.done(t):
                 self._move = None
-                if self.mode is Mode.STAND:
+                if mode is STAND:
                     self._amp_u = 0.0
                     if self._walk_after_move:
-                        self.mode = Mode.WALK
+                        self.mode = WALK
                 self._walk_after_move = False
             return self._out(q, True)
-        if self.mode is Mode.LIMP or (self.mode is Mode.FAULT and self._fault_limp):
+        if mode is LIMP or (mode is FAULT and self._fault_limp):
             return self._out(state.q.copy(), False)
-        if self.mode in (Mode.REST, Mode.FAULT):
+        if mode is REST or mode is FAULT:
             return self._out(self._rest.copy(), True)
 
         # stand and walk: the gait, faded by the amplitude
-        target_u = 1.0 if self.mode is Mode.WALK else 0.0
-        self._amp_u = approach(self._amp_u, target_u, dt / cfg.amplitude_s)
+        target_u = 1.0 if mode is WALK else 0.0
+        if self._amp_u != target_u:  # (walking on at full amplitude, the usual tick, skips the fade)
+            self._amp_u = approach(self._amp_u, target_u, dt / cfg.amplitude_s)
         a = smoothstep(self._amp_u)
         if len(mix) == 1:  # the usual tick: one gait, no blend
             return self._out(target.pose(self.phase, u, a), True)

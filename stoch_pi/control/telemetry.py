@@ -82,7 +82,7 @@ class Telemetry:
         self._file = self._open_stream()
         self._check_free_space()
         self._gait_index = {g: i for i, g in enumerate(self.gaits)}
-        self._mode_index = {m: i for i, m in enumerate(MODES)}
+        self._mode_index = {m: i for i, m in enumerate(Mode)}  # by member: an enum's .value costs ~190 ns
         self._ring: list[tuple | None] = [None] * capacity  # rows as the tick made them; numbers in the writer
         self.capacity = capacity
         self._half = capacity // 2
@@ -173,7 +173,7 @@ class Telemetry:
         imu, st = state.imu, c.steering  # the yaw-rate command is NaN while the gait walks open loop
         self._ring[self._written % self.capacity] = (
             runtime.t, *state.q.tolist(), *command.q.tolist(), command.enabled, c.phase,
-            self._mode_index[c.mode.value], self._gait_index.get(c.gait, -1),
+            self._mode_index[c.mode], self._gait_index.get(c.gait, -1),
             *imu.quaternion.tolist(), *imu.gyro.tolist(), *imu.accel.tolist(),
             fault, runtime.clock.stats.last_compute() * 1e6,
             st.command_deg_s if st.active else math.nan, st.yaw_rate_deg_s, st.error_deg, st.u,
