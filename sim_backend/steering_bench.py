@@ -1,6 +1,6 @@
 """How well the shipped gaits steer, in simulation, through the whole runtime: the figures of the steering work.
 
-    python -m sim_backend.steering_bench tracking            # yaw-rate command -> achieved, every gait, nominal
+    python -m sim_backend.steering_bench tracking            # yaw-rate command -> achieved: nominal, randomised
     python -m sim_backend.steering_bench hold --trials 20    # heading hold: 30 s nominal and on randomised robots
     python -m sim_backend.steering_bench course --trials 10  # square:2 closing error, nominal and randomised
     python -m sim_backend.steering_bench step                # what bounds the hold: dead time and own wander
@@ -48,10 +48,12 @@ def _library():
 
 
 def _track(job):
-    gait, command = job
+    gait, command, k = job
     lib = _library()
-    w = walk(lib, gait, None, TRACK_SETTLE_S + TRACK_SECONDS, yaw_rate_deg_s=command, settle_s=TRACK_SETTLE_S)
-    return gait, command, w
+    backend = None if k is None else randomised_robot(k)
+    w = walk(lib, gait, None, TRACK_SETTLE_S + TRACK_SECONDS, backend=backend, yaw_rate_deg_s=command,
+             settle_s=TRACK_SETTLE_S)  # fmt: skip
+    return gait, command, k, w
 
 
 def heading_errors(yaw_deg, rate_hz: float, frequency_hz: float) -> tuple[float, float]:
@@ -150,18 +152,32 @@ def _course(job):
 
 
 def tracking(args, pool) -> None:
+    """Nominal, a row per command; then on the randomised robots, a row per gait: how many of its trials
+    (every command on every robot) tracked within 20 %, and the median and worst error."""
     lib = _library()
     jobs = []
     for gait in args.gaits or lib.names():
         cap = lib[gait].turning.max_yaw_rate_deg_s
-        jobs += [(gait, float(c)) for c in (5, -5, 10, -10, cap, -cap) if abs(c) <= cap + 1e-9]
+        for c in (5, -5, 10, -10, cap, -cap):
+            if abs(c) <= cap + 1e-9:
+                jobs += [(gait, float(c), k) for k in (None, *range(args.trials))]
     window = f"{TRACK_SETTLE_S:g}..{TRACK_SETTLE_S + TRACK_SECONDS:g} s"
     print(f"| gait | command deg/s | achieved deg/s (mean over {window}) | error | forward m/s | fell |")
     print("|---|---|---|---|---|---|")
-    for gait, command, w in pool.imap(_track, jobs):
+    randomised: dict[str, list[float]] = {}
+    for gait, command, k, w in pool.imap(_track, jobs):
         err = abs(w.yaw_rate_deg_s - command) / abs(command)
+        if k is not None:
+            randomised.setdefault(gait, []).append(err)
+            continue
         cells = [gait, f"{command:+.1f}", f"{w.yaw_rate_deg_s:+.2f}", f"{100 * err:.0f} %", f"{w.forward_mps:.3f}"]
         print("| " + " | ".join([*cells, str(w.fell)]) + " |", flush=True)
+    if randomised:
+        print("\n| gait | randomised robots x commands | within 20 % | median error | worst error |")
+        print("|---|---|---|---|---|")
+        for gait, errs in randomised.items():
+            print(f"| {gait} | {args.trials} x {len(errs) // args.trials} | {sum(e < 0.2 for e in errs)}/{len(errs)} | "
+                  f"{100 * np.median(errs):.0f} % | {100 * max(errs):.0f} % |")  # fmt: skip
 
 
 def hold(args, pool) -> None:
@@ -225,7 +241,7 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m sim_backend.steering_bench", description=__doc__.split("\n\n")[0])
     p.add_argument("figure", choices=["tracking", "hold", "course", "step", "arcs"])
     p.add_argument("--gaits", type=lambda s: [g for g in s.split(",") if g], default=[])
-    p.add_argument("--trials", type=int, default=20, help="randomised robots (hold, course)")
+    p.add_argument("--trials", type=int, default=20, help="randomised robots (tracking, hold, course)")
     p.add_argument("--seconds", type=float, default=30.0, help="heading-hold horizon")
     p.add_argument("--course", default="square:2", help="course spec (see stoch-pi run --help)")
     p.add_argument("--workers", type=int, default=max(1, mp.cpu_count()))

@@ -222,3 +222,14 @@ def test_a_latched_fault_cannot_be_walked_out_of_while_its_cause_persists(synthe
     assert rt.safety.faults[-1].kind == "sensor"
     reply = console("walk")
     assert not reply["ok"] and "RH_knee invalid" in reply["error"]
+
+
+@given(nasty, st.sampled_from([math.nan, -0.01, 0.0]))
+def test_a_time_step_that_is_not_positive_holds_every_joint(requests, dt):
+    """A NaN, negative or zero dt (a broken clock) allows no motion: each joint stays where the last command left
+    it (before, a NaN dt let any command through, past the joint limits)."""
+    safety = Safety()
+    stand = _state(np.zeros(8))
+    first = safety.limit(Command(q=np.zeros(8), enabled=True), stand, 0.01)
+    out = safety.limit(Command(q=requests, enabled=True), stand, dt)
+    assert first.enabled and out.enabled and np.array_equal(out.q, first.q)

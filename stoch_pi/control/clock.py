@@ -26,6 +26,7 @@ class TickStats:
         self.compute = np.zeros(window)
         self._n_period = 0
         self._n_compute = 0
+        self.last_compute_s = 0.0
         self.ticks = 0
         self.overruns = 0
 
@@ -36,10 +37,7 @@ class TickStats:
     def add_compute(self, seconds: float) -> None:
         self.compute[self._n_compute % self.compute.size] = seconds
         self._n_compute += 1
-
-    def last_compute(self) -> float:
-        """The most recent tick's compute time (s)."""
-        return float(self.compute[(self._n_compute - 1) % self.compute.size]) if self._n_compute else 0.0
+        self.last_compute_s = seconds  # the most recent tick's, as a float: the telemetry's every row
 
     def snapshot(self) -> StatsSnapshot:
         """A copy of the numbers (a few microseconds: what a tick may afford); the percentiles are computed by

@@ -246,7 +246,7 @@ class Safety:
             self._prev_list = self._prev.tolist()
             return command if not command.enabled else Command(q=self._prev, enabled=False)
         ref = self._prev_list if self._prev_enabled else robot.clip_to_limits(state.q).tolist()
-        step = self.config.max_speed * max(dt, 0.0)
+        step = self.config.max_speed * (dt if dt > 0.0 else 0.0)  # a NaN dt holds every joint
         out = []  # one pass over plain floats: ~3x cheaper than numpy's calls on 8 values, the same numbers
         for c, r, lower, upper in zip(command.q.tolist(), ref, _LOWER, _UPPER, strict=True):
             lo, hi = r - step, r + step

@@ -175,7 +175,7 @@ class Telemetry:
             runtime.t, *state.q.tolist(), *command.q.tolist(), command.enabled, c.phase,
             self._mode_index[c.mode], self._gait_index.get(c.gait, -1),
             *imu.quaternion.tolist(), *imu.gyro.tolist(), *imu.accel.tolist(),
-            fault, runtime.clock.stats.last_compute() * 1e6,
+            fault, runtime.clock.stats.last_compute_s * 1e6,
             st.command_deg_s if st.active else math.nan, st.yaw_rate_deg_s, st.error_deg, st.u,
         )  # fmt: skip
         self._written += 1
