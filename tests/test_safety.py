@@ -233,3 +233,22 @@ def test_a_time_step_that_is_not_positive_holds_every_joint(requests, dt):
     first = safety.limit(Command(q=np.zeros(8), enabled=True), stand, 0.01)
     out = safety.limit(Command(q=requests, enabled=True), stand, dt)
     assert first.enabled and out.enabled and np.array_equal(out.q, first.q)
+
+
+@pytest.mark.parametrize(
+    "quaternion, gyro",
+    [([math.nan, 0, 0, 0], [0, 0, 0]), ([0, 0, 0, 0], [0, 0, 0]), ([1, 0, 0, 0], [0, 0, math.inf]),
+     ([1, 0, 0, 0], [math.nan, 0, 0]), ([2, 0, 0, 0], [0, 0, 0])],
+)  # fmt: skip
+def test_an_imu_sample_that_cannot_be_true_is_invalid_data(quaternion, gyro):
+    """A NaN or non-unit orientation, or a non-finite rate, is an invalid IMU reading whatever the backend said:
+    the tilt check does not read it as level, steering gets no heading from it, and held for ``stale_ticks`` it
+    is a sensor fault (rest). The backend's own sample is left as it was (backends may share theirs)."""
+    safety = Safety(SafetyConfig(stale_ticks=2))
+    shared = ImuSample(quaternion=np.array(quaternion, float), gyro=np.array(gyro, float), accel=np.zeros(3))
+    state = _state(np.zeros(8), shared)
+    assert safety.check(state, 0.0) is None and not state.imu.valid and shared.valid
+    assert safety.blocking() == "sensor: IMU invalid"
+    fault = safety.check(_state(np.zeros(8), shared), 0.01)
+    assert fault.kind == "sensor" and "IMU" in fault.detail and not fault.limp
+    assert safety.check(_state(np.zeros(8), level_imu()), 0.02) is None and safety.blocking() is None

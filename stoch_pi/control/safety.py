@@ -9,7 +9,9 @@ What counts as a valid reading (the rest is invalid data, whatever the backend s
 a joint angle inside the mechanical range (``robot.plausible``: an encoder zero off by half a turn reads 180 deg),
 and not *frozen* (a reading that has not changed by a single bit for FROZEN_LOOKS looks, 0.2 s at 100 Hz, while
 its command moved ``frozen_travel_deg``: a leg pressed against the ground can stall for a few ticks, a dead
-encoder stays put).
+encoder stays put); an IMU sample whose orientation is a unit quaternion (norm within ``QUATERNION_NORM_TOL``) and
+whose gyro rates are finite (a NaN heading would steer the gait past its turning synergies, and a NaN tilt reads
+as level).
 
 Faults and their actions (each recorded with time, kind and detail; a fault fires once and again only after
 its condition has cleared):
@@ -30,6 +32,7 @@ servos: a latched fault cannot be walked out of.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import deque
 from dataclasses import dataclass
@@ -39,12 +42,13 @@ import numpy as np
 
 from stoch_pi import robot
 from stoch_pi.control.wiring import WiringCheck
-from stoch_pi.hal.base import Command, State
+from stoch_pi.hal.base import Command, ImuSample, State
 
 LIMP_FAULTS = ("tilt", "tracking", "wiring", "bus")
 FAULT_KINDS = ("tilt", "tracking", "sensor", "overrun", "wiring", "bus")
 TILT_HYSTERESIS_DEG = 5.0
 KEEP_FAULTS = 100
+QUATERNION_NORM_TOL = 0.1  # |q|^2 within 1 +- this: every backend's orientation is normalised
 FROZEN_EVERY = 5  # ticks between two looks for a frozen reading
 FROZEN_LOOKS = 4  # looks in a row without a change before a reading counts as frozen (a turning trot's loaded
 # hip stalled for 50 ms in simulation, and the single look it took then made it a sensor fault)
@@ -155,6 +159,8 @@ class Safety:
         fault = None
         dt = 0.0 if self._t_prev is None else t - self._t_prev
         self._t_prev = t
+        if state.imu.valid and not _plausible_imu(state.imu):  # a new sample: backends may share theirs
+            state.imu = dataclasses.replace(state.imu, valid=False)
         valid = self._validate(state) and state.imu.valid
         present = self.present
         present.clear()
@@ -263,6 +269,14 @@ class Safety:
 
 _LOWER, _UPPER = robot.LOWER_LIMITS.tolist(), robot.UPPER_LIMITS.tolist()
 _PLAUSIBLE = robot.PLAUSIBLE_BOUND_RAD.tolist()
+
+
+def _plausible_imu(imu: ImuSample) -> bool:
+    """A unit quaternion and finite rates, in plain floats (NaN fails every comparison: it is not plausible)."""
+    w, x, y, z = imu.quaternion.tolist()
+    gx, gy, gz = imu.gyro.tolist()
+    rates = gx + gy + gz  # inf or NaN in any of them makes the sum's difference from itself NaN
+    return abs(w * w + x * x + y * y + z * z - 1.0) <= QUATERNION_NORM_TOL and rates - rates == 0.0
 
 
 def _plausible_pose(state: State) -> bool:
