@@ -409,13 +409,13 @@ gaits:
     measured:
       nominal:
         seconds: 60.0
-        speed_mps: 0.707129054
+        speed_mps: 0.930714827
         fell: false
       randomised:
         trials: 20
         seconds: 20.0
-        median_mps: 0.919003771
-        worst_mps: 0.200035987
+        median_mps: 0.904094964
+        worst_mps: 0.359017273
         falls: 0
         backwards: 0
       provenance:
@@ -427,8 +427,9 @@ gaits:
           numpy: 2.4.6
           scipy: 1.17.1
           pybullet: 3.2.7
-        date: '2026-12-15T05:12:50+00:00'
+        date: '2026-12-15T17:25:35+00:00'
         faults: {}
+        heading: held
     provenance:
       source: extracted
       log: gaits/sources/learned-trot/trot_log.npz
@@ -686,15 +687,15 @@ gaits:
     measured:
       nominal:
         seconds: 60.0
-        speed_mps: 0.499263534
+        speed_mps: 0.384226715
         fell: false
       randomised:
         trials: 20
         seconds: 20.0
-        median_mps: 0.445120458
-        worst_mps: -0.0448182599
+        median_mps: 0.371453329
+        worst_mps: 0.235735287
         falls: 0
-        backwards: 1
+        backwards: 0
       provenance:
         command: python -m sim_backend.randomised gaits/stoch.yaml --record
         seed: null
@@ -704,8 +705,9 @@ gaits:
           numpy: 2.4.6
           scipy: 1.17.1
           pybullet: 3.2.7
-        date: '2026-12-15T05:12:58+00:00'
+        date: '2026-12-15T17:25:45+00:00'
         faults: {}
+        heading: held
     provenance:
       source: derived from trot
       phase_offsets:
@@ -973,13 +975,13 @@ gaits:
     measured:
       nominal:
         seconds: 60.0
-        speed_mps: 0.434767199
+        speed_mps: 0.473755989
         fell: false
       randomised:
         trials: 20
         seconds: 20.0
-        median_mps: 0.387976919
-        worst_mps: 0.0975075404
+        median_mps: 0.502938959
+        worst_mps: 0.188918363
         falls: 0
         backwards: 0
       provenance:
@@ -991,8 +993,9 @@ gaits:
           numpy: 2.4.6
           scipy: 1.17.1
           pybullet: 3.2.7
-        date: '2026-12-15T05:13:07+00:00'
+        date: '2026-12-15T17:25:54+00:00'
         faults: {}
+        heading: held
     provenance:
       source: derived from trot
       phase_offsets:
@@ -1259,17 +1262,17 @@ gaits:
     measured:
       nominal:
         seconds: 60.0
-        speed_mps: 0.354909623
+        speed_mps: 0.346368371
         fell: false
       randomised:
         trials: 20
         seconds: 20.0
-        median_mps: 0.245501482
-        worst_mps: 0.123566738
+        median_mps: 0.238857928
+        worst_mps: 0.121391627
         falls: 0
         backwards: 0
       provenance:
-        command: python -m sim_backend.randomised gaits/stoch.yaml --record --gaits bound,gallop
+        command: python -m sim_backend.randomised gaits/stoch.yaml --record
         seed: null
         versions:
           python: 3.11.7
@@ -1277,8 +1280,9 @@ gaits:
           numpy: 2.4.6
           scipy: 1.17.1
           pybullet: 3.2.7
-        date: '2026-12-15T13:11:30+00:00'
+        date: '2026-12-15T17:26:03+00:00'
         faults: {}
+        heading: held
     provenance:
       source: derived from bound of gaits/sources/learned-bound/library.yaml
       source_cycle: bound of gaits/sources/learned-bound/library.yaml
@@ -1556,17 +1560,17 @@ gaits:
     measured:
       nominal:
         seconds: 60.0
-        speed_mps: 0.29607931
+        speed_mps: 0.259067877
         fell: false
       randomised:
         trials: 20
         seconds: 20.0
-        median_mps: 0.245000078
-        worst_mps: 0.00808272281
+        median_mps: 0.223605194
+        worst_mps: 0.155462657
         falls: 0
         backwards: 0
       provenance:
-        command: python -m sim_backend.randomised gaits/stoch.yaml --record --gaits gallop
+        command: python -m sim_backend.randomised gaits/stoch.yaml --record
         seed: null
         versions:
           python: 3.11.7
@@ -1574,8 +1578,9 @@ gaits:
           numpy: 2.4.6
           scipy: 1.17.1
           pybullet: 3.2.7
-        date: '2026-12-15T15:58:30+00:00'
+        date: '2026-12-15T17:26:13+00:00'
         faults: {}
+        heading: held
     provenance:
       source: derived from gallop of gaits/sources/learned-gallop/library.yaml
       source_cycle: gallop of gaits/sources/learned-gallop/library.yaml
@@ -1853,17 +1858,17 @@ gaits:
     measured:
       nominal:
         seconds: 60.0
-        speed_mps: 0.932780133
+        speed_mps: 0.866428944
         fell: false
       randomised:
         trials: 20
         seconds: 20.0
-        median_mps: 0.921312945
-        worst_mps: 0.811283694
+        median_mps: 0.859755105
+        worst_mps: 0.618132961
         falls: 0
         backwards: 0
       provenance:
-        command: python -m sim_backend.randomised gaits/stoch.yaml --record --gaits trot-long,trot-high
+        command: python -m sim_backend.randomised gaits/stoch.yaml --record
         seed: null
         versions:
           python: 3.11.7
@@ -1871,8 +1876,9 @@ gaits:
           numpy: 2.4.6
           scipy: 1.17.1
           pybullet: 3.2.7
-        date: '2026-12-15T08:24:23+00:00'
+        date: '2026-12-15T17:26:21+00:00'
         faults: {}
+        heading: held
     provenance:
       source: derived from trot
       phase_offsets:
@@ -2150,17 +2156,17 @@ gaits:
     measured:
       nominal:
         seconds: 60.0
-        speed_mps: 1.02472867
+        speed_mps: 0.977337524
         fell: false
       randomised:
         trials: 20
         seconds: 20.0
-        median_mps: 1.0036731
-        worst_mps: 0.881969476
+        median_mps: 0.962431552
+        worst_mps: 0.776343665
         falls: 0
         backwards: 0
       provenance:
-        command: python -m sim_backend.randomised gaits/stoch.yaml --record --gaits trot-long,trot-high
+        command: python -m sim_backend.randomised gaits/stoch.yaml --record
         seed: null
         versions:
           python: 3.11.7
@@ -2168,8 +2174,9 @@ gaits:
           numpy: 2.4.6
           scipy: 1.17.1
           pybullet: 3.2.7
-        date: '2026-12-15T08:24:33+00:00'
+        date: '2026-12-15T17:26:30+00:00'
         faults: {}
+        heading: held
     provenance:
       source: derived from trot
       phase_offsets:

@@ -6,7 +6,8 @@ faults, falls and speed per gait. A gait, or a safety check, is judged here, nev
 
 Each trial (seeded: trial k of any run is the same robot) draws servo gains kp and kd x0.6..1.4, foot friction
 x0.5..1.0, a payload of 0..0.45 kg (15 % of 3 kg), a calibration off by +-3 deg per joint, a start pose +-5 deg
-per joint and 0.3 deg of encoder noise.
+per joint and 0.3 deg of encoder noise. The gait walks as ``walk`` walks it, its heading held on the IMU
+(``--open-loop``: with ``hold_heading`` off, as the gaits were searched); the record says which.
 """
 
 from __future__ import annotations
@@ -21,9 +22,10 @@ import numpy as np
 from sim_backend.backend import SimBackend
 from sim_backend.model import StochSpec
 from sim_backend.servo import ServoModel
-from stoch_pi.control.controller import Controller, Mode
+from stoch_pi.control.controller import Controller, ControllerConfig, Mode
 from stoch_pi.control.loop import Runtime
 from stoch_pi.control.odometry import TruthTracker
+from stoch_pi.control.steering import SteeringConfig
 from stoch_pi.data import default_gait_library
 from stoch_pi.fileio import invoked_command, provenance
 from stoch_pi.gait import Measured, load_library
@@ -49,11 +51,12 @@ def robot(k: int) -> SimBackend:
     return SimBackend(**options(k))
 
 
-def trial(library, gait: str, k: int | None, seconds: float) -> tuple[list[str], bool, float]:
+def trial(library, gait: str, k: int | None, seconds: float, hold: bool = True) -> tuple[list[str], bool, float]:
     """Fault kinds, whether it fell, and its speed along the start heading: robot k, or the nominal one."""
     backend = SimBackend(rate_hz=100.0) if k is None else robot(k)
     truth = TruthTracker(backend)
-    rt = Runtime(backend, Controller(library, gait), observers=[lambda *_: truth.after_tick()])
+    controller = Controller(library, gait, ControllerConfig(steering=SteeringConfig(hold_heading=hold)))
+    rt = Runtime(backend, controller, observers=[lambda *_: truth.after_tick()])
     rt.controller.request_mode(Mode.WALK)
     with backend:
         rt.run(seconds)
@@ -72,14 +75,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--nominal-seconds", type=float, default=60.0, help="horizon of the nominal walk")
     p.add_argument("--gaits", default="", help="comma-separated (default: every gait)")
     p.add_argument("--record", action="store_true", help="write the figures into the library's gaits")
+    p.add_argument("--open-loop", action="store_true", help="walk with the heading not held (hold_heading off)")
     p.add_argument("--workers", type=int, default=max(1, mp.cpu_count()))
     args = p.parse_args(argv)
     path = args.library or default_gait_library()
     library = load_library(path)
     with mp.get_context("fork").Pool(args.workers) as pool:
         for gait in [g for g in args.gaits.split(",") if g] or library.names():
-            jobs = [(library, gait, None, args.nominal_seconds)] + [(library, gait, k, args.seconds)
-                                                                    for k in range(args.trials)]  # fmt: skip
+            hold = not args.open_loop
+            jobs = [(library, gait, None, args.nominal_seconds, hold)] + [(library, gait, k, args.seconds, hold)
+                                                                          for k in range(args.trials)]  # fmt: skip
             (_, nominal_fell, nominal), *trials = pool.map(_trial_job, jobs)
             kinds: collections.Counter[str] = collections.Counter(f for faults, _, _ in trials for f in faults)
             speeds = [v for _, _, v in trials]
@@ -92,7 +97,8 @@ def main(argv: list[str] | None = None) -> int:
                 g = library[gait]
                 g.measured = Measured(args.nominal_seconds, nominal, nominal_fell, args.trials, args.seconds,
                                       float(np.median(speeds)), min(speeds), falls, backwards,
-                                      provenance(invoked_command(), None, faults=dict(kinds)))  # fmt: skip
+                                      provenance(invoked_command(), None, faults=dict(kinds),
+                                                 heading="open loop" if args.open_loop else "held"))  # fmt: skip
                 library.add(g)
     if args.record:
         library.save(path)

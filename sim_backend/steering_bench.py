@@ -7,9 +7,9 @@
     python -m sim_backend.steering_bench arcs                # the trot's fastest turns while walking on (vel)
 
 Heading error is the true heading's largest deviation from the one walking started with (ground truth), while
-walking with ``turn 0`` (and, to compare, open loop: no steering): instantaneous, and cycle-averaged (the body
-yaws back and forth within every stride by the gait's own design, the walk by +-4 deg at 2.1 Hz; the average over
-one gait cycle is where the robot is heading; ``heading_errors``). Randomised robots are
+walking with its heading held, as ``walk`` does (and, to compare, open loop: ``hold_heading`` off):
+instantaneous, and cycle-averaged (the body yaws back and forth within every stride by the gait's own design; the
+average over one gait cycle is where the robot is heading; ``heading_errors``). Randomised robots are
 ``sim_backend.randomised``'s (seeded: trial k is the same robot in every run). Results are Markdown tables.
 
 ``step`` measures the two things no heading loop can beat: how long after a step of u (0 to the arc, +-0.5, at
@@ -31,9 +31,10 @@ import numpy as np
 from sim_backend.backend import SimBackend
 from sim_backend.randomised import robot as randomised_robot
 from sim_backend.steering import walk
-from stoch_pi.control.controller import Controller, Mode
+from stoch_pi.control.controller import Controller, ControllerConfig, Mode
 from stoch_pi.control.loop import Runtime
 from stoch_pi.control.odometry import TruthTracker
+from stoch_pi.control.steering import SteeringConfig
 from stoch_pi.course import CourseDriver, closing_error, parse_course
 from stoch_pi.data import default_gait_library
 from stoch_pi.gait import load_library
@@ -69,7 +70,7 @@ def _hold(job):
     gait, k, seconds, hold = job
     backend = SimBackend() if k is None else randomised_robot(k)
     truth = TruthTracker(backend)
-    controller = Controller(_library(), gait)
+    controller = Controller(_library(), gait, ControllerConfig(steering=SteeringConfig(hold_heading=hold)))
     yaw = []
 
     def observe(rt, state, command):
@@ -79,8 +80,6 @@ def _hold(job):
 
     rt = Runtime(backend, controller, observers=[observe])
     controller.request_mode(Mode.WALK)
-    if hold:
-        controller.request_turn(0.0)
     with backend:
         rt.run(seconds, until=lambda r: truth.fell)
     worst, averaged = heading_errors(yaw or [0.0], backend.rate_hz, controller.library[gait].frequency_hz)
@@ -193,7 +192,7 @@ def hold(args, pool) -> None:
             errs, averaged = [r[2] for r in rand], [r[3] for r in rand]
             faults = sorted({f for r in rows for f in r[6]})
             speeds = [r[4] for r in rand]
-            print(f"| {gait} | {'turn 0' if hold else 'off'} | {nominal[2]:.1f} / {nominal[3]:.1f} deg | "
+            print(f"| {gait} | {'held' if hold else 'off'} | {nominal[2]:.1f} / {nominal[3]:.1f} deg | "
                   f"{np.median(errs):.1f} / {np.median(averaged):.1f} deg | "
                   f"{max(errs):.1f} / {max(averaged):.1f} deg | "
                   f"{nominal[4]:.2f} / {np.median(speeds):.2f} / {min(speeds):.2f} | "

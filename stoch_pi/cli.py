@@ -126,7 +126,8 @@ def cmd_gaits_show(args: argparse.Namespace) -> int:
     if m is not None:
         print(f"  measured        nominal {m.nominal_mps:.2f} m/s over {m.nominal_seconds:g} s"
               f"{' (fell)' * m.nominal_fell}; {m.trials} randomised robots x {m.trial_seconds:g} s: median "
-              f"{m.median_mps:.2f}, worst {m.worst_mps:.2f} m/s, {m.falls} falls, {m.backwards} backwards")  # fmt: skip
+              f"{m.median_mps:.2f}, worst {m.worst_mps:.2f} m/s, {m.falls} falls, {m.backwards} backwards"
+              f"{'; heading ' + m.provenance['heading'] if 'heading' in m.provenance else ''}")  # fmt: skip
     print(f"  provenance      {json.dumps(summary['provenance'])}")
     return 0
 

@@ -14,6 +14,7 @@
     deadman_s: 2.0             # in walk, stop if no console command for this long
     safety: {tilt_limit_deg: 40, tracking_limit_deg: 30, tracking_window_s: 0.5, stale_ticks: 5, overrun_limit: 10}
     controller: {blend_cycles: 1, soft_start_speed_deg_s: 60, heading_gain: 3.0, yaw_feedback_max_deg_s: 25}
+                               # and hold_heading: true (walk straight on the IMU; false: open loop until a turn)
     speed: 1.0                 # initial frequency scale; turn: initial yaw rate, deg/s (+ = left)
 
 Unknown keys and values of the wrong type are refused with the key and the expected form: a typo never
@@ -91,7 +92,8 @@ _FILE_KEYS = {
 _CONTROLLER_KEYS = {"blend_cycles": "blend_cycles", "soft_start_speed_deg_s": "soft_start_speed",
                     "speed_rate": "speed_rate"}  # fmt: skip
 _STEERING_KEYS = {"heading_gain": "heading_gain", "yaw_feedback_max_deg_s": "feedback_max_deg_s",
-                  "heading_error_max_deg": "error_max_deg"}  # fmt: skip
+                  "heading_error_max_deg": "error_max_deg", "hold_heading": "hold_heading"}  # fmt: skip
+_BOOL_KEYS = {"controller.hold_heading"}
 
 
 def checked(src: str, key: str, value: Any, kind: type = float) -> Any:
@@ -99,7 +101,7 @@ def checked(src: str, key: str, value: Any, kind: type = float) -> Any:
     if key in RANGES:
         lo, hi, integer = RANGES[key]
         return number(src, key, value, lo, hi, integer=integer)
-    if kind is bool:
+    if kind is bool or key in _BOOL_KEYS:
         return one_of(src, key, value, (True, False))
     if key == "mode":
         return one_of(src, key, value, MODES)

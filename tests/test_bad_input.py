@@ -84,12 +84,19 @@ def test_phase_offsets_with_a_non_leg_key(tmp_path, key):
         ("safety: {stale_ticks: .nan}", "safety.stale_ticks"),
         ("rate_hz: .nan", "rate_hz"),
         ("mode: dance", "mode"),
+        ("controller: {hold_heading: 1}", "controller.hold_heading"),
         ("safety: {}\nsafety: {}", "duplicate key 'safety'"),
     ],
 )
 def test_config_ranges_and_choices(tmp_path, config, field):
     path = _write(tmp_path, "c.yaml", config + "\n")
     _one_line_exit_2(stoch_pi("run", "--backend", "null", "--seconds", "1", "--config", path), field)
+
+
+def test_the_configuration_can_turn_heading_hold_off(tmp_path):
+    path = _write(tmp_path, "c.yaml", "controller: {hold_heading: false, heading_gain: 2.0}\n")
+    steering = load_config(path).controller.steering
+    assert steering.hold_heading is False and steering.heading_gain == 2.0
 
 
 @pytest.mark.parametrize(

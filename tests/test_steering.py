@@ -124,8 +124,16 @@ def test_a_yaw_rate_is_tracked_on_average_however_wrong_the_response(steerable_l
     assert rate == pytest.approx(command, rel=0.05)
 
 
-def test_without_a_command_the_gait_walks_open_loop_as_shipped(steerable_library):
+def test_without_a_command_walking_holds_the_heading_it_started_with(steerable_library):
+    """A robot told to walk goes straight: a gait that veers 3 deg/s is held, no command given."""
     steering = Steering()
+    headings, us = plant(steerable_library["trot"], steering, 30.0, bias_deg_s=3.0, yaw0=math.radians(40.0))
+    assert us.any() and not steering.active and steering.engaged
+    assert np.abs(headings - 40.0).max() < 5.0 and abs(headings[-1] - 40.0) <= SteeringConfig().deadband_deg + 0.5
+
+
+def test_with_hold_heading_off_the_gait_walks_open_loop_until_a_command(steerable_library):
+    steering = Steering(SteeringConfig(hold_heading=False))
     headings, us = plant(steerable_library["trot"], steering, 5.0, bias_deg_s=3.0)
     assert not us.any() and headings[-1] == pytest.approx(15.0, abs=0.1)  # it veers, untouched
     steering.command(0.0)
@@ -207,7 +215,7 @@ def test_speed_and_turn_reset_on_stop_rest_and_limp(steerable_library, mode):
     c.request_mode(Mode.WALK)
     rt.run(1.0)
     assert c.speed_target == 1.0 and not c.steering.active and c.status()["vel"] is None
-    assert c.status()["turn"] is None  # open loop again
+    assert c.status()["turn"] == 0.0  # the old turn forgotten: it holds the heading this walk started with
 
 
 def test_vel_picks_a_cadence_from_the_speed_curve_and_vel_0_0_stands(steerable_library):

@@ -343,7 +343,7 @@ class Controller:
             "speed": round(self.speed, 3),
             "speed_target": self.speed_target,
             "vel": self.velocity,
-            "turn": round(self.steering.command_deg_s, 2) if self.steering.active else None,  # yaw-rate command
+            "turn": round(self.steering.command_deg_s, 2) if self.steering.engaged else None,  # yaw-rate command
             "turn_u": round(self.steering.u, 3),  # the turning amount it takes now
             "yaw_rate_deg_s": round(self.steering.yaw_rate_deg_s, 2),  # measured (IMU, low-passed)
             "heading_error_deg": round(self.steering.error_deg, 2),

@@ -1,7 +1,10 @@
 """Steering: a yaw-rate command tracked closed loop on the IMU by modulating the gait's turning synergy.
 
-Steering is on from the first yaw-rate command (``turn``, ``vel``, ``--turn``) until ``stop``, ``rest``, ``limp``
-or a fault; before that, and after, the gait walks open loop (u = 0), as it was shipped. The command ω_c (deg/s,
+Walking holds the heading walking started with (``hold_heading``, the default: a robot told to walk goes
+straight; open loop, the shipped gaits veered by a median of 13-90 deg and up to 330 deg over 30 s on randomised
+robots, held 3.5-16 and at most 57). A yaw-rate command (``turn``, ``vel``, ``--turn``) is in force until
+``stop``, ``rest``, ``limp`` or a fault, which forget it: the next walk holds the heading it starts with. With
+``hold_heading`` off the gait walks open loop (u = 0, as it was searched) until a command. The command ω_c (deg/s,
 + = left) moves a heading reference ψ_r, so ``turn 0`` holds the heading the robot had when the command came.
 Each walking tick, with ψ the IMU's heading (the orientation filter's yaw, low-passed; on the MPU-9150 without
 magnetometer fusion that is the gyro's z rate, its offset measured at start, integrated) and s the speed scale:
@@ -42,6 +45,7 @@ class SteeringConfig:
     rate_filter_s: float = 0.3  # low-pass of the measured yaw rate
     heading_filter_s: float = 0.5  # low-pass of the heading: the gait's own yaw swing within a cycle is not drift
     deadband_deg: float = 1.5  # errors this small are left alone: every change of u costs a gait some rhythm
+    hold_heading: bool = True  # walking holds its heading without a command (off: open loop until one)
 
 
 DEG, RAD = 180.0 / math.pi, math.pi / 180.0  # math.degrees and math.radians multiply by these very numbers
@@ -60,7 +64,7 @@ def _yaw(w: float, x: float, y: float, z: float) -> float:
 class Steering:
     def __init__(self, config: SteeringConfig | None = None):
         self.config = config or SteeringConfig()
-        self.active = False  # a yaw-rate command is in force
+        self.active = False  # a yaw-rate command is in force (``engaged``: or the heading is held by default)
         self.command_deg_s = 0.0
         self.u = 0.0
         self.open_loop_u: float | None = None  # set: u is held here, no feedback (measuring a gait's response)
@@ -84,9 +88,15 @@ class Steering:
         self.command_deg_s = 0.0
 
     def reset(self) -> None:
-        """Forget the command: open loop again (u returns to 0 at the rate limit)."""
+        """Forget the command: the next walk holds the heading it starts with, or (``hold_heading`` off) walks open
+        loop (u returns to 0 at the rate limit)."""
         self.command_deg_s, self.reference, self.error_deg, self.bias_deg_s = 0.0, None, 0.0, 0.0
         self.active = False
+
+    @property
+    def engaged(self) -> bool:
+        """The loop steers while walking: a command is in force, or the heading is held by default."""
+        return self.active or self.config.hold_heading
 
     def sense(self, imu: ImuSample, dt: float) -> None:
         """Every tick: heading (unwrapped) and measured yaw rate from a valid IMU sample, in plain floats (numpy
@@ -116,7 +126,7 @@ class Steering:
         if self.open_loop_u is not None:
             self.u = self.open_loop_u
             return self.u
-        if not (walking and self.active) or gait.turning is None or self.heading is None:
+        if not (walking and self.engaged) or gait.turning is None or self.heading is None:
             self.reference, self.error_deg = self.heading, 0.0
             self.u = approach(self.u, 0.0, cfg.u_rate * dt)
             return self.u

@@ -170,13 +170,13 @@ class Telemetry:
         if safety.fault_count != self._last_fault_count:
             self._last_fault_count = safety.fault_count
             fault = 1 + FAULT_KINDS.index(safety.faults[-1].kind)
-        imu, st = state.imu, c.steering  # the yaw-rate command is NaN while the gait walks open loop
+        imu, st = state.imu, c.steering  # the yaw-rate command is NaN while the gait may walk open loop
         self._ring[self._written % self.capacity] = (
             runtime.t, *state.q.tolist(), *command.q.tolist(), command.enabled, c.phase,
             self._mode_index[c.mode], self._gait_index.get(c.gait, -1),
             *imu.quaternion.tolist(), *imu.gyro.tolist(), *imu.accel.tolist(),
             fault, runtime.clock.stats.last_compute_s * 1e6,
-            st.command_deg_s if st.active else math.nan, st.yaw_rate_deg_s, st.error_deg, st.u,
+            st.command_deg_s if st.engaged else math.nan, st.yaw_rate_deg_s, st.error_deg, st.u,
         )  # fmt: skip
         self._written += 1
         pending = self._written - self._collected

@@ -69,17 +69,19 @@ def _cross_table(matches: dict[tuple[str, str], list]) -> list[str]:
 
 
 def _speed_table(lib: GaitLibrary) -> list[str]:
-    lines = ["| gait | paper (hardware) | nominal sim | randomised median | worst | falls | trials |", "|" + "---|" * 7]
+    lines = ["| gait | paper (hardware) | nominal sim | randomised median | worst | falls | trials | heading |",
+             "|" + "---|" * 8]  # fmt: skip
     for name in [*dict.fromkeys([*PAPER_SPEEDS, *lib.names()])]:
         paper = f"{PAPER_SPEEDS[name]:.2f}" if name in PAPER_SPEEDS else "-"
         m = lib.gaits[name].measured if name in lib.gaits else None
         label = f"{name} ({PAPER_NAMES[name]})" if name in PAPER_NAMES else name
         if m is None:
             lines.append(f"| {label} | {paper} | {'not in the library' if name not in lib.gaits else 'not measured'} |"
-                         " | | | |")  # fmt: skip
+                         " | | | | |")  # fmt: skip
             continue
         lines.append(f"| {label} | {paper} | {m.nominal_mps:.2f} ({m.nominal_seconds:g} s) | {m.median_mps:.2f} | "
-                     f"{m.worst_mps:.2f} | {m.falls} | {m.trials} x {m.trial_seconds:g} s |")  # fmt: skip
+                     f"{m.worst_mps:.2f} | {m.falls} | {m.trials} x {m.trial_seconds:g} s | "
+                     f"{m.provenance.get('heading', 'open loop')} |")  # fmt: skip
     return lines
 
 
