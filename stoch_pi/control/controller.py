@@ -250,8 +250,7 @@ class Controller:
         return sum(w * self.library[g].Z for g, w in self._mix.items())
 
     def _weights(self) -> dict[str, float]:
-        if self._blend_from is None:
-            return self._mix
+        """The mix of gaits during a switch (outside one it is ``_mix``, unchanged)."""
         w = smoothstep((self.cycles - self._blend_c0) / self.config.blend_cycles)
         mix = {g: (1.0 - w) * v for g, v in self._blend_from.items()}
         mix[self._blend_to] = mix.get(self._blend_to, 0.0) + w
@@ -283,7 +282,7 @@ class Controller:
                 return self._out(state.q.copy(), False)
             self._move = PoseMove(start, self._pending, t, cfg.soft_start_speed)
             self._pending = None
-        mix = self._weights()
+        mix = self._mix if self._blend_from is None else self._weights()
         if self._speed_cap is None:  # once per mix of gaits, not every tick of a blend
             self._speed_cap = self.max_speed_scale()
         if self.speed != self.speed_target or self.speed > self._speed_cap:

@@ -76,12 +76,6 @@ class Fault:
         return self.kind in LIMP_FAULTS
 
 
-def up_z(quaternion: np.ndarray) -> float:
-    """z of the body's up axis in the world, from a (w, x, y, z) quaternion: 1 level, 0 on its side."""
-    _, x, y, _ = quaternion.tolist()  # Python floats: unpacking the array itself makes four numpy scalars
-    return 1.0 - 2.0 * (x * x + y * y)
-
-
 class Safety:
     def __init__(self, config: SafetyConfig | None = None, enabled_checks: tuple[str, ...] | None = None):
         self.config = config or SafetyConfig()
@@ -159,24 +153,27 @@ class Safety:
         fault = None
         dt = 0.0 if self._t_prev is None else t - self._t_prev
         self._t_prev = t
-        if state.imu.valid and not _plausible_imu(state.imu):  # a new sample: backends may share theirs
+        up = _up_z(state.imu) if state.imu.valid else None
+        if state.imu.valid and up is None:  # a sample that cannot be true; a new one: backends may share theirs
             state.imu = dataclasses.replace(state.imu, valid=False)
         valid = self._validate(state) and state.imu.valid
-        present = self.present
-        present.clear()
+        present, latched = self.present, self._latched
+        if present:
+            present.clear()
         if not valid:
             bad = [j for j, ok in zip(robot.JOINTS, state.q_valid, strict=True) if not ok]
             present["sensor"] = f"{', '.join(bad) if bad else 'IMU'} invalid"
         if "sensor" in self.checks:
             self._invalid_ticks = 0 if valid else self._invalid_ticks + 1
-            if valid:
-                self._latched.discard("sensor")
-            if self._invalid_ticks >= cfg.stale_ticks and "sensor" not in self._latched:
+            if valid and latched:
+                latched.discard("sensor")
+            if self._invalid_ticks >= cfg.stale_ticks and "sensor" not in latched:
                 fault = Fault(t, "sensor", f"{present['sensor']} for {self._invalid_ticks} ticks")
-        if "tilt" in self.checks and state.imu.valid:
-            z = up_z(state.imu.quaternion)  # compared as cosines: degrees only for the message
+        if "tilt" in self.checks and up is not None:
+            z = up  # compared as cosines: degrees only for the message
             if z > self._cos_tilt_clear:
-                self._latched.discard("tilt")
+                if latched:
+                    latched.discard("tilt")
             else:
                 tilt = math.degrees(math.acos(max(-1.0, min(1.0, z))))
                 present["tilt"] = f"body tilted {tilt:.0f} deg (limit {cfg.tilt_limit_deg:.0f})"
@@ -271,12 +268,15 @@ _LOWER, _UPPER = robot.LOWER_LIMITS.tolist(), robot.UPPER_LIMITS.tolist()
 _PLAUSIBLE = robot.PLAUSIBLE_BOUND_RAD.tolist()
 
 
-def _plausible_imu(imu: ImuSample) -> bool:
-    """A unit quaternion and finite rates, in plain floats (NaN fails every comparison: it is not plausible)."""
+def _up_z(imu: ImuSample) -> float | None:
+    """z of the body's up axis in the world (1 level, 0 on its side), or None for a sample that cannot be true:
+    not a unit quaternion, or a rate that is not finite. Plain floats; NaN fails every comparison."""
     w, x, y, z = imu.quaternion.tolist()
     gx, gy, gz = imu.gyro.tolist()
     rates = gx + gy + gz  # inf or NaN in any of them makes the sum's difference from itself NaN
-    return abs(w * w + x * x + y * y + z * z - 1.0) <= QUATERNION_NORM_TOL and rates - rates == 0.0
+    if abs(w * w + x * x + y * y + z * z - 1.0) <= QUATERNION_NORM_TOL and rates - rates == 0.0:
+        return 1.0 - 2.0 * (x * x + y * y)
+    return None
 
 
 def _plausible_pose(state: State) -> bool:
