@@ -221,6 +221,8 @@ class Gait:
     steer_peak_rate_per_cycle: float = field(default=0.0, repr=False, compare=False)  # includes frequency scale
     # the per-tick evaluators over those tables: (straight,) or (left, right), each with Z as its constant
     drive: tuple[PeriodicSum, ...] = field(default=(), repr=False, compare=False)
+    # per side (left, right): the cadence's change along the turning blend, straight -> arc and arc -> spin
+    cadence_steps: tuple[tuple[float, float], ...] = field(default=(), repr=False, compare=False)
 
     def q(self, phase: float) -> np.ndarray:
         """Joint angles (rad, joint order) at one phase (cycles)."""
@@ -260,11 +262,11 @@ class Gait:
 
     def frequency_factor(self, u: float) -> float:
         """How much faster (or slower) the gait cycles while turning by u."""
-        if self.turning is None or u == 0.0:
+        if not self.cadence_steps or u == 0.0:
             return 1.0
-        side = self.turning.left if u > 0.0 else self.turning.right
+        to_arc, to_spin = self.cadence_steps[0 if u > 0.0 else 1]
         a, b = turn_weights(u)
-        return 1.0 + a * (side.arc.frequency_scale - 1.0) + b * (side.spin.frequency_scale - side.arc.frequency_scale)
+        return 1.0 + a * to_arc + b * to_spin
 
 
 def reconstruct(P: np.ndarray, S: np.ndarray, Z: np.ndarray) -> np.ndarray:
@@ -380,7 +382,7 @@ def build_table(gait: Gait, P: np.ndarray) -> None:
         Q = reconstruct(P, gait.S, gait.Z)
         gait.table = PeriodicTable(Q)
         gait.peak_rate_per_cycle = float(np.abs(gait.table.knot_slopes()).max())
-        gait.steer_table, gait.steer_peak_rate_per_cycle = None, 0.0
+        gait.steer_table, gait.steer_peak_rate_per_cycle, gait.cadence_steps = None, 0.0, ()
         if gait.turning is None:
             gait.drive = (PeriodicSum(gait.table, [0], gait.Z),)
         else:
@@ -399,6 +401,8 @@ def build_table(gait: Gait, P: np.ndarray) -> None:
                 PeriodicSum(gait.steer_table, [0, 1, 2], gait.Z),
                 PeriodicSum(gait.steer_table, [0, 3, 4], gait.Z),
             )
+            gait.cadence_steps = tuple((s.arc.frequency_scale - 1.0, s.spin.frequency_scale - s.arc.frequency_scale)
+                                       for s in (left, right))  # fmt: skip
 
 
 # ---------------------------------------------------------------------------------------------- loading

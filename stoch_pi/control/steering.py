@@ -35,7 +35,7 @@ from stoch_pi.gait import Gait
 from stoch_pi.hal.base import ImuSample
 
 
-@dataclass
+@dataclass(frozen=True)  # Steering precomputes from it once
 class SteeringConfig:
     heading_gain: float = 3.0  # 1/s: a 5 deg error asks for 15 deg/s more
     bias_gain: float = 0.5  # 1/s^2: the integral of the error, so a veering gait holds its heading exactly
@@ -63,7 +63,10 @@ def _yaw(w: float, x: float, y: float, z: float) -> float:
 
 class Steering:
     def __init__(self, config: SteeringConfig | None = None):
-        self.config = config or SteeringConfig()
+        self.config = cfg = config or SteeringConfig()
+        # the update's constants, read once a tick (the config is frozen)
+        self._loop = (cfg.error_max_deg * RAD, cfg.deadband_deg, 0.5 * cfg.feedback_max_deg_s, cfg.bias_gain,
+                      cfg.heading_gain, cfg.feedback_max_deg_s)  # fmt: skip
         self.active = False  # a yaw-rate command is in force (``engaged``: or the heading is held by default)
         self.command_deg_s = 0.0
         self.u = 0.0
@@ -126,27 +129,27 @@ class Steering:
         if self.open_loop_u is not None:
             self.u = self.open_loop_u
             return self.u
-        if not (walking and self.engaged) or gait.turning is None or self.heading is None:
+        if not (walking and (self.active or cfg.hold_heading)) or gait.turning is None or self.heading is None:
             self.reference, self.error_deg = self.heading, 0.0
             self.u = approach(self.u, 0.0, cfg.u_rate * dt)
             return self.u
         if self.reference is None:
             self.reference = self.heading
-        self.reference += self.command_deg_s * RAD * dt
-        desired = self.command_deg_s
+        command = self.command_deg_s
+        self.reference = reference = self.reference + command * RAD * dt
+        desired = command
         if imu_valid:
-            e_max = cfg.error_max_deg * RAD
-            error = self.reference - self.heading
+            e_max, band, b_max, k_i, k, f_max = self._loop
+            heading = self.heading
+            error = reference - heading
             if error > e_max or error < -e_max:
-                self.reference = self.heading + math.copysign(e_max, error)
+                self.reference = heading + math.copysign(e_max, error)
                 error = math.copysign(e_max, error)
             self.error_deg = e = error * DEG
-            band = cfg.deadband_deg
             e = e - band if e > band else e + band if e < -band else 0.0
-            b_max = 0.5 * cfg.feedback_max_deg_s
-            b = self.bias_deg_s + cfg.bias_gain * e * dt
+            b = self.bias_deg_s + k_i * e * dt
             self.bias_deg_s = b = b_max if b > b_max else -b_max if b < -b_max else b
-            fb, f_max = cfg.heading_gain * e + b, cfg.feedback_max_deg_s
+            fb = k * e + b
             desired += f_max if fb > f_max else -f_max if fb < -f_max else fb
         target = gait.turning.u_for(desired / (speed if speed > 1e-3 else 1e-3))
         self.u = approach(self.u, target, cfg.u_rate * dt)
