@@ -294,8 +294,11 @@ class Controller:
         mode = self.mode
         walking = mode is WALK and self._move is None
         u = steering.update(target, self.speed, walking, state.imu.valid, dt)
-        if len(mix) > 1:
-            base = sum(w * gaits[g].frequency_hz * gaits[g].frequency_factor(u) for g, w in mix.items())
+        if len(mix) > 1:  # a switch: each gait's cadence, weighted (a loop: sum() rounds differently from 3.12)
+            base = 0.0
+            for g, w in mix.items():
+                gait = gaits[g]
+                base += w * gait.frequency_hz * gait.frequency_factor(u)
         else:
             base = target.frequency_hz * target.frequency_factor(u)
         frequency = base * self.speed
@@ -324,7 +327,11 @@ class Controller:
         a = smoothstep(self._amp_u)
         if len(mix) == 1:  # the usual tick: one gait, no blend
             return self._out(target.pose(self.phase, u, a), True)
-        return self._out(sum(gaits[g].pose(self.phase, u, a, w) for g, w in mix.items()), True)
+        q = None
+        for g, w in mix.items():  # the weighted poses summed into the first (each pose is a new array)
+            pose = gaits[g].pose(self.phase, u, a, w)
+            q = pose if q is None else np.add(q, pose, out=q)
+        return self._out(q, True)
 
     def _out(self, q: np.ndarray, enabled: bool) -> Command:
         """The command, and what the next soft start starts from: ``q`` is kept, so it must be a new array
