@@ -52,7 +52,8 @@ def robot(k: int) -> SimBackend:
 
 
 def trial(library, gait: str, k: int | None, seconds: float, hold: bool = True) -> tuple[list[str], bool, float]:
-    """Fault kinds, whether it fell, and its speed along the start heading: robot k, or the nominal one."""
+    """Fault kinds, whether it fell, and its speed along the start heading: robot k, or the nominal one; the
+    heading held as ``walk`` holds it, or (``hold`` off) open loop."""
     backend = SimBackend(rate_hz=100.0) if k is None else robot(k)
     truth = TruthTracker(backend)
     controller = Controller(library, gait, ControllerConfig(steering=SteeringConfig(hold_heading=hold)))

@@ -131,8 +131,7 @@ ARC_COMMANDS = [(vx, wz) for wz in (15.0, -15.0, 18.0, -18.0, 20.0, -20.0) for v
 
 def _arc(job):
     gait, vx, wz = job
-    velocity = (vx, wz)
-    return gait, vx, wz, walk(_library(), gait, None, TRACK_SETTLE_S + TRACK_SECONDS, velocity=velocity,
+    return gait, vx, wz, walk(_library(), gait, None, TRACK_SETTLE_S + TRACK_SECONDS, velocity=(vx, wz),
                               settle_s=TRACK_SETTLE_S)  # fmt: skip
 
 

@@ -401,8 +401,9 @@ def build_table(gait: Gait, P: np.ndarray) -> None:
                 PeriodicSum(gait.steer_table, [0, 1, 2], gait.Z),
                 PeriodicSum(gait.steer_table, [0, 3, 4], gait.Z),
             )
-            gait.cadence_steps = tuple((s.arc.frequency_scale - 1.0, s.spin.frequency_scale - s.arc.frequency_scale)
-                                       for s in (left, right))  # fmt: skip
+            gait.cadence_steps = tuple((side.arc.frequency_scale - 1.0,
+                                        side.spin.frequency_scale - side.arc.frequency_scale)
+                                       for side in (left, right))  # fmt: skip
 
 
 # ---------------------------------------------------------------------------------------------- loading

@@ -129,7 +129,7 @@ class Steering:
         if self.open_loop_u is not None:
             self.u = self.open_loop_u
             return self.u
-        if not (walking and (self.active or cfg.hold_heading)) or gait.turning is None or self.heading is None:
+        if not (walking and self.engaged) or gait.turning is None or self.heading is None:
             self.reference, self.error_deg = self.heading, 0.0
             self.u = approach(self.u, 0.0, cfg.u_rate * dt)
             return self.u
