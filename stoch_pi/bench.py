@@ -89,24 +89,33 @@ def _walking_runtime(library: Path | None, rate_hz: float, realtime: bool, gait:
     return rt
 
 
-def _whole_ticks(rt, samples: np.ndarray, blending: np.ndarray) -> None:
-    """Time len(samples) whole ticks, starting a gait switch whenever the last one has lasted as long as the
-    plain ticks after it (half the ticks inside a blend); ``blending`` says which ticks were inside one."""
-    c = rt.controller
-    names = c.library.names()
-    blend_ticks = plain_ticks = 0
-    for k in range(samples.size):
-        if c.status()["blending"]:
-            blend_ticks += 1
-        elif plain_ticks >= blend_ticks:
-            c.request_gait(names[(names.index(c.gait) + 1) % len(names)])
-            blend_ticks = plain_ticks = 0
-        else:
-            plain_ticks += 1
-        t0 = time.perf_counter()
-        rt.tick()
-        samples[k] = time.perf_counter() - t0
-        blending[k] = c.status()["blending"]
+class _SwitchingWalk:
+    """A walking runtime that starts a gait switch whenever the last one has lasted as long as the plain ticks
+    after it (half the ticks inside a blend), timed a chunk at a time: two of them alternate chunk by chunk, so
+    the machine's mood of the moment hits both alike."""
+
+    def __init__(self, rt):
+        self.rt, self.blend_ticks, self.plain_ticks = rt, 0, 0
+
+    def time(self, samples: np.ndarray, blending: np.ndarray) -> None:
+        """Time len(samples) whole ticks; ``blending`` says which ticks were inside a switch."""
+        c = self.rt.controller
+        names = c.library.names()
+        for k in range(samples.size):
+            if c.status()["blending"]:
+                self.blend_ticks += 1
+            elif self.plain_ticks >= self.blend_ticks:
+                c.request_gait(names[(names.index(c.gait) + 1) % len(names)])
+                self.blend_ticks = self.plain_ticks = 0
+            else:
+                self.plain_ticks += 1
+            t0 = time.perf_counter()
+            self.rt.tick()
+            samples[k] = time.perf_counter() - t0
+            blending[k] = c.status()["blending"]
+
+
+TICK_CHUNK = 500  # ticks timed on one runtime before the other's turn
 
 
 def bench_tick(library: Path | None, repeats: int, ticks: int = 10_000, rate_hz: float = 100.0) -> dict[str, Any]:
@@ -116,7 +125,8 @@ def bench_tick(library: Path | None, repeats: int, ticks: int = 10_000, rate_hz:
     about half of the time (two gaits evaluated: the costlier case; the fraction is reported).
     ``tick_walking_us_p50`` and ``tick_blending_us_p50``: the same run's ticks outside a gait switch (the usual
     tick: one gait) and inside one.
-    ``tick_no_steering_us_p50``: the same, interleaved with it, on the library stripped of its turning synergies;
+    ``tick_no_steering_us_p50``: the same, interleaved with it ``TICK_CHUNK`` ticks at a time (a difference of
+    medians taken a second apart swung by +-1 us), on the library stripped of its turning synergies;
     ``tick_steering_cost_us_p50`` the difference, ``tick_walking_steering_cost_us_p50`` that outside the switches.
     ``tick_parts_us_p50``: the controller + limiter + calibration-to-counts part alone, on a stale state."""
     from stoch_pi.calibration import load_calibration
@@ -136,14 +146,19 @@ def bench_tick(library: Path | None, repeats: int, ticks: int = 10_000, rate_hz:
             rt.run(3.0)  # soft start done, walking at full amplitude
             if steering:
                 rt.controller.request_turn(5.0)
-            runs[steering] = (rt, telemetry)
-        samples, blending = np.empty(ticks), np.zeros(ticks, bool)
+            runs[steering] = (_SwitchingWalk(rt), telemetry)
+        samples = {steering: np.empty(ticks) for steering in runs}
+        blending = {steering: np.zeros(ticks, bool) for steering in runs}
         for _ in range(repeats):
-            for steering, (rt, _) in runs.items():  # side by side: the machine's mood hits both alike
-                _whole_ticks(rt, samples, blending)
-                whole[steering].append(np.percentile(samples, [50, 99]) * 1e6)
-                blend_ticks += int(blending.sum()) if steering else 0
-                apart[steering].append((np.median(samples[~blending]) * 1e6, np.median(samples[blending]) * 1e6))
+            for start in range(0, ticks, TICK_CHUNK):  # side by side, chunk by chunk
+                for steering, (walk, _) in runs.items():
+                    chunk = slice(start, start + TICK_CHUNK)
+                    walk.time(samples[steering][chunk], blending[steering][chunk])
+            for steering in runs:
+                t, b = samples[steering], blending[steering]
+                whole[steering].append(np.percentile(t, [50, 99]) * 1e6)
+                blend_ticks += int(b.sum()) if steering else 0
+                apart[steering].append((np.median(t[~b]) * 1e6, np.median(t[b]) * 1e6))
         for _, telemetry in runs.values():
             telemetry.close()
     parts = _walking_runtime(library, rate_hz, realtime=False)  # its own loop: its clock must not be rewound
@@ -151,7 +166,7 @@ def bench_tick(library: Path | None, repeats: int, ticks: int = 10_000, rate_hz:
     c, backend, t = parts.controller, parts.backend, parts.t
     names = c.library.names()
     state = backend.read()
-    parts_p50 = []
+    parts_p50, part = [], np.empty(ticks)
     for r in range(repeats):
         for k in range(ticks):
             if k % 400 == 0:
@@ -159,8 +174,8 @@ def bench_tick(library: Path | None, repeats: int, ticks: int = 10_000, rate_hz:
             t += backend.period
             t0 = time.perf_counter()
             calibration.counts(parts.safety.limit(c.update(state, t), state, backend.period).q)
-            samples[k] = time.perf_counter() - t0
-        parts_p50.append(np.percentile(samples, 50) * 1e6)
+            part[k] = time.perf_counter() - t0
+        parts_p50.append(np.percentile(part, 50) * 1e6)
     steered, plain = np.array(whole[True]), np.array(whole[False])
     return {
         "tick_us_p50": round(float(np.median(steered[:, 0])), 2),

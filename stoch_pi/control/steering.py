@@ -67,7 +67,8 @@ class Steering:
         # the update's constants, read once a tick (the config is frozen)
         self._loop = (cfg.error_max_deg * RAD, cfg.deadband_deg, 0.5 * cfg.feedback_max_deg_s, cfg.bias_gain,
                       cfg.heading_gain, cfg.feedback_max_deg_s)  # fmt: skip
-        self.active = False  # a yaw-rate command is in force (``engaged``: or the heading is held by default)
+        self.active = False  # a yaw-rate command is in force
+        self.engaged = cfg.hold_heading  # the loop steers while walking: a command is in force, or the heading held
         self.command_deg_s = 0.0
         self.u = 0.0
         self.open_loop_u: float | None = None  # set: u is held here, no feedback (measuring a gait's response)
@@ -83,7 +84,7 @@ class Steering:
         if (not self.active or self.command_deg_s != 0.0) and yaw_rate_deg_s == 0.0:
             self.reference = self.heading
         self.command_deg_s = float(yaw_rate_deg_s)
-        self.active = True
+        self.active = self.engaged = True
 
     def finish_turn(self) -> None:
         """End a turn at its reference (where the robot should be by now), not where it is: for turning by an
@@ -94,12 +95,7 @@ class Steering:
         """Forget the command: the next walk holds the heading it starts with, or (``hold_heading`` off) walks open
         loop (u returns to 0 at the rate limit)."""
         self.command_deg_s, self.reference, self.error_deg, self.bias_deg_s = 0.0, None, 0.0, 0.0
-        self.active = False
-
-    @property
-    def engaged(self) -> bool:
-        """The loop steers while walking: a command is in force, or the heading is held by default."""
-        return self.active or self.config.hold_heading
+        self.active, self.engaged = False, self.config.hold_heading
 
     def sense(self, imu: ImuSample, dt: float) -> None:
         """Every tick: heading (unwrapped) and measured yaw rate from a valid IMU sample, in plain floats (numpy
