@@ -63,6 +63,7 @@ class EmulatedBackend(Backend):
         calibration=None,
         mounting: Calibration | None = None,
         seed: int = 0,
+        mpu: MPU9150Chip | None = None,
         **sim_options,
     ):
         super().__init__(rate_hz)
@@ -71,7 +72,7 @@ class EmulatedBackend(Backend):
         self.sim = SimBackend(rate_hz=rate_hz, realtime=realtime, seed=seed, encoder_counts=None, **sim_options)
         self.pca = PCA9685Chip(oscillator_hz=self.mounting.reference_clock_hz)
         # a zero-rate offset within the datasheet's +-20 deg/s: measured at start by the hardware backend
-        self.mpu = MPU9150Chip(noise_lsb=(30.0, 3.0), seed=seed, gyro_offset_dps=(0.4, -0.7, 1.3))
+        self.mpu = mpu or MPU9150Chip(noise_lsb=(30.0, 3.0), seed=seed, gyro_offset_dps=(0.4, -0.7, 1.3))
         self.chain = [EMS22AChip() for _ in robot.JOINTS]
         self.i2c = FakeI2C({0x40: self.pca})
         self.smbus = FakeSMBus({0x68: self.mpu})

@@ -220,3 +220,26 @@ def test_heading_hold_through_the_real_imu_driver_keeps_the_true_heading():
         rt.run(20.0)
     assert not truth.fell and rt.safety.faults == []
     assert max(worst) < 10.0, max(worst)
+
+
+def test_a_gyro_offset_that_could_not_be_measured_leaves_the_heading_unsteered(caplog):
+    """A robot that moves while the offset is measured (here: a gyro noisier than a still robot's) keeps a zero
+    offset, which may be 20 deg/s on an MPU-9150: held on that heading it would turn. Its samples say the heading
+    is not to be steered by, so walking goes open loop (u stays 0) and nothing else changes (no fault)."""
+    from sim_backend.chips.mpu9150 import MPU9150Chip
+    from sim_backend.emulated import EmulatedBackend
+    from stoch_pi.control.controller import Controller, Mode
+    from stoch_pi.control.loop import Runtime
+    from stoch_pi.data import default_gait_library
+    from stoch_pi.gait import load_library
+
+    shaky = MPU9150Chip(noise_lsb=(30.0, 300.0), gyro_offset_dps=(0.4, -0.7, 1.3))  # ~2.3 deg/s RMS
+    backend = EmulatedBackend(mpu=shaky)
+    assert not backend.hardware.heading_valid and "steering open loop" in caplog.text
+    rt = Runtime(backend, Controller(load_library(default_gait_library()), "trot"))
+    rt.controller.request_mode(Mode.WALK)
+    with backend:
+        rt.run(3.0)
+        state = backend.read()
+    assert state.imu.valid and not state.imu.heading_valid
+    assert rt.controller.mode is Mode.WALK and rt.safety.faults == [] and rt.controller.steering.u == 0.0

@@ -17,7 +17,9 @@ magnetometer fusion that is the gyro's z rate, its offset measured at start, int
 
 and u moves at most ``u_rate`` per second (rate limited). With the IMU invalid the feedback is off: u follows the
 command alone (open loop) and ψ_r keeps integrating it; after five invalid ticks the safety layer's ``sensor``
-fault crouches the robot and the steering resets. Outside ``walk`` (or on a gait without turning synergies)
+fault crouches the robot and the steering resets. A heading that cannot be trusted (``heading_valid`` off: the
+hardware backend could not measure the gyro's offset at start, and the MPU-9150's may be 20 deg/s) is never
+steered by: walking goes open loop and a turn is its feed-forward alone. Outside ``walk`` (or on a gait without turning synergies)
 u is 0 and ψ_r follows ψ, so a command given before walking holds the heading walking starts with.
 
 The measured yaw rate (gyro about the world's vertical, low-passed over ~one gait cycle) is reported in the
@@ -100,7 +102,7 @@ class Steering:
     def sense(self, imu: ImuSample, dt: float) -> None:
         """Every tick: heading (unwrapped) and measured yaw rate from a valid IMU sample, in plain floats (numpy
         scalars cost ~10x more per operation)."""
-        if not imu.valid:
+        if not (imu.valid and imu.heading_valid):
             return
         cfg = self.config
         w, x, y, z = imu.quaternion.tolist()
@@ -125,28 +127,28 @@ class Steering:
         if self.open_loop_u is not None:
             self.u = self.open_loop_u
             return self.u
-        if not (walking and self.engaged) or gait.turning is None or self.heading is None:
+        if not (walking and self.engaged) or gait.turning is None:
             self.reference, self.error_deg = self.heading, 0.0
             self.u = approach(self.u, 0.0, cfg.u_rate * dt)
             return self.u
-        if self.reference is None:
-            self.reference = self.heading
         command = self.command_deg_s
-        self.reference = reference = self.reference + command * RAD * dt
-        desired = command
-        if imu_valid:
-            e_max, band, b_max, k_i, k, f_max = self._loop
-            heading = self.heading
-            error = reference - heading
-            if error > e_max or error < -e_max:
-                self.reference = heading + math.copysign(e_max, error)
-                error = math.copysign(e_max, error)
-            self.error_deg = e = error * DEG
-            e = e - band if e > band else e + band if e < -band else 0.0
-            b = self.bias_deg_s + k_i * e * dt
-            self.bias_deg_s = b = b_max if b > b_max else -b_max if b < -b_max else b
-            fb = k * e + b
-            desired += f_max if fb > f_max else -f_max if fb < -f_max else fb
+        desired, heading = command, self.heading
+        if heading is not None:  # None: no heading to steer by (the gyro's offset unknown): the command alone
+            if self.reference is None:
+                self.reference = heading
+            self.reference = reference = self.reference + command * RAD * dt
+            if imu_valid:
+                e_max, band, b_max, k_i, k, f_max = self._loop
+                error = reference - heading
+                if error > e_max or error < -e_max:
+                    self.reference = heading + math.copysign(e_max, error)
+                    error = math.copysign(e_max, error)
+                self.error_deg = e = error * DEG
+                e = e - band if e > band else e + band if e < -band else 0.0
+                b = self.bias_deg_s + k_i * e * dt
+                self.bias_deg_s = b = b_max if b > b_max else -b_max if b < -b_max else b
+                fb = k * e + b
+                desired += f_max if fb > f_max else -f_max if fb < -f_max else fb
         target = gait.turning.u_for(desired / (speed if speed > 1e-3 else 1e-3))
         self.u = approach(self.u, target, cfg.u_rate * dt)
         return self.u

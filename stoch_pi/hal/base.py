@@ -21,6 +21,7 @@ class ImuSample:
     gyro: np.ndarray  # rad/s, body frame
     accel: np.ndarray  # m/s^2 specific force, body frame (reads +g up when at rest)
     valid: bool = True
+    heading_valid: bool = True  # False: the yaw (the integrated gyro) is not to be steered by (its offset unknown)
 
 
 @dataclass(slots=True)

@@ -123,13 +123,14 @@ class HardwareBackend(Backend):
         first = self.imu.read()
         if first is not None:
             self.filter.reset_from_accel(first[0])
-        self.gyro_bias = self._measure_gyro_bias(sleep)
+        self.gyro_bias, self.heading_valid = self._measure_gyro_bias(sleep)
         self._read_encoders()
 
-    def _measure_gyro_bias(self, sleep: Callable[[float], None]) -> np.ndarray:
+    def _measure_gyro_bias(self, sleep: Callable[[float], None]) -> tuple[np.ndarray, bool]:
         """The gyro's zero-rate offset, averaged over GYRO_BIAS_SAMPLES while the robot is still (it starts
-        limp): the heading is the integrated gyro, so an offset of 1 deg/s would turn a held heading 1 deg/s.
-        A robot that moves meanwhile keeps a zero offset, and says so."""
+        limp), and whether it was measured: the heading is the integrated gyro, so an offset of 1 deg/s would turn
+        a held heading 1 deg/s (the MPU-9150's may be up to 20). A robot that moves meanwhile keeps a zero offset,
+        says so, and its samples say the heading is not to be steered by (walking and turning go open loop)."""
         samples = []
         for _ in range(GYRO_BIAS_SAMPLES):
             sample = self.imu.read()
@@ -137,13 +138,14 @@ class HardwareBackend(Backend):
                 samples.append(sample[1])
             sleep(1.0 / self.imu_rate_hz)
         if len(samples) < GYRO_BIAS_SAMPLES // 2:
-            log.warning("gyro offset not measured (the IMU gave %d of %d samples)", len(samples), GYRO_BIAS_SAMPLES)
-            return np.zeros(3)
+            log.warning("gyro offset not measured (the IMU gave %d of %d samples): steering open loop", len(samples),
+                        GYRO_BIAS_SAMPLES)  # fmt: skip
+            return np.zeros(3), False
         g = np.array(samples)
         if np.degrees(g.std(axis=0)).max() > GYRO_STILL_DPS:
-            log.warning("gyro offset not measured: the robot moved while it was measured; the heading will drift")
-            return np.zeros(3)
-        return g.mean(axis=0)
+            log.warning("gyro offset not measured: the robot moved while it was measured; steering open loop")
+            return np.zeros(3), False
+        return g.mean(axis=0), True
 
     def _read_encoders(self) -> np.ndarray:
         counts, valid = self.encoders.read()
@@ -158,11 +160,12 @@ class HardwareBackend(Backend):
         valid = self._read_encoders()
         sample = self.imu.read()
         if sample is None:
-            imu = ImuSample(self._imu_last.quaternion, self._imu_last.gyro, self._imu_last.accel, valid=False)
+            imu = ImuSample(self._imu_last.quaternion, self._imu_last.gyro, self._imu_last.accel, valid=False,
+                            heading_valid=self.heading_valid)  # fmt: skip
         else:
             accel, gyro, _ = sample
             gyro = gyro - self.gyro_bias
-            imu = ImuSample(self.filter.update(gyro, accel, dt), gyro, accel, valid=True)
+            imu = ImuSample(self.filter.update(gyro, accel, dt), gyro, accel, heading_valid=self.heading_valid)
             self._imu_last = imu
         return State(t=t, q=self._q.copy(), q_valid=valid, imu=imu)
 
