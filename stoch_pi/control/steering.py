@@ -19,8 +19,9 @@ and u moves at most ``u_rate`` per second (rate limited). With the IMU invalid t
 command alone (open loop) and ψ_r keeps integrating it; after five invalid ticks the safety layer's ``sensor``
 fault crouches the robot and the steering resets. A heading that cannot be trusted (``heading_valid`` off: the
 hardware backend could not measure the gyro's offset at start, and the MPU-9150's may be 20 deg/s) is never
-steered by: walking goes open loop and a turn is its feed-forward alone. Outside ``walk`` (or on a gait without turning synergies)
-u is 0 and ψ_r follows ψ, so a command given before walking holds the heading walking starts with.
+steered by: walking goes open loop and a turn is its feed-forward alone. Outside ``walk`` (or on a gait without
+turning synergies) u is 0 and ψ_r follows ψ, so a command given before walking holds the heading walking starts
+with.
 
 The measured yaw rate (gyro about the world's vertical, low-passed over ~one gait cycle) is reported in the
 status and the telemetry; it is not fed back: within a cycle the trot's yaw swings by more than the commands.
