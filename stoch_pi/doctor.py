@@ -129,6 +129,8 @@ def chips(i2c, smbus, spi, calibration, ranges: bool = True) -> list[Check]:
                 "an MPU-9150 says 0x68: another chip, or AD0 pulled high (0x69)",
             )
         )
+        if who == 0x68:
+            out.append(gyro_at_rest(smbus))
     except OSError as exc:
         out.append(Check("MPU-9150 at 0x68", FAIL, f"no answer: {exc}", "check its power, SDA/SCL and AD0"))
     try:
@@ -152,6 +154,23 @@ def chips(i2c, smbus, spi, calibration, ranges: bool = True) -> list[Check]:
     except StochError as exc:
         out.append(Check("encoders (8 on SPI)", FAIL, str(exc), "check the SPI wiring and the chain's order"))
     return out
+
+
+def gyro_at_rest(smbus) -> Check:
+    """The gyro's zero-rate offset, measured as every start measures it (the robot still): a start that cannot
+    measure it does not steer by the heading."""
+    import time
+
+    from stoch_pi.hal.hardware import measure_gyro_offset
+    from stoch_pi.hal.mpu9150 import Mpu9150
+
+    offset, why = measure_gyro_offset(Mpu9150(smbus, sample_rate_hz=100.0, sleep=time.sleep), time.sleep, 100.0)
+    if why:
+        return Check("gyro at rest", WARN, f"offset not measured: {why}",
+                     "keep the robot still (limp) for the first half second of a run: with the offset unmeasured, "
+                     "walking does not hold its heading (open loop)")  # fmt: skip
+    x, y, z = (math.degrees(v) for v in offset)
+    return Check("gyro at rest", OK, f"still; offset {x:+.2f} {y:+.2f} {z:+.2f} deg/s (taken out at every start)")
 
 
 def calibration_check(path: Path | None) -> tuple[list[Check], object | None]:

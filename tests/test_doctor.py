@@ -10,7 +10,8 @@ pytestmark = needs_pybullet
 def test_on_the_emulated_robot_every_check_passes():
     proc = stoch_pi("doctor", "--backend", "emulated")
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    for name in ("python", "calibration", "PCA9685 at 0x40", "MPU-9150 at 0x68", "encoders", "service unit"):
+    for name in ("python", "calibration", "PCA9685 at 0x40", "MPU-9150 at 0x68", "gyro at rest", "encoders",
+                 "service unit"):  # fmt: skip
         assert name in proc.stdout
     assert "[FAIL]" not in proc.stdout and "all checks passed" in proc.stdout
 
@@ -62,3 +63,18 @@ def test_without_a_calibration_the_chips_are_still_probed(tmp_path):
     by_name = {c.name: c for c in checks}
     assert by_name["calibration"].verdict == FAIL and "does not exist" in by_name["calibration"].detail
     assert by_name["MPU-9150 at 0x68"].verdict == "ok" and by_name["encoders (8 on SPI)"].verdict == "ok"
+
+
+def test_a_gyro_that_is_not_at_rest_is_a_warning_that_says_what_it_costs():
+    """A shaking robot (a gyro noisier than a still one's) cannot have its offset measured: walking would not
+    hold its heading. A warning, not a failure: the robot walks, open loop."""
+    from sim_backend.emulated import EmulatedBackend
+    from stoch_pi.data import emulated_calibration
+    from stoch_pi.doctor import WARN, all_passed, run_doctor
+
+    with EmulatedBackend() as rig:
+        rig.mpu.noise_lsb = (30.0, 300.0)  # ~2.3 deg/s RMS
+        checks = run_doctor("emulated", emulated_calibration(), rig=rig)
+    gyro = {c.name: c for c in checks}["gyro at rest"]
+    assert gyro.verdict == WARN and "moved while it was measured" in gyro.detail and "open loop" in gyro.advice
+    assert all_passed(checks)

@@ -33,6 +33,25 @@ GYRO_BIAS_SAMPLES = 50  # half a second at 100 Hz, before the first tick
 GYRO_STILL_DPS = 0.5  # sample spread (std) above which the robot was moving: the datasheet's noise is ~0.05
 
 
+def measure_gyro_offset(imu: Mpu9150, sleep: Callable[[float], None], rate_hz: float) -> tuple[np.ndarray, str]:
+    """The gyro's zero-rate offset (rad/s), averaged over GYRO_BIAS_SAMPLES while the robot is still (it starts
+    limp), or why it could not be measured: the heading is the integrated gyro, so an offset of 1 deg/s would turn a
+    held heading 1 deg/s (the MPU-9150's may be up to 20)."""
+    samples = []
+    for _ in range(GYRO_BIAS_SAMPLES):
+        sample = imu.read()
+        if sample is not None:
+            samples.append(sample[1])
+        sleep(1.0 / rate_hz)
+    if len(samples) < GYRO_BIAS_SAMPLES // 2:
+        return np.zeros(3), f"the IMU gave {len(samples)} of {GYRO_BIAS_SAMPLES} samples"
+    g = np.array(samples)
+    spread = float(np.degrees(g.std(axis=0)).max())
+    if spread > GYRO_STILL_DPS:
+        return np.zeros(3), f"the gyro's spread was {spread:.1f} deg/s: the robot moved while it was measured"
+    return g.mean(axis=0), ""
+
+
 def pi_buses():
     """The Raspberry Pi's buses (imported here: a PC has none of these)."""
     try:
@@ -127,25 +146,13 @@ class HardwareBackend(Backend):
         self._read_encoders()
 
     def _measure_gyro_bias(self, sleep: Callable[[float], None]) -> tuple[np.ndarray, bool]:
-        """The gyro's zero-rate offset, averaged over GYRO_BIAS_SAMPLES while the robot is still (it starts
-        limp), and whether it was measured: the heading is the integrated gyro, so an offset of 1 deg/s would turn
-        a held heading 1 deg/s (the MPU-9150's may be up to 20). A robot that moves meanwhile keeps a zero offset,
-        says so, and its samples say the heading is not to be steered by (walking and turning go open loop)."""
-        samples = []
-        for _ in range(GYRO_BIAS_SAMPLES):
-            sample = self.imu.read()
-            if sample is not None:
-                samples.append(sample[1])
-            sleep(1.0 / self.imu_rate_hz)
-        if len(samples) < GYRO_BIAS_SAMPLES // 2:
-            log.warning("gyro offset not measured (the IMU gave %d of %d samples): steering open loop", len(samples),
-                        GYRO_BIAS_SAMPLES)  # fmt: skip
+        """The gyro's zero-rate offset and whether it was measured (``measure_gyro_offset``); a robot whose offset
+        could not be measured says so, and its samples say the heading is not to be steered by."""
+        offset, why = measure_gyro_offset(self.imu, sleep, self.imu_rate_hz)
+        if why:
+            log.warning("gyro offset not measured (%s): steering open loop", why)
             return np.zeros(3), False
-        g = np.array(samples)
-        if np.degrees(g.std(axis=0)).max() > GYRO_STILL_DPS:
-            log.warning("gyro offset not measured: the robot moved while it was measured; steering open loop")
-            return np.zeros(3), False
-        return g.mean(axis=0), True
+        return offset, True
 
     def _read_encoders(self) -> np.ndarray:
         counts, valid = self.encoders.read()
