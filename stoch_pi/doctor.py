@@ -93,9 +93,10 @@ def devices() -> list[Check]:
     return out
 
 
-def chips(i2c, smbus, spi, calibration, ranges: bool = True) -> list[Check]:
+def chips(i2c, smbus, spi, calibration, ranges: bool = True, sleep=None) -> list[Check]:
     """The PCA9685, the IMU and the encoder chain on the given buses (the Pi's, or the emulators'). Without the
-    robot's own calibration (``ranges`` False) the encoders' frames are checked, not their angles."""
+    robot's own calibration (``ranges`` False) the encoders' frames are checked, not their angles. ``sleep``: how
+    to wait between two gyro samples (real time on the Pi; emulated chips need none)."""
     from stoch_pi.calibration import prescale_for
     from stoch_pi.hal.ems22a import EncoderChain
 
@@ -130,7 +131,7 @@ def chips(i2c, smbus, spi, calibration, ranges: bool = True) -> list[Check]:
             )
         )
         if who == 0x68:
-            out.append(gyro_at_rest(smbus))
+            out.append(gyro_at_rest(smbus, sleep))
     except OSError as exc:
         out.append(Check("MPU-9150 at 0x68", FAIL, f"no answer: {exc}", "check its power, SDA/SCL and AD0"))
     try:
@@ -156,7 +157,7 @@ def chips(i2c, smbus, spi, calibration, ranges: bool = True) -> list[Check]:
     return out
 
 
-def gyro_at_rest(smbus) -> Check:
+def gyro_at_rest(smbus, sleep=None) -> Check:
     """The gyro's zero-rate offset, measured as every start measures it (the robot still): a start that cannot
     measure it does not steer by the heading."""
     import time
@@ -164,7 +165,8 @@ def gyro_at_rest(smbus) -> Check:
     from stoch_pi.hal.hardware import measure_gyro_offset
     from stoch_pi.hal.mpu9150 import Mpu9150
 
-    offset, why = measure_gyro_offset(Mpu9150(smbus, sample_rate_hz=100.0, sleep=time.sleep), time.sleep, 100.0)
+    sleep = sleep or time.sleep
+    offset, why = measure_gyro_offset(Mpu9150(smbus, sample_rate_hz=100.0, sleep=sleep), sleep, 100.0)
     if why:
         return Check("gyro at rest", WARN, f"offset not measured: {why}",
                      "keep the robot still (limp) for the first half second of a run: with the offset unmeasured, "
@@ -213,9 +215,9 @@ def run_doctor(backend: str, calibration_path: Path | None, rig=None) -> list[Ch
         from stoch_pi.hal.registry import open_backend
 
         with open_backend("emulated", calibration=probe) as opened:
-            checks += chips(opened.i2c, opened.smbus, opened.spi, probe, ranges=cal is not None)
+            checks += chips(opened.i2c, opened.smbus, opened.spi, probe, ranges=cal is not None, sleep=_no_wait)
     elif rig is not None:
-        checks += chips(rig.i2c, rig.smbus, rig.spi, probe, ranges=cal is not None)
+        checks += chips(rig.i2c, rig.smbus, rig.spi, probe, ranges=cal is not None, sleep=_no_wait)
     elif not any(c.verdict == FAIL and c.name != "calibration" for c in checks):
         from stoch_pi.hal.hardware import pi_buses
 
@@ -227,6 +229,10 @@ def run_doctor(backend: str, calibration_path: Path | None, rig=None) -> list[Ch
             smbus.close()
     checks += service()
     return checks
+
+
+def _no_wait(seconds: float) -> None:
+    """Emulated chips answer at once: nothing to wait for."""
 
 
 def all_passed(checks: list[Check]) -> bool:

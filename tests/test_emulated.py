@@ -239,7 +239,8 @@ def test_a_gyro_offset_that_could_not_be_measured_leaves_the_heading_unsteered(c
     rt = Runtime(backend, Controller(load_library(default_gait_library()), "trot"))
     rt.controller.request_mode(Mode.WALK)
     with backend:
-        rt.run(2.0)  # soft start, then a second of walking
+        rt.run(until=lambda r: r.controller.mode is Mode.WALK and not r.controller.status()["pose_move"])
+        rt.run(0.5)  # walking, its heading not held
         state = backend.read()
     assert state.imu.valid and not state.imu.heading_valid
     assert rt.controller.mode is Mode.WALK and rt.safety.faults == [] and rt.controller.steering.u == 0.0
