@@ -244,3 +244,4 @@ def test_a_gyro_offset_that_could_not_be_measured_leaves_the_heading_unsteered(c
         state = backend.read()
     assert state.imu.valid and not state.imu.heading_valid
     assert rt.controller.mode is Mode.WALK and rt.safety.faults == [] and rt.controller.steering.u == 0.0
+    assert rt.controller.status()["heading_feedback"] is False  # and the status says so

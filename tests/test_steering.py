@@ -216,6 +216,7 @@ def test_speed_and_turn_reset_on_stop_rest_and_limp(steerable_library, mode):
     rt.run(1.0)
     assert c.speed_target == 1.0 and not c.steering.active and c.status()["vel"] is None
     assert c.status()["turn"] == 0.0  # the old turn forgotten: it holds the heading this walk started with
+    assert c.status()["heading_feedback"] is True
 
 
 def test_vel_picks_a_cadence_from_the_speed_curve_and_vel_0_0_stands(steerable_library):

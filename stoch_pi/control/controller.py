@@ -354,6 +354,7 @@ class Controller:
             "turn_u": round(self.steering.u, 3),  # the turning amount it takes now
             "yaw_rate_deg_s": round(self.steering.yaw_rate_deg_s, 2),  # measured (IMU, low-passed)
             "heading_error_deg": round(self.steering.error_deg, 2),
+            "heading_feedback": self.steering.feedback,  # walking steered by the IMU's heading this tick
             "fault": self.fault_reason or None,
             "pose_move": self._move is not None or self._pending is not None,  # soft start, rest: not walking
         }

@@ -80,6 +80,7 @@ class Steering:
         self.error_deg = 0.0
         self.bias_deg_s = 0.0  # the integral term
         self.yaw_rate_deg_s = 0.0  # measured, low-passed
+        self.feedback = False  # this tick steered by the IMU's heading (not: open loop, or the heading unusable)
         self._yaw_prev: float | None = None
 
     def command(self, yaw_rate_deg_s: float) -> None:
@@ -128,6 +129,7 @@ class Steering:
         if self.open_loop_u is not None:
             self.u = self.open_loop_u
             return self.u
+        self.feedback = False
         if not (walking and self.engaged) or gait.turning is None:
             self.reference, self.error_deg = self.heading, 0.0
             self.u = approach(self.u, 0.0, cfg.u_rate * dt)
@@ -139,6 +141,7 @@ class Steering:
                 self.reference = heading
             self.reference = reference = self.reference + command * RAD * dt
             if imu_valid:
+                self.feedback = True
                 e_max, band, b_max, k_i, k, f_max = self._loop
                 error = reference - heading
                 if error > e_max or error < -e_max:
