@@ -12,7 +12,7 @@ the control loop at its next tick (``Runtime.submit``); the reply carries the ti
                       says what it was set to); `turn 0` holds the heading the robot has now
     vel VX WZ         forward speed m/s (0..the gait's fastest) and yaw rate deg/s; `vel 0 0` stands still
     stand | stop      stop walking, finish in the stand pose (speed and turn reset)
-    walk              walk (soft start first if the servos are off)
+    walk              walk, holding the heading it starts with (soft start first if the servos are off)
     rest              crouch and hold (speed and turn reset)
     limp              servo outputs off (always accepted, even during a fault)
     ping              keep the deadman alive
