@@ -293,8 +293,7 @@ class Controller:
         steering.sense(state.imu, dt)
         mode = self.mode
         walking = mode is WALK and self._move is None
-        imu = state.imu
-        u = steering.update(target, self.speed, walking, imu.valid and imu.heading_valid, dt)
+        u = steering.update(target, self.speed, walking, state.imu.valid, dt)
         if len(mix) > 1:  # a switch: each gait's cadence, weighted (a loop: sum() rounds differently from 3.12)
             base = 0.0
             for g, w in mix.items():

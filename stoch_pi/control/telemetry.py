@@ -170,7 +170,7 @@ class Telemetry:
         if safety.fault_count != self._last_fault_count:
             self._last_fault_count = safety.fault_count
             fault = 1 + FAULT_KINDS.index(safety.faults[-1].kind)
-        imu, st = state.imu, c.steering  # the yaw-rate command is NaN while the gait may walk open loop
+        imu, st = state.imu, c.steering  # the yaw-rate command is NaN while the steering is not engaged
         self._ring[self._written % self.capacity] = (
             runtime.t, *state.q.tolist(), *command.q.tolist(), command.enabled, c.phase,
             self._mode_index[c.mode], self._gait_index.get(c.gait, -1),

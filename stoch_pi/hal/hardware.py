@@ -142,17 +142,11 @@ class HardwareBackend(Backend):
         first = self.imu.read()
         if first is not None:
             self.filter.reset_from_accel(first[0])
-        self.gyro_bias, self.heading_valid = self._measure_gyro_bias(sleep)
-        self._read_encoders()
-
-    def _measure_gyro_bias(self, sleep: Callable[[float], None]) -> tuple[np.ndarray, bool]:
-        """The gyro's zero-rate offset and whether it was measured (``measure_gyro_offset``); a robot whose offset
-        could not be measured says so, and its samples say the heading is not to be steered by."""
-        offset, why = measure_gyro_offset(self.imu, sleep, self.imu_rate_hz)
+        self.gyro_bias, why = measure_gyro_offset(self.imu, sleep, self.imu_rate_hz)
+        self.heading_valid = not why  # unmeasured: the samples say the heading is not to be steered by
         if why:
             log.warning("gyro offset not measured (%s): steering open loop", why)
-            return np.zeros(3), False
-        return offset, True
+        self._read_encoders()
 
     def _read_encoders(self) -> np.ndarray:
         counts, valid = self.encoders.read()
