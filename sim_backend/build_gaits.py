@@ -16,7 +16,8 @@
 7. ``sim_backend.steering``  turning synergies, turning response and speed curve for every gait -> stoch.yaml
 8. ``sim_backend.randomised --record``  each gait's nominal 60 s speed and its figures over 20 randomised robots
 
-Nothing is written outside ``--out-dir``, which must be given: the tracked ``gaits/`` only when named.
+Nothing is written outside ``--out-dir``, which must be given: the tracked ``gaits/`` only when named. Each
+command's time is printed after it. ``--scale miniature`` runs the same chain in half a minute (``Scale``).
 """
 
 from __future__ import annotations
@@ -24,6 +25,8 @@ from __future__ import annotations
 import argparse
 import subprocess
 import sys
+import time
+from dataclasses import dataclass
 from pathlib import Path
 
 from stoch_pi.gait import load_library
@@ -43,9 +46,51 @@ MODIFIED = {  # the paper's modified trots 1 and 2: the trot reshaped within the
 }
 
 
+@dataclass(frozen=True)
+class Scale:
+    """How hard each step works, as flags added to its command: ``full`` (each tool's defaults) builds the
+    shipped library; ``miniature`` runs every tool of the chain in about half a minute, to test the chain and its
+    determinism (its gaits barely walk; its turning is searched for the trot alone: each gait's costs ~15 s)."""
+
+    search: tuple[str, ...] = ("--iterations", "14", "--population", "32", "--elites", "8")
+    learn: tuple[str, ...] = ()
+    learn_iterations: int | None = None  # every learned gait's (default: --iterations, and LEARNED's)
+    reshape: tuple[str, ...] = ()
+    verify_seconds: float = 10.5
+    steering: tuple[str, ...] = ()
+    steered: tuple[str, ...] | None = None  # the gaits given turning (default every one)
+    randomised: tuple[str, ...] = ()
+
+
+def _flags(text: str) -> tuple[str, ...]:
+    return tuple(text.split())
+
+
+_TINY = "--workers 1 --elites 2"
+SCALES = {
+    "full": Scale(),
+    "miniature": Scale(
+        search=_flags(f"--iterations 1 --population 3 {_TINY} --seconds 1"),
+        learn=_flags(
+            "--directions 1 --top 1 --episode-steps 20 --eval-every 1 --eval-seconds 0.5 --eval-robots 1 "
+            "--log-steps 300 --workers 1"
+        ),
+        learn_iterations=1,
+        reshape=_flags(f"--iterations 1 --population 3 {_TINY} --seconds 1"),
+        verify_seconds=1.0,
+        # the fewest that find a spin within the servo limits from where the search starts (fewer fail clearly)
+        steering=_flags(f"--iterations 2 --population 6 {_TINY} --seconds 2.6 --measure-seconds 2.6 --robots="),
+        steered=("trot",),
+        randomised=_flags("--trials 1 --seconds 1 --nominal-seconds 1 --workers 1"),
+    ),
+}
+
+
 def _run(*args: str) -> None:
     print("$", " ".join(args), flush=True)
+    t0 = time.monotonic()
     subprocess.run(args, check=True)
+    print(f"({time.monotonic() - t0:.1f} s)", flush=True)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -54,21 +99,22 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out-dir", type=Path, required=True, help="where the library and its sources go")
     p.add_argument("--skip-search", action="store_true", help="warm-start from the committed trot foot path")
     p.add_argument("--iterations", type=int, default=150, help="ARS iterations of the trot (default 150)")
+    p.add_argument("--scale", choices=sorted(SCALES), default="full",
+                   help="full (default): the shipped library; miniature: every step, in half a minute")  # fmt: skip
     args = p.parse_args(argv)
+    scale = SCALES[args.scale]
     py = sys.executable
     src = args.out_dir / "sources"
     src.mkdir(parents=True, exist_ok=True)
     seed = str(args.seed)
     foot_path = Path("gaits/sources/trot.yaml") if args.skip_search else src / "trot.yaml"
     if not args.skip_search:
-        _run(py, "-m", "sim_backend.search", "--seed", seed, "--iterations", "14", "--population", "32",
-             "--elites", "8", "--out", str(foot_path))  # fmt: skip
+        _run(py, "-m", "sim_backend.search", "--seed", seed, *scale.search, "--out", str(foot_path))
     learned = src / "learned-trot"
-    _run(py, "-m", "stoch_pi", "learn", "--gait", "trot", "--seed", seed, "--iterations", str(args.iterations),
-         "--source", str(foot_path), "--out", str(learned))  # fmt: skip
-    for gait, iterations in LEARNED.items():
-        _run(py, "-m", "stoch_pi", "learn", "--gait", gait, "--seed", seed, "--iterations", str(iterations),
-             "--source", str(foot_path), "--out", str(src / f"learned-{gait}"))  # fmt: skip
+    for gait, iterations in {"trot": args.iterations, **LEARNED}.items():
+        _run(py, "-m", "stoch_pi", "learn", "--gait", gait, "--seed", seed,
+             "--iterations", str(scale.learn_iterations or iterations), "--source", str(foot_path), *scale.learn,
+             "--out", str(src / f"learned-{gait}"))  # fmt: skip
     extract = [py, "-m", "stoch_pi", "kmp", "extract", str(learned / "trot_log.npz"), "--components", "4"]
     first = str(src / "phase_shifted.yaml")
     _run(*extract, "--out", first, "--derive", ",".join(DERIVED))
@@ -76,32 +122,32 @@ def main(argv: list[str] | None = None) -> int:
         own = ["--cycle-from", f"{src / f'learned-{gait}' / 'library.yaml'}:{gait}"] if gait in LEARNED else []
         posture = ["--bound", POSTURE[gait]] if gait in POSTURE else []
         _run(py, "-m", "sim_backend.reshape", first, "--gait", gait, *own, *posture, "--seed", seed,
-             "--out", str(src / f"{gait}.yaml"))  # fmt: skip
+             *scale.reshape, "--out", str(src / f"{gait}.yaml"))  # fmt: skip
     for name, bound in MODIFIED.items():
         _run(py, "-m", "sim_backend.reshape", first, "--gait", "trot", "--name", name, "--bound", bound,
-             "--seed", seed, "--out", str(src / f"{name}.yaml"))  # fmt: skip
+             "--seed", seed, *scale.reshape, "--out", str(src / f"{name}.yaml"))  # fmt: skip
     out = args.out_dir / "stoch.yaml"
     specs = [arg for g in (*DERIVED, *MODIFIED) for arg in ("--derive-spec", str(src / f"{g}.yaml"))]
     _run(*extract, "--out", str(out), *specs)
-    verify(out)
-    steer = [py, "-m", "sim_backend.steering", str(out), "--out", str(out)]
-    names = load_library(out).names()
+    verify(out, scale.verify_seconds)
+    steer = [py, "-m", "sim_backend.steering", str(out), "--out", str(out), *scale.steering]
+    names = [g for g in load_library(out).names() if scale.steered is None or g in scale.steered]
     _run(*steer, "--gaits", ",".join(g for g in names if g not in STEERING_SEED_OFFSET), "--seed", seed)
     for gait, offset in STEERING_SEED_OFFSET.items():
         if gait in names:
             _run(*steer, "--gaits", gait, "--seed", str(args.seed + offset))
-    _run(py, "-m", "sim_backend.randomised", str(out), "--record")
+    _run(py, "-m", "sim_backend.randomised", str(out), "--record", *scale.randomised)
     return 0
 
 
-def verify(path: Path) -> None:
-    """Walk every gait 10 s; rewrite the library without the ones that fall."""
+def verify(path: Path, seconds: float) -> None:
+    """Walk every gait ``seconds``; rewrite the library without the ones that fall."""
     from sim_backend.search import walk_gait
 
     lib = load_library(path)
     fell = []
     for gait in list(lib):
-        s = walk_gait(lib.kmps.P, gait.S, gait.Z, gait.frequency_hz, 10.5)
+        s = walk_gait(lib.kmps.P, gait.S, gait.Z, gait.frequency_hz, seconds)
         print(f"{gait.name:8s} {gait.frequency_hz:.2f} Hz: {s.as_dict()}", flush=True)
         if s.fell:
             fell.append(gait.name)

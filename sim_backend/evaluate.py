@@ -1,4 +1,5 @@
-"""How well a gait walks in simulation: distance, speed, yaw drift, falls, duty factor, foot slip, tracking.
+"""How well a gait walks in simulation: distance, speed, yaw drift and wander, falls, duty factor, foot slip,
+tracking.
 
 ``GaitMetrics`` watches a SimBackend after every tick (it reads only the simulator's ground truth, never the
 controller), so the same numbers come out of the search, the tests and ``stoch-pi run --backend sim``.
@@ -28,17 +29,32 @@ class WalkSummary:
     rms_tracking_error_deg: float
     min_height_m: float
     energy_j: float
+    heading_wander_deg: float | None  # heading_wander_deg() after settling; None: the gait's frequency not given
 
     def as_dict(self) -> dict:
         return {k: (round(float(v), 4) if isinstance(v, (float, np.floating)) else v) for k, v in vars(self).items()}
 
 
-class GaitMetrics(TruthTracker):
-    """The ground-truth tracker plus what only a simulator can see: foot contacts, slip, true joint angles."""
+def heading_wander_deg(yaw_deg, rate_hz: float, frequency_hz: float) -> float:
+    """The largest change of the cycle-averaged heading (deg, one sample a tick) over any one second: how far a
+    gait turns of its own accord before a heading loop that sees its correction act a second late catches it.
+    Averaging over one gait cycle leaves out the stride's own yaw swing, which nets to nothing."""
+    n, second = max(1, round(rate_hz / frequency_hz)), round(rate_hz)
+    if len(yaw_deg) < n + second:  # not a cycle and a second of walking: nothing to measure
+        return 0.0
+    mean = np.convolve(np.asarray(yaw_deg, dtype=float), np.ones(n) / n, mode="valid")
+    return float(np.abs(mean[second:] - mean[:-second]).max())
 
-    def __init__(self, backend, settle_s: float = 0.0):
+
+class GaitMetrics(TruthTracker):
+    """The ground-truth tracker plus what only a simulator can see: foot contacts, slip, true joint angles; and,
+    given the gait's frequency, its heading wander."""
+
+    def __init__(self, backend, settle_s: float = 0.0, frequency_hz: float | None = None):
         super().__init__(backend)
         self.settle_s = settle_s
+        self.frequency_hz = frequency_hz
+        self._yaw_deg: list[float] = []
         self._contact = 0.0
         self._slip = 0.0
         self._slip_n = 0
@@ -52,6 +68,8 @@ class GaitMetrics(TruthTracker):
         if self.t < self.settle_s:
             return
         b = self.backend
+        if self.frequency_hz is not None:
+            self._yaw_deg.append(math.degrees(self.yaw_unwrapped))
         contact = b.feet_in_contact()
         self._contact += contact.mean()
         self._n += 1
@@ -80,4 +98,7 @@ class GaitMetrics(TruthTracker):
             rms_tracking_error_deg=math.degrees(math.sqrt(self._err_sq / self._err_n)) if self._err_n else 0.0,
             min_height_m=self.min_height,
             energy_j=self.backend.energy_j,
+            heading_wander_deg=None
+            if self.frequency_hz is None
+            else heading_wander_deg(self._yaw_deg, self.backend.rate_hz, self.frequency_hz),
         )

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from sim_backend.search import INFEASIBLE, Scored, cross_entropy, judge
+from sim_backend.search import INFEASIBLE, WANDER_FREE_DEG, Scored, cross_entropy, judge
 from stoch_pi import robot
 from stoch_pi.errors import InputError
 from stoch_pi.fileio import dump_yaml, invoked_command, provenance, write_atomic
@@ -58,6 +58,7 @@ class ReshapeProblem:
     bounds: dict[str, tuple[float, float]] = field(default_factory=dict)  # narrowed parameter ranges
     own_source: OwnSource | None = None  # the source cycle is this one (carried into the spec)
     robots: tuple[int, ...] = ()  # randomised robots every candidate also walks (search.judge)
+    wander_weight: float = 0.0  # score charge per deg of heading wander (search.score_summary)
     names = ("frequency_scale", "hip_amplitude", "knee_amplitude", "hip_bias_rad", "knee_bias_rad", "RF", "LH", "RH")
 
     def __post_init__(self):
@@ -105,7 +106,7 @@ class ReshapeProblem:
         q = gait.table.knots()
         if not robot.within_limits(q).all():
             return Scored(INFEASIBLE, None, ["joint limits exceeded"])
-        scored = judge(self.P, gait.S, gait.Z, gait.frequency_hz, self.seconds, self.robots)
+        scored = judge(self.P, gait.S, gait.Z, gait.frequency_hz, self.seconds, self.robots, self.wander_weight)
         scored.summary["frequency_hz"] = round(gait.frequency_hz, 4)
         return scored
 
@@ -139,6 +140,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--robots", type=lambda s: tuple(int(v) for v in s.split(",") if v), default=(),
                    help="randomised robots every candidate also walks, scored by the mean and the worst "
                    "(e.g. 100,101,102; default none)")  # fmt: skip
+    p.add_argument("--wander-weight", type=float, default=0.0, metavar="MPS_PER_DEG",
+                   help="charge the score this much per deg of heading wander beyond "
+                   f"{WANDER_FREE_DEG:g} deg over 1 s (a gait that turns of its own accord holds its heading "
+                   "worse; default 0)")  # fmt: skip
     p.add_argument("--iterations", type=int, default=10)
     p.add_argument("--population", type=int, default=24)
     p.add_argument("--elites", type=int, default=6)
@@ -162,7 +167,7 @@ def main(argv: list[str] | None = None) -> int:
         src = own or lib[args.source]
         cycle = src.cycle if own else src.reference_cycle
         problem = ReshapeProblem(lib.kmps.P, cycle, src.phase_offsets, src.frequency_hz, src.name, args.gait,
-                                 args.seconds, args.name, bounds, own, args.robots)  # fmt: skip
+                                 args.seconds, args.name, bounds, own, args.robots, args.wander_weight)  # fmt: skip
     except InputError as exc:
         p.error(str(exc))
     t0 = time.monotonic()
@@ -177,7 +182,8 @@ def main(argv: list[str] | None = None) -> int:
             library=args.library,
             search_wall_s=round(time.monotonic() - t0, 1),
             method=f"cross-entropy, {args.iterations} iterations x {args.population}, {args.elites} elites"
-            + (f", nominal + payload + randomised robots {list(args.robots)}" if args.robots else ""),
+            + (f", nominal + payload + randomised robots {list(args.robots)}" if args.robots else "")
+            + (f", heading wander charged {args.wander_weight:g} m/s per deg" if args.wander_weight else ""),
         ),
     }
     write_atomic(args.out, dump_yaml(record), header="# a reshaped derived gait found by sim_backend.reshape\n")

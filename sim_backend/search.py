@@ -35,8 +35,15 @@ class Scored:
     problems: list[str]
 
 
-def score_summary(s) -> float:
+WANDER_FREE_DEG = 2.0  # the trot's own heading wander (2.4 deg over 1 s) is what a 5 deg heading hold allows
+
+
+def score_summary(s, wander_weight: float = 0.0) -> float:
+    """Speed, less penalties; ``wander_weight`` (m/s per deg) charges heading wander (``heading_wander_deg``)
+    beyond WANDER_FREE_DEG: a gait that turns of its own accord costs its heading hold."""
     score = s.speed_mps - 0.02 * max(0.0, abs(s.yaw_drift_deg) - 5.0) - 0.5 * max(0.0, s.foot_slip_mps - 0.1)
+    if wander_weight:
+        score -= wander_weight * max(0.0, s.heading_wander_deg - WANDER_FREE_DEG)
     if s.fell:
         score -= 1.0 + (s.seconds - (s.fell_at_s or 0.0)) / max(s.seconds, 1e-9)
     return score
@@ -60,7 +67,7 @@ def walk_gait(P: np.ndarray, S: np.ndarray, Z: np.ndarray, frequency_hz: float, 
     gait = Gait("candidate", S, Z, frequency_hz, {"LF": 0.0, "RF": 0.0, "LH": 0.0, "RH": 0.0})
     library = GaitLibrary(Kmps(P, [1.0] * P.shape[1]), {"candidate": gait})
     with SimBackend(**backend_options) as b:
-        metrics = GaitMetrics(b, settle_s=1.0)
+        metrics = GaitMetrics(b, settle_s=1.0, frequency_hz=frequency_hz)
         rt = Runtime(b, Controller(library, "candidate"), observers=[lambda r, st, c: metrics.after_tick(c.q)])
         rt.controller.request_mode(Mode.WALK)
         rt.run(seconds, until=lambda r: metrics.fell)
@@ -68,7 +75,13 @@ def walk_gait(P: np.ndarray, S: np.ndarray, Z: np.ndarray, frequency_hz: float, 
 
 
 def judge(
-    P: np.ndarray, S: np.ndarray, Z: np.ndarray, frequency_hz: float, seconds: float, robots: tuple[int, ...] = ()
+    P: np.ndarray,
+    S: np.ndarray,
+    Z: np.ndarray,
+    frequency_hz: float,
+    seconds: float,
+    robots: tuple[int, ...] = (),
+    wander_weight: float = 0.0,
 ) -> Scored:
     """Walk the CONDITIONS, and the randomised ``robots`` (sim_backend.randomised's numbers) if any; the score is
     the mean, or with robots the mean of the mean and the worst (a gait is judged by the robot it fails)."""
@@ -76,7 +89,7 @@ def judge(
 
     runs = [walk_gait(P, S, Z, frequency_hz, seconds, **c) for c in CONDITIONS]
     others = [walk_gait(P, S, Z, frequency_hz, seconds, **options(k)) for k in robots]
-    scores = [score_summary(r) for r in runs + others]
+    scores = [score_summary(r, wander_weight) for r in runs + others]
     score = float(np.mean(scores)) if not robots else 0.5 * (float(np.mean(scores)) + min(scores))
     summary = runs[0].as_dict() | {"payload_speed_mps": round(runs[1].speed_mps, 4), "payload_fell": runs[1].fell}
     if robots:

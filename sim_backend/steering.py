@@ -215,6 +215,11 @@ def search_turning(library: GaitLibrary, name: str, args, workers: int, log=prin
                                   knots.get("arc"), straight)  # fmt: skip
             x, scored = cross_entropy(problem, args.iterations, args.population, args.elites, args.seed, workers,
                                       log=lambda m, s=side, k=knot: log(f"{name} {s} {k}: {m}"))  # fmt: skip
+            if scored.score <= INFEASIBLE:  # nothing it tried fits the servos and joints: no turning to give
+                raise SystemExit(
+                    f"{name} {side} {knot}: none of {args.iterations} x {args.population} candidates is within the "
+                    f"servo speed and joint limits ({scored.problems[0]}); search longer (--iterations, --population)"
+                )
             knots[knot], found[f"{side}_{knot}"] = problem.synergy(x), scored.summary
             if side == "left":
                 left_x[knot] = x

@@ -29,6 +29,7 @@ import multiprocessing as mp
 import numpy as np
 
 from sim_backend.backend import SimBackend
+from sim_backend.evaluate import heading_wander_deg
 from sim_backend.randomised import robot as randomised_robot
 from sim_backend.steering import walk
 from stoch_pi.control.controller import Controller, ControllerConfig, Mode
@@ -94,9 +95,8 @@ def step_figures(yaw_deg, rate_hz: float, frequency_hz: float) -> tuple[float, f
     n = max(1, round(rate_hz / frequency_hz))  # one gait cycle of ticks
     mean = np.convolve(yaw_deg, np.ones(n) / n, mode="valid")  # mean[i]: ticks i .. i+n-1, centred at i+(n-1)/2
     t = (np.arange(mean.size) + (n - 1) / 2) / rate_hz - STEP_AT_S
-    before = mean[(t >= 4.0 - STEP_AT_S) & (t <= -n / (2 * rate_hz))]  # faded in, u = 0, no tick after the step
-    second = round(rate_hz)
-    wander = float(np.abs(before[second:] - before[:-second]).max())
+    faded_in = math.ceil(4.0 * rate_hz - (n - 1) / 2)  # the first cycle centred 4 s in (faded in, u = 0)
+    wander = heading_wander_deg(yaw_deg[faded_in : round(STEP_AT_S * rate_hz)], rate_hz, frequency_hz)
     after = t >= 0.0
     t, h = t[after], mean[after] - mean[after][0]
     best = (math.inf, 0.0, 0.0)

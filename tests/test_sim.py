@@ -226,3 +226,29 @@ def test_a_search_judged_on_randomised_robots_scores_by_the_mean_and_the_worst()
     runs = [walk_gait(*args, payload_kg=0.0), walk_gait(*args, payload_kg=0.3), walk_gait(*args, **options(7))]
     each = [score_summary(r) for r in runs]
     assert scored.score == pytest.approx(0.5 * (np.mean(each) + min(each)))
+
+
+def test_heading_wander_is_the_largest_one_second_turn_of_the_cycle_averaged_heading():
+    """The stride's own yaw swing (a whole cycle) averages out; a turn of 3 deg/s for two seconds reads 3 deg;
+    a trace too short for one cycle and a second reads 0."""
+    from sim_backend.evaluate import heading_wander_deg
+
+    hz, f = 100.0, 2.5  # 40 ticks a cycle
+    t = np.arange(1000) / hz
+    swing = 10.0 * np.sin(2 * np.pi * f * t)
+    turn = 3.0 * np.clip(t - 4.0, 0.0, 2.0)
+    assert heading_wander_deg(swing, hz, f) == pytest.approx(0.0, abs=1e-9)
+    assert heading_wander_deg(swing + turn, hz, f) == pytest.approx(3.0)
+    assert heading_wander_deg((swing + turn)[:139], hz, f) == 0.0
+
+
+def test_the_score_charges_heading_wander_beyond_the_free_allowance():
+    from dataclasses import replace
+
+    from sim_backend.evaluate import WalkSummary
+    from sim_backend.search import WANDER_FREE_DEG, score_summary
+
+    s = WalkSummary(10.0, 5.0, 0.5, 0.0, False, None, 0.6, 0.05, 5.0, 2.0, 0.2, 100.0, WANDER_FREE_DEG + 5.0)
+    assert score_summary(s) == pytest.approx(0.5)  # no weight: wander is not charged (the shipped searches)
+    assert score_summary(s, 0.02) == pytest.approx(0.5 - 0.1)
+    assert score_summary(replace(s, heading_wander_deg=WANDER_FREE_DEG), 0.02) == pytest.approx(0.5)
