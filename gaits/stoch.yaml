@@ -384,11 +384,19 @@ gaits:
             numpy: 2.4.6
             scipy: 1.17.1
             pybullet: 3.2.7
-          date: '2026-12-15T06:27:21+00:00'
+          date: '2026-12-15T20:19:50+00:00'
           horizon_s: 20.0
           measured_from_s: 2.5
           robot: nominal
           fell: []
+      at_cadences:
+        frequency_scale: [0.7, 0.85]
+        yaw_rate_deg_s:
+        - [-23.72, -14.0, -2.762, -3.061, 0.592, 3.755, 4.133, 3.814, 10.223]
+        - [-16.12, -17.188, -6.725, -1.991, -1.065, 5.12, 5.58, 14.388, 19.547]
+        speed_mps:
+        - [-0.0923, 0.0549, 0.2007, 0.3839, 0.5918, 0.4481, 0.2904, -0.1773, -0.2547]
+        - [-0.0293, 0.0997, 0.3404, 0.508, 0.8072, 0.6501, 0.2808, -0.0059, -0.255]
     speed_curve:
       frequency_scale: [0.5, 0.562, 0.625, 0.687, 0.75, 0.812, 0.875, 0.937, 1.0, 1.062]
       speed_mps: [0.2847, 0.3353, 0.4451, 0.3631, 0.6072, 0.6958, 0.797, 0.8798, 0.9389, 1.0152]
@@ -401,7 +409,7 @@ gaits:
           numpy: 2.4.6
           scipy: 1.17.1
           pybullet: 3.2.7
-        date: '2026-12-15T06:27:41+00:00'
+        date: '2026-12-15T20:20:37+00:00'
         horizon_s: 20.0
         measured_from_s: 2.5
         robot: nominal
@@ -654,7 +662,7 @@ gaits:
               yaw_rate_deg_s: -4.16
               forward_mps: 0.124
         response:
-          command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --gaits walk --seed 0 --seconds 12 --robots 100,101
+          command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --seed 0 --measure-only
           seed: 0
           versions:
             python: 3.11.7
@@ -662,16 +670,24 @@ gaits:
             numpy: 2.4.6
             scipy: 1.17.1
             pybullet: 3.2.7
-          date: '2026-12-15T07:40:02+00:00'
+          date: '2026-12-15T20:20:46+00:00'
           horizon_s: 20.0
           measured_from_s: 2.5
           robot: nominal
           fell: []
+      at_cadences:
+        frequency_scale: [0.7, 0.85]
+        yaw_rate_deg_s:
+        - [-2.887, -3.411, -6.336, -3.184, 2.522, 1.571, -2.873, 0.761, 8.317]
+        - [-3.11, -4.085, -6.719, 1.089, 2.377, 6.818, 11.505, -1.886, 4.663]
+        speed_mps:
+        - [0.0688, 0.025, 0.0059, 0.0733, 0.2238, -0.0336, 0.0278, -0.008, 0.0937]
+        - [0.0256, 0.0834, 0.0049, 0.2122, 0.3659, 0.3183, 0.1365, -0.0159, 0.0003]
     speed_curve:
       frequency_scale: [0.5, 0.557, 0.615, 0.672, 0.729, 0.787, 0.844, 0.901, 0.959, 1.016]
       speed_mps: [0.0262, 0.0215, 0.0299, 0.0567, 0.054, 0.133, 0.2022, 0.3066, 0.387, 0.3838]
       provenance:
-        command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --gaits walk --seed 0 --seconds 12 --robots 100,101
+        command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --seed 0 --measure-only
         seed: 0
         versions:
           python: 3.11.7
@@ -679,7 +695,7 @@ gaits:
           numpy: 2.4.6
           scipy: 1.17.1
           pybullet: 3.2.7
-        date: '2026-12-15T07:40:12+00:00'
+        date: '2026-12-15T20:21:34+00:00'
         horizon_s: 20.0
         measured_from_s: 2.5
         robot: nominal
@@ -950,11 +966,19 @@ gaits:
             numpy: 2.4.6
             scipy: 1.17.1
             pybullet: 3.2.7
-          date: '2026-12-15T06:28:30+00:00'
+          date: '2026-12-15T20:21:46+00:00'
           horizon_s: 20.0
           measured_from_s: 2.5
           robot: nominal
           fell: []
+      at_cadences:
+        frequency_scale: [0.7, 0.85]
+        yaw_rate_deg_s:
+        - [-0.12, 1.14, -14.143, -10.381, -6.877, -3.478, 1.784, -1.997, 6.404]
+        - [-1.047, -0.946, -8.824, -9.152, -2.161, 5.38, 5.481, -3.075, 16.143]
+        speed_mps:
+        - [-0.1103, 0.013, 0.1403, 0.1796, 0.1843, 0.185, 0.1941, -0.0099, -0.2099]
+        - [-0.0791, 0.0282, 0.1651, 0.2823, 0.4265, 0.3831, 0.3078, 0.0156, -0.1953]
     speed_curve:
       frequency_scale: [0.5, 0.557, 0.613, 0.67, 0.727, 0.783, 0.84, 0.897, 0.953, 1.01]
       speed_mps: [0.1334, 0.1207, 0.2971, 0.1968, 0.2066, 0.2261, 0.3519, 0.4436, 0.4403, 0.5802]
@@ -967,7 +991,7 @@ gaits:
           numpy: 2.4.6
           scipy: 1.17.1
           pybullet: 3.2.7
-        date: '2026-12-15T06:28:47+00:00'
+        date: '2026-12-15T20:22:30+00:00'
         horizon_s: 20.0
         measured_from_s: 2.5
         robot: nominal
@@ -1229,32 +1253,40 @@ gaits:
               yaw_rate_deg_s: -0.3
               forward_mps: -0.012
         response:
-          command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --gaits bound --seed 1
-          seed: 1
+          command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --seed 0 --measure-only
+          seed: 0
           versions:
             python: 3.11.7
             stoch-pi: 0.1.0
             numpy: 2.4.6
             scipy: 1.17.1
             pybullet: 3.2.7
-          date: '2026-12-15T16:32:46+00:00'
+          date: '2026-12-15T20:22:46+00:00'
           horizon_s: 20.0
           measured_from_s: 2.5
           robot: nominal
           fell: []
+      at_cadences:
+        frequency_scale: [0.7, 0.85]
+        yaw_rate_deg_s:
+        - [-1.331, -1.264, -3.83, -2.806, -1.805, 2.27, 3.614, 2.981, -1.616]
+        - [-2.275, -3.167, -8.029, -3.75, -2.582, 3.775, 5.934, 0.012, 5.039]
+        speed_mps:
+        - [0.0042, -0.0375, 0.1399, 0.1715, 0.2539, 0.2003, 0.2228, 0.0231, -0.0539]
+        - [0.0183, -0.0497, 0.1824, 0.2584, 0.3006, 0.2884, 0.2425, 0.0046, -0.0504]
     speed_curve:
       frequency_scale: [0.5, 0.56, 0.619, 0.679, 0.738, 0.798, 0.857, 0.917, 0.976, 1.036]
       speed_mps: [0.0563, 0.1252, 0.1704, 0.1961, 0.2403, 0.2728, 0.2877, 0.2765, 0.3057, 0.3495]
       provenance:
-        command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --gaits bound --seed 1
-        seed: 1
+        command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --seed 0 --measure-only
+        seed: 0
         versions:
           python: 3.11.7
           stoch-pi: 0.1.0
           numpy: 2.4.6
           scipy: 1.17.1
           pybullet: 3.2.7
-        date: '2026-12-15T16:32:56+00:00'
+        date: '2026-12-15T20:23:29+00:00'
         horizon_s: 20.0
         measured_from_s: 2.5
         robot: nominal
@@ -1527,32 +1559,40 @@ gaits:
               yaw_rate_deg_s: -2.84
               forward_mps: 0.012
         response:
-          command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --gaits gallop --seed 1
-          seed: 1
+          command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --seed 0 --measure-only
+          seed: 0
           versions:
             python: 3.11.7
             stoch-pi: 0.1.0
             numpy: 2.4.6
             scipy: 1.17.1
             pybullet: 3.2.7
-          date: '2026-12-15T15:55:55+00:00'
+          date: '2026-12-15T20:23:39+00:00'
           horizon_s: 20.0
           measured_from_s: 2.5
           robot: nominal
           fell: []
+      at_cadences:
+        frequency_scale: [0.7, 0.85]
+        yaw_rate_deg_s:
+        - [-4.216, 0.071, -0.34, 0.253, -2.542, -3.52, -0.463, 4.048, 20.749]
+        - [-9.981, -0.984, -1.107, 0.388, 0.143, 0.182, -0.012, 5.184, 18.725]
+        speed_mps:
+        - [0.0237, 0.0501, 0.0944, 0.0856, 0.0736, 0.09, 0.088, -0.0023, 0.0336]
+        - [0.0504, 0.0037, 0.0772, 0.1531, 0.1257, 0.1263, 0.045, 0.0048, 0.0107]
     speed_curve:
       frequency_scale: [0.5, 0.562, 0.624, 0.687, 0.749, 0.811, 0.873, 0.935, 0.997, 1.06]
       speed_mps: [0.0308, 0.0535, 0.0726, 0.0886, 0.0672, 0.0738, 0.152, 0.1632, 0.2397, 0.2703]
       provenance:
-        command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --gaits gallop --seed 1
-        seed: 1
+        command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --seed 0 --measure-only
+        seed: 0
         versions:
           python: 3.11.7
           stoch-pi: 0.1.0
           numpy: 2.4.6
           scipy: 1.17.1
           pybullet: 3.2.7
-        date: '2026-12-15T15:56:03+00:00'
+        date: '2026-12-15T20:24:24+00:00'
         horizon_s: 20.0
         measured_from_s: 2.5
         robot: nominal
@@ -1825,7 +1865,7 @@ gaits:
               yaw_rate_deg_s: -13.32
               forward_mps: 0.202
         response:
-          command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --gaits trot-long --seed 0
+          command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --seed 0 --measure-only
           seed: 0
           versions:
             python: 3.11.7
@@ -1833,16 +1873,24 @@ gaits:
             numpy: 2.4.6
             scipy: 1.17.1
             pybullet: 3.2.7
-          date: '2026-12-15T08:05:11+00:00'
+          date: '2026-12-15T20:24:37+00:00'
           horizon_s: 20.0
           measured_from_s: 2.5
           robot: nominal
           fell: []
+      at_cadences:
+        frequency_scale: [0.7, 0.85]
+        yaw_rate_deg_s:
+        - [-4.403, -4.287, -3.731, 0.435, 17.388, -0.463, 5.667, 4.122, 2.83]
+        - [-13.719, -8.966, -6.752, -8.761, -1.388, 0.419, -3.776, 4.884, 10.104]
+        speed_mps:
+        - [-0.0174, 0.0864, 0.1166, 0.0351, 0.1464, 0.2399, 0.0843, -0.0852, -0.0695]
+        - [0.0088, 0.1324, 0.2302, 0.4968, 0.7429, 0.5794, 0.4802, -0.0591, -0.1503]
     speed_curve:
       frequency_scale: [0.5, 0.558, 0.616, 0.673, 0.731, 0.789, 0.847, 0.905, 0.963, 1.02]
       speed_mps: [0.1496, -0.2873, 0.0307, 0.1093, 0.1178, 0.0, 0.2237, 0.5643, 0.8371, 0.9593]
       provenance:
-        command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --gaits trot-long --seed 0
+        command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --seed 0 --measure-only
         seed: 0
         versions:
           python: 3.11.7
@@ -1850,7 +1898,7 @@ gaits:
           numpy: 2.4.6
           scipy: 1.17.1
           pybullet: 3.2.7
-        date: '2026-12-15T08:05:17+00:00'
+        date: '2026-12-15T20:25:11+00:00'
         horizon_s: 20.0
         measured_from_s: 2.5
         robot: nominal
@@ -2123,7 +2171,7 @@ gaits:
               yaw_rate_deg_s: -15.36
               forward_mps: 0.24
         response:
-          command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --gaits trot-high --seed 0
+          command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --seed 0 --measure-only
           seed: 0
           versions:
             python: 3.11.7
@@ -2131,16 +2179,24 @@ gaits:
             numpy: 2.4.6
             scipy: 1.17.1
             pybullet: 3.2.7
-          date: '2026-12-15T08:24:04+00:00'
+          date: '2026-12-15T20:25:21+00:00'
           horizon_s: 20.0
           measured_from_s: 2.5
           robot: nominal
           fell: []
+      at_cadences:
+        frequency_scale: [0.7, 0.85]
+        yaw_rate_deg_s:
+        - [-20.254, -11.749, -2.022, -2.778, 4.503, -0.481, 1.63, 5.654, -6.472]
+        - [-18.401, -18.987, -7.538, -8.583, -0.795, 3.383, 5.583, 3.786, 5.891]
+        speed_mps:
+        - [0.0228, 0.0853, 0.0886, 0.3369, 0.3707, 0.393, 0.2512, -0.1117, -0.2695]
+        - [0.012, 0.1339, 0.2256, 0.636, 0.9032, 0.7413, 0.5193, -0.1526, -0.2243]
     speed_curve:
       frequency_scale: [0.5, 0.558, 0.615, 0.673, 0.731, 0.788, 0.846, 0.904, 0.962, 1.019]
       speed_mps: [0.1497, 0.1774, 0.1174, 0.4655, 0.2694, 0.6491, 0.8612, 0.9492, 0.9585, 1.0599]
       provenance:
-        command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --gaits trot-high --seed 0
+        command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --seed 0 --measure-only
         seed: 0
         versions:
           python: 3.11.7
@@ -2148,7 +2204,7 @@ gaits:
           numpy: 2.4.6
           scipy: 1.17.1
           pybullet: 3.2.7
-        date: '2026-12-15T08:24:12+00:00'
+        date: '2026-12-15T20:26:06+00:00'
         horizon_s: 20.0
         measured_from_s: 2.5
         robot: nominal

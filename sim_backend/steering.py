@@ -13,7 +13,9 @@
    should grow with |u|), less penalties for losing speed (arc) or moving (spin), foot slip and falls. The
    right turn starts from the left one's mirror and gets as many iterations (with half, the walk's and the
    trot's right arcs barely turned).
-2. The turning response: yaw rate and forward speed at u = -1 .. 1 in quarters (nominal, speed scale 1, u held).
+2. The turning response: yaw rate and forward speed at u = -1 .. 1 in quarters (nominal, speed scale 1, u held),
+   and again at the slower cadences ``CADENCE_SCALES`` (what ``vel`` picks a cadence by: turning does not scale
+   with the cadence).
 3. The speed curve: forward speed with the heading held (``turn 0``: how ``vel`` and a course walk) at frequency
    scales up to the servo speed limit (nominal). ``--measure-only`` redoes 2 and 3 on the synergies a library has.
 
@@ -49,6 +51,7 @@ from stoch_pi.gait import (
 
 SETTLE_S = 2.5  # soft start and fade-in are over, the gait has found its rhythm
 RESPONSE_U = (-1.0, -0.75, -0.5, -0.25, 0.0, 0.25, 0.5, 0.75, 1.0)
+CADENCE_SCALES = (0.7, 0.85)  # the response measured again at these cadences, for vel (Turning.at_cadence)
 SPEED_CURVE_POINTS = 10
 YAW_CAP_FRACTION = 0.8  # commands are capped a margin below the nominal response, for feedback to work in
 MIRROR = [robot.JOINTS.index(j.replace("L", "#").replace("R", "L").replace("#", "R")) for j in robot.JOINTS]
@@ -254,7 +257,15 @@ def measure(library: GaitLibrary, name: str, left: TurnSide, right: TurnSide, pr
         hi = min(1.5, robot.MAX_JOINT_SPEED_RAD_S / lib[name].peak_speed())
         scales = [round(float(s), 3) for s in np.linspace(0.5, hi, SPEED_CURVE_POINTS)]
         straight = pool.map(_walk_job, [(lib, name, None, args.measure_seconds, s, True) for s in scales])
+        slower = pool.map(_walk_job, [(lib, name, u, args.measure_seconds, s, False)
+                                      for s in CADENCE_SCALES for u in RESPONSE_U])  # fmt: skip
     turned = lib[name]
+    n = len(RESPONSE_U)
+    turned.turning.cadence_scales = list(CADENCE_SCALES)
+    turned.turning.cadence_yaw_rate_deg_s = [[round(r.yaw_rate_deg_s, 3) for r in slower[i : i + n]]
+                                             for i in range(0, len(slower), n)]  # fmt: skip
+    turned.turning.cadence_speed_mps = [[round(r.forward_mps, 4) for r in slower[i : i + n]]
+                                        for i in range(0, len(slower), n)]  # fmt: skip
     how = provenance(invoked_command(), args.seed, horizon_s=args.measure_seconds, measured_from_s=SETTLE_S,
                      robot="nominal", steering="turn 0")  # fmt: skip
     turned.speed_curve = SpeedCurve(scales, [round(r.forward_mps, 4) for r in straight], how)

@@ -71,8 +71,10 @@ def _turning_summary(t) -> dict:
         for knot, k in zip(("arc", "spin"), ts.knots(), strict=True):
             synergies[f"{side}_{knot}"] = {"S": k.S.tolist(), "frequency_scale": k.frequency_scale}
     response = {"u": t.response_u, "yaw_rate_deg_s": t.response_yaw_rate_deg_s, "speed_mps": t.response_speed_mps}
-    return {"max_yaw_rate_deg_s": t.max_yaw_rate_deg_s, "response": response, "synergies": synergies,
-            "provenance": t.provenance}  # fmt: skip
+    slower = {"frequency_scale": t.cadence_scales, "yaw_rate_deg_s": t.cadence_yaw_rate_deg_s,
+              "speed_mps": t.cadence_speed_mps}  # fmt: skip
+    return {"max_yaw_rate_deg_s": t.max_yaw_rate_deg_s, "response": response, "at_cadences": slower,
+            "synergies": synergies, "provenance": t.provenance}  # fmt: skip
 
 
 # ------------------------------------------------------------------------------------------------ gaits
@@ -114,6 +116,10 @@ def cmd_gaits_show(args: argparse.Namespace) -> int:
         points = zip(resp["u"], resp["yaw_rate_deg_s"], resp["speed_mps"], strict=True)
         pairs = ", ".join(f"u {u:+.2f}: {w:+.1f} deg/s at {v:.2f} m/s" for u, w, v in points)
         print(f"  turning         capped at +-{turning['max_yaw_rate_deg_s']:.1f} deg/s; measured {pairs}")
+        slower = turning["at_cadences"]
+        for scale, yaw in zip(slower["frequency_scale"], slower["yaw_rate_deg_s"], strict=True):
+            rates = ", ".join(f"{w:+.1f}" for w in yaw)
+            print(f"  at cadence x{scale:.2f} {rates} deg/s (the same u)")
         for name, k in turning["synergies"].items():
             rows = [[round(v, 3) for v in row] for row in k["S"]]
             print(f"  S_{name:<13} {rows} (cadence x{k['frequency_scale']:.2f})")

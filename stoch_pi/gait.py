@@ -24,6 +24,7 @@ File format ``stoch-gaits/2`` (YAML, angles in rad, frequency in Hz, phase in cy
             spin: {S: [[8] x n_c], frequency_scale: 1.0}  # u = +1: turning on the spot
           right: {arc: {...}, spin: {...}}                 # u < 0
           response: {u: [-1 .. 1], yaw_rate_deg_s: [..], speed_mps: [..]}  # measured, speed scale 1
+          at_cadences: {frequency_scale: [0.7, 0.85], yaw_rate_deg_s: [[..]], speed_mps: [[..]]}  # optional, same u
           max_yaw_rate_deg_s: 20  # turn commands are capped here
           provenance: {...}
         speed_curve: {frequency_scale: [..], speed_mps: [..], provenance: {...}}  # optional, measured
@@ -127,16 +128,23 @@ class Turning:
     response_speed_mps: list[float]
     max_yaw_rate_deg_s: float
     provenance: dict[str, Any] = field(default_factory=dict)
+    # the response measured again at slower cadences (frequency scales below 1), one row of each per scale: turning
+    # does not scale with the cadence (the trot at x0.7 yaws 4.1 deg/s at u = 0.5, not x0.7 of its 12.0)
+    cadence_scales: list[float] = field(default_factory=list)
+    cadence_yaw_rate_deg_s: list[list[float]] = field(default_factory=list)
+    cadence_speed_mps: list[list[float]] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         self.left_peak = self.peak(1.0)
         self.right_peak = self.peak(-1.0)
 
-    def peak(self, direction: float) -> tuple[float, float]:
+    def peak(self, direction: float, scale: float = 1.0) -> tuple[float, float]:
         """|u| and |yaw rate| of the outermost measured point one way (+1 left, -1 right) up to which the yaw
-        rate keeps growing; (0, 0) if the first point already turns the wrong way."""
-        measured = zip(self.response_u, self.response_yaw_rate_deg_s, strict=True)
-        points = sorted((direction * u, direction * w) for u, w in measured if direction * u > 0.0)
+        rate keeps growing, at a frequency scale (``at_cadence``); (0, 0) if the first point already turns the
+        wrong way."""
+        yaw = self.response_yaw_rate_deg_s if scale == 1.0 else self.at_cadence(scale)[0]
+        points = sorted((direction * u, direction * w) for u, w in zip(self.response_u, yaw, strict=True)
+                        if direction * u > 0.0)  # fmt: skip
         best = (0.0, 0.0)
         for u, w in points:
             if not w > best[1]:
@@ -153,10 +161,39 @@ class Turning:
         u = reach if u > reach else u
         return u if yaw_rate_deg_s >= 0.0 else -u
 
-    def speed_at(self, u: float) -> float:
-        """Forward speed at turning amount u relative to u = 0 (1 = no slowdown)."""
-        v = float(np.interp(u, self.response_u, self.response_speed_mps))
-        v0 = float(np.interp(0.0, self.response_u, self.response_speed_mps))
+    def at_cadence(self, scale: float) -> tuple[list[float], list[float]]:
+        """Yaw rate and forward speed over ``response_u`` at a frequency scale: linear between the measured ones
+        (the response's own is 1), held at the nearest beyond them."""
+        scales = [*self.cadence_scales, 1.0]
+        rows = [*zip(self.cadence_yaw_rate_deg_s, self.cadence_speed_mps, strict=True),
+                (self.response_yaw_rate_deg_s, self.response_speed_mps)]  # fmt: skip
+        return tuple(
+            [float(np.interp(scale, scales, [row[k][i] for row in rows])) for i in range(len(self.response_u))]
+            for k in (0, 1)
+        )
+
+    def u_measured(self, yaw_rate_deg_s: float, scale: float = 1.0) -> float:
+        """The turning amount at which the measured response yaws this fast at a frequency scale: the response
+        inverted where it rises, from u = 0 to its peak (at most the peak's u). ``vel`` predicts the forward
+        speed with it: the feed-forward's secant (``u_for``) asks too little of a response that rises steeply
+        toward its peak, and the loop then turns u further, where the gait walks on slower (the trot at
+        15 deg/s: u 0.60 by the secant, 0.69 measured)."""
+        direction = 1.0 if yaw_rate_deg_s >= 0.0 else -1.0
+        reach, _ = self.peak(direction, scale)
+        yaw = self.response_yaw_rate_deg_s if scale == 1.0 else self.at_cadence(scale)[0]
+        us, ws = [], []
+        for u, w in sorted((direction * u, direction * w) for u, w in zip(self.response_u, yaw, strict=True)
+                           if 0.0 <= direction * u <= reach):  # fmt: skip
+            if not ws or w > ws[-1]:  # rising only (the gait's own veer at u = 0 may already turn this way)
+                us.append(u)
+                ws.append(w)
+        return direction * float(np.interp(direction * yaw_rate_deg_s, ws, us))
+
+    def speed_at(self, u: float, scale: float = 1.0) -> float:
+        """Forward speed at turning amount u relative to u = 0 at a frequency scale (1 = no slowdown)."""
+        speed = self.response_speed_mps if scale == 1.0 else self.at_cadence(scale)[1]
+        v = float(np.interp(u, self.response_u, speed))
+        v0 = float(np.interp(0.0, self.response_u, speed))
         return v / v0 if v0 > 0 else 0.0
 
 
@@ -365,6 +402,12 @@ def _gait_to_dict(g: Gait) -> dict[str, Any]:
             "max_yaw_rate_deg_s": _num(t.max_yaw_rate_deg_s),
             "provenance": t.provenance,
         }  # fmt: skip
+        if t.cadence_scales:
+            d["turning"]["at_cadences"] = {
+                "frequency_scale": [_num(v) for v in t.cadence_scales],
+                "yaw_rate_deg_s": [[_num(v) for v in r] for r in t.cadence_yaw_rate_deg_s],
+                "speed_mps": [[_num(v) for v in r] for r in t.cadence_speed_mps],
+            }
     if g.speed_curve is not None:
         c = g.speed_curve
         d["speed_curve"] = {"frequency_scale": [_num(v) for v in c.frequency_scale],
@@ -506,10 +549,10 @@ def _parse_gait(src: str, name: str, raw: Any, kmps: Kmps, order: np.ndarray) ->
     )
 
 
-def _increasing(src: str, where: str, raw: Any, lo: float, hi: float) -> list[float]:
+def _increasing(src: str, where: str, raw: Any, lo: float, hi: float, least: int = 2) -> list[float]:
     a = _matrix(src, where, raw, (None,))
-    if not (2 <= a.size <= 64 and np.all(np.diff(a) > 0) and a[0] >= lo and a[-1] <= hi):
-        raise field_error(src, where, f"expected 2..64 strictly increasing values in {lo:g}..{hi:g}")
+    if not (least <= a.size <= 64 and np.all(np.diff(a) > 0) and a[0] >= lo and a[-1] <= hi):
+        raise field_error(src, where, f"expected {least}..64 strictly increasing values in {lo:g}..{hi:g}")
     return [float(v) for v in a]
 
 
@@ -545,11 +588,27 @@ def _parse_turning(src: str, where: str, raw: Any, kmps: Kmps, order: np.ndarray
     if not (np.all(np.abs(yaw) <= 360.0) and np.all(np.abs(speed) <= 5.0)):
         raise field_error(src, f"{where}.response", "yaw rates must be within -360..360 deg/s, speeds within -5..5 m/s")
     turning = Turning(sides["left"], sides["right"], u, [float(v) for v in yaw], [float(v) for v in speed], 0.0,
-                      _mapping(raw.get("provenance")))  # fmt: skip
+                      _mapping(raw.get("provenance")), *_parse_cadences(src, f"{where}.at_cadences",
+                                                                        raw.get("at_cadences"), len(u)))  # fmt: skip
     limit = min(turning.left_peak[1], turning.right_peak[1])  # what the runtime can ask of the gait both ways
     turning.max_yaw_rate_deg_s = float(number(src, f"{where}.max_yaw_rate_deg_s", raw.get("max_yaw_rate_deg_s"), 0.0,
                                               limit))  # fmt: skip
     return turning
+
+
+def _parse_cadences(src: str, where: str, raw: Any, n_u: int) -> tuple[list, list, list]:
+    """The turning response at slower cadences (optional: older libraries predict ``vel`` from the response at
+    speed scale 1 alone)."""
+    if raw is None:
+        return [], [], []
+    if not isinstance(raw, dict):
+        raise field_error(src, where, "expected a mapping with frequency_scale, yaw_rate_deg_s, speed_mps")
+    scales = _increasing(src, f"{where}.frequency_scale", raw.get("frequency_scale"), 0.1, 0.999, least=1)
+    yaw = _matrix(src, f"{where}.yaw_rate_deg_s", raw.get("yaw_rate_deg_s"), (len(scales), n_u))
+    speed = _matrix(src, f"{where}.speed_mps", raw.get("speed_mps"), (len(scales), n_u))
+    if not (np.all(np.abs(yaw) <= 360.0) and np.all(np.abs(speed) <= 5.0)):
+        raise field_error(src, where, "yaw rates must be within -360..360 deg/s, speeds within -5..5 m/s")
+    return scales, yaw.tolist(), speed.tolist()
 
 
 def _parse_speed_curve(src: str, where: str, raw: Any) -> SpeedCurve | None:

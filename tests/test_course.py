@@ -51,17 +51,18 @@ def test_an_initial_turn_on_a_robot_that_cannot_turn_keeps_its_heading_error_bou
 @needs_pybullet
 @pytest.mark.sim
 def test_the_trot_goes_round_a_2_m_square_by_velocity_and_heading_alone():
-    """Four corners of 90 deg each by the IMU's heading: the robot ends up turned about a full turn. The closing
-    error is dead reckoning on the speed curve: 0.39 m today, but one draw (one joint's start nudged by 1e-5
-    rad spread it over 0.02-1.32 m, median 0.63; rounding-level changes of the commands move it as much), so
-    the bound catches a broken course (a wrong corner leaves it metres off), not a rounding change. The
-    figure itself is the bench's: python -m sim_backend.steering_bench course."""
+    """Four corners of 90 deg each by the IMU's heading: the robot ends up turned a full turn, give or take less
+    than half a corner (18 deg over today: one draw; over 20 randomised robots the median is 9 deg). The closing
+    error is dead reckoning on the speed curve: 1.13 m today, but one draw (one joint's start nudged by 1e-5 rad
+    spread it over 0.02-1.32 m; a change of how vel picks a turn's cadence moved it from 0.39 m), so the bound
+    is above the worst of 30 randomised robots (2.99 m): it catches a broken course, not a new draw. The figures
+    are the bench's: python -m sim_backend.steering_bench course."""
     proc = _run("--backend", "sim", "--gait", "trot", "--course", "square:2", "--json")
     summary = json.loads(proc.stdout.splitlines()[-1])
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert summary["course_done"] and summary["faults"] == [] and not summary["fell"]
-    assert abs(summary["yaw_drift_deg"] - 360.0) < 30.0, summary
-    assert summary["course_closing_error_m"] < 1.5, summary
+    assert abs(summary["yaw_drift_deg"] - 360.0) < 45.0, summary
+    assert summary["course_closing_error_m"] < 3.0, summary
 
 
 def test_a_course_on_a_gait_that_makes_no_headway_is_refused_before_anything_moves(tmp_path):

@@ -89,6 +89,54 @@ def test_a_response_that_falls_beyond_its_peak_is_used_up_to_the_peak_only(peake
     assert wrong_way.right_peak == (0.0, 0.0) and wrong_way.u_for(-5.0) == 0.0  # no right turn to be had
 
 
+def test_the_measured_response_inverted_gives_the_u_that_yaws_that_fast_up_to_the_peak(peaked_library):
+    """What ``vel`` predicts forward speed with: not the secant (u_for), the response itself, where it rises."""
+    convex = with_test_steering(peaked_library, (-30.0, -12.0, 0.0, 12.0, 30.0))["trot"].turning
+    assert convex.u_measured(12.0) == pytest.approx(0.5) and convex.u_for(12.0) == pytest.approx(0.4)
+    assert convex.u_measured(21.0) == pytest.approx(0.75) and convex.u_measured(-21.0) == pytest.approx(-0.75)
+    assert convex.u_measured(99.0) == 1.0 and convex.u_measured(-99.0) == -1.0
+    walk = peaked_library["trot"].turning  # +0.6 at u = 0, 11.6 at 0.5, 2.7 at 1: the peak at 0.5
+    assert walk.u_measured(0.6) == 0.0 and walk.u_measured(6.1) == pytest.approx(0.25)
+    assert walk.u_measured(50.0) == 0.5  # never beyond the peak, where more u turns less
+    assert walk.u_measured(-3.9) == pytest.approx(-0.5)
+    assert walk.u_measured(-0.3) == pytest.approx(-0.1)  # its own veer of +0.6 at u = 0 undone first
+
+
+def _with_slow_rows(lib, scale, yaw_factor, speed_factor):
+    """``lib`` with every gait's response measured again at ``scale``: its yaw rates and speeds times these."""
+    for gait in lib:
+        t = gait.turning
+        t.cadence_scales = [scale]
+        t.cadence_yaw_rate_deg_s = [[yaw_factor * w for w in t.response_yaw_rate_deg_s]]
+        t.cadence_speed_mps = [[speed_factor * v for v in t.response_speed_mps]]
+    return lib
+
+
+def test_the_response_between_measured_cadences_is_interpolated_and_held_beyond_them(steerable_library):
+    t = _with_slow_rows(with_test_steering(steerable_library), 0.5, 0.2, 0.5)["trot"].turning
+    yaw, speed = t.at_cadence(0.75)  # halfway from x0.5 (yaw x0.2) to x1 (as measured)
+    assert yaw == pytest.approx([0.6 * w for w in t.response_yaw_rate_deg_s])
+    assert speed == pytest.approx([0.75 * v for v in t.response_speed_mps])
+    assert t.at_cadence(0.3)[0] == pytest.approx([0.2 * w for w in t.response_yaw_rate_deg_s])
+    assert t.at_cadence(1.2) == (t.response_yaw_rate_deg_s, t.response_speed_mps)
+    assert t.peak(1.0, 0.5) == (1.0, pytest.approx(0.2 * 13.0)) and t.u_measured(0.6, 0.5) == pytest.approx(0.25)
+
+
+def test_vel_turns_at_a_cadence_whose_measured_response_reaches_the_rate(peaked_library):
+    """Slowed to x0.5 the gait yaws a fifth as fast (the shipped trot at x0.7: a third): a slow walk that turns
+    9 deg/s is not to be had by slowing the cadence, as a response scaled with the cadence would promise; vel
+    picks a cadence that reaches 9 deg/s and predicts its forward speed there, at the u that response needs."""
+    lib = _with_slow_rows(with_test_steering(peaked_library, (-30.0, -12.0, 0.0, 12.0, 30.0)), 0.5, 0.2, 0.5)
+    turning, curve = lib["trot"].turning, lib["trot"].speed_curve
+    c = _walking(lib).controller
+    reply = c.request_velocity(0.05, 9.0)
+    s = reply["speed"]
+    assert turning.peak(1.0, s)[1] >= 9.0 > turning.peak(1.0, 0.5)[1]
+    u = turning.u_measured(9.0, s)
+    assert reply["expected_vx_mps"] == pytest.approx(curve.speed(s) * turning.speed_at(u, s), abs=1e-3)
+    assert turning.u_for(9.0) < u  # the secant would have asked for less and promised more speed
+
+
 def test_turn_0_holds_the_heading_where_more_u_would_turn_less(peaked_library):
     """Knocked 20 deg off its heading while veering right, a walk-like gait asked for full left turns less (2.7
     deg/s, less than its 3 deg/s veer) and its heading ran away (to -7 deg after 30 s); kept at the peak it
@@ -263,6 +311,15 @@ def test_turning_synergies_survive_a_save_and_load(tmp_path, steerable_library):
     a, b = steerable_library["trot"], lib["trot"]
     assert np.allclose(a.turning.left.spin.S, b.turning.left.spin.S) and b.turning.response_yaw_rate_deg_s[-1] == 13.0
     assert b.speed_curve.speed(1.0) == pytest.approx(0.4)
+    assert b.turning.cadence_scales == []  # measured at speed scale 1 only: vel holds that response at any cadence
+    slow = _with_slow_rows(with_test_steering(steerable_library), 0.7, 0.3, 0.8)
+    c = load_library(slow.save(tmp_path / "slow.yaml"))["trot"].turning
+    assert c.cadence_scales == [0.7] and c.cadence_yaw_rate_deg_s[0][-1] == pytest.approx(0.3 * 13.0)
+    assert c.at_cadence(0.8)[1] == pytest.approx(slow["trot"].turning.at_cadence(0.8)[1])
+
+
+def _slow(t, scales, yaw):
+    t["at_cadences"] = {"frequency_scale": scales, "yaw_rate_deg_s": yaw, "speed_mps": [[0.1] * 5] * len(yaw)}
 
 
 @pytest.mark.parametrize(
@@ -275,6 +332,9 @@ def test_turning_synergies_survive_a_save_and_load(tmp_path, steerable_library):
         (lambda t: t["right"]["spin"].__setitem__("frequency_scale", float("nan")), "turning.right.spin.frequency_sc"),
         (lambda t: t["right"].pop("arc"), "turning.right.arc"),
         (lambda t: t["response"].__setitem__("u", [-1, 0.5, 1]), "turning.response"),
+        (lambda t: _slow(t, [0.7, 1.0], [[1.0] * 5] * 2), "turning.at_cadences.frequency_scale"),
+        (lambda t: _slow(t, [0.7], [[1.0, float("nan"), 0.0, 1.0, 2.0]]), "turning.at_cadences.yaw_rate_deg_s"),
+        (lambda t: _slow(t, [0.6, 0.8], [[1.0] * 5]), "turning.at_cadences.yaw_rate_deg_s"),
     ],
 )
 def test_a_bad_turning_field_is_refused_by_name(tmp_path, steerable_library, edit, field):
