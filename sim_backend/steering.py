@@ -260,12 +260,13 @@ def measure(library: GaitLibrary, name: str, left: TurnSide, right: TurnSide, pr
         slower = pool.map(_walk_job, [(lib, name, u, args.measure_seconds, s, False)
                                       for s in CADENCE_SCALES for u in RESPONSE_U])  # fmt: skip
     turned = lib[name]
-    n = len(RESPONSE_U)
-    turned.turning.cadence_scales = list(CADENCE_SCALES)
-    turned.turning.cadence_yaw_rate_deg_s = [[round(r.yaw_rate_deg_s, 3) for r in slower[i : i + n]]
-                                             for i in range(0, len(slower), n)]  # fmt: skip
-    turned.turning.cadence_speed_mps = [[round(r.forward_mps, 4) for r in slower[i : i + n]]
-                                        for i in range(0, len(slower), n)]  # fmt: skip
+    rows = [slower[i : i + len(RESPONSE_U)] for i in range(0, len(slower), len(RESPONSE_U))]
+    turned.turning = dataclasses.replace(
+        turned.turning,
+        cadence_scales=list(CADENCE_SCALES),
+        cadence_yaw_rate_deg_s=[[round(r.yaw_rate_deg_s, 3) for r in row] for row in rows],
+        cadence_speed_mps=[[round(r.forward_mps, 4) for r in row] for row in rows],
+    )
     how = provenance(invoked_command(), args.seed, horizon_s=args.measure_seconds, measured_from_s=SETTLE_S,
                      robot="nominal", steering="turn 0")  # fmt: skip
     turned.speed_curve = SpeedCurve(scales, [round(r.forward_mps, 4) for r in straight], how)

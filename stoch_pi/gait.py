@@ -135,22 +135,13 @@ class Turning:
     cadence_speed_mps: list[list[float]] = field(default_factory=list)
 
     def __post_init__(self) -> None:
-        self.left_peak = self.peak(1.0)
-        self.right_peak = self.peak(-1.0)
+        self.response = TurnResponse(self.response_u, self.response_yaw_rate_deg_s, self.response_speed_mps)
+        self.left_peak, self.right_peak = self.response.peaks
+        self._at: dict[float, TurnResponse] = {1.0: self.response}
 
-    def peak(self, direction: float, scale: float = 1.0) -> tuple[float, float]:
-        """|u| and |yaw rate| of the outermost measured point one way (+1 left, -1 right) up to which the yaw
-        rate keeps growing, at a frequency scale (``at_cadence``); (0, 0) if the first point already turns the
-        wrong way."""
-        yaw = self.response_yaw_rate_deg_s if scale == 1.0 else self.at_cadence(scale)[0]
-        points = sorted((direction * u, direction * w) for u, w in zip(self.response_u, yaw, strict=True)
-                        if direction * u > 0.0)  # fmt: skip
-        best = (0.0, 0.0)
-        for u, w in points:
-            if not w > best[1]:
-                break
-            best = (u, w)
-        return best
+    def peak(self, direction: float) -> tuple[float, float]:
+        """The measured response's peak one way (+1 left, -1 right): see ``TurnResponse.peak``."""
+        return self.response.peak(direction)
 
     def u_for(self, yaw_rate_deg_s: float) -> float:
         """The feed-forward turning amount for a yaw rate at speed scale 1, at most the peak's |u|."""
@@ -161,40 +152,72 @@ class Turning:
         u = reach if u > reach else u
         return u if yaw_rate_deg_s >= 0.0 else -u
 
-    def at_cadence(self, scale: float) -> tuple[list[float], list[float]]:
-        """Yaw rate and forward speed over ``response_u`` at a frequency scale: linear between the measured ones
-        (the response's own is 1), held at the nearest beyond them."""
-        scales = [*self.cadence_scales, 1.0]
-        rows = [*zip(self.cadence_yaw_rate_deg_s, self.cadence_speed_mps, strict=True),
-                (self.response_yaw_rate_deg_s, self.response_speed_mps)]  # fmt: skip
-        return tuple(
-            [float(np.interp(scale, scales, [row[k][i] for row in rows])) for i in range(len(self.response_u))]
-            for k in (0, 1)
-        )
+    def at_cadence(self, scale: float) -> TurnResponse:
+        """The response at a frequency scale: linear between the measured ones (the response's own is 1), held at
+        the nearest beyond them; worked out once per scale (``vel`` asks for the same few dozen each time)."""
+        response = self._at.get(scale)
+        if response is None:
+            scales = [*self.cadence_scales, 1.0]
+            rows = [*zip(self.cadence_yaw_rate_deg_s, self.cadence_speed_mps, strict=True),
+                    (self.response_yaw_rate_deg_s, self.response_speed_mps)]  # fmt: skip
+            yaw, speed = (np.array([row[k] for row in rows], dtype=float) for k in (0, 1))
+            at = float(np.interp(scale, scales, np.arange(len(scales))))  # a fractional row index
+            i = min(int(at), len(scales) - 2) if len(scales) > 1 else 0
+            f = at - i
+            pick = (lambda a: a[0]) if len(scales) == 1 else (lambda a: (1.0 - f) * a[i] + f * a[i + 1])
+            response = self._at[scale] = TurnResponse(self.response_u, pick(yaw).tolist(), pick(speed).tolist())
+        return response
 
-    def u_measured(self, yaw_rate_deg_s: float, scale: float = 1.0) -> float:
-        """The turning amount at which the measured response yaws this fast at a frequency scale: the response
-        inverted where it rises, from u = 0 to its peak (at most the peak's u). ``vel`` predicts the forward
-        speed with it: the feed-forward's secant (``u_for``) asks too little of a response that rises steeply
-        toward its peak, and the loop then turns u further, where the gait walks on slower (the trot at
-        15 deg/s: u 0.60 by the secant, 0.69 measured)."""
-        direction = 1.0 if yaw_rate_deg_s >= 0.0 else -1.0
-        reach, _ = self.peak(direction, scale)
-        yaw = self.response_yaw_rate_deg_s if scale == 1.0 else self.at_cadence(scale)[0]
+
+@dataclass
+class TurnResponse:
+    """Yaw rate and forward speed against the turning amount u, at one cadence (``Turning.at_cadence``), with
+    what ``vel`` asks of it worked out once: each direction's peak, and the rising part inverted."""
+
+    u: list[float]
+    yaw_rate_deg_s: list[float]
+    speed_mps: list[float]
+
+    def __post_init__(self) -> None:
+        self.peaks = (self.peak(1.0), self.peak(-1.0))
+        self._rising = {d: self._rising_part(d) for d in (1.0, -1.0)}
+        self._v0 = float(np.interp(0.0, self.u, self.speed_mps))
+
+    def peak(self, direction: float) -> tuple[float, float]:
+        """|u| and |yaw rate| of the outermost measured point one way (+1 left, -1 right) up to which the yaw
+        rate keeps growing; (0, 0) if the first point already turns the wrong way."""
+        points = sorted((direction * u, direction * w) for u, w in zip(self.u, self.yaw_rate_deg_s, strict=True)
+                        if direction * u > 0.0)  # fmt: skip
+        best = (0.0, 0.0)
+        for u, w in points:
+            if not w > best[1]:
+                break
+            best = (u, w)
+        return best
+
+    def _rising_part(self, direction: float) -> tuple[list[float], list[float]]:
+        reach = self.peak(direction)[0]
         us, ws = [], []
-        for u, w in sorted((direction * u, direction * w) for u, w in zip(self.response_u, yaw, strict=True)
+        for u, w in sorted((direction * u, direction * w) for u, w in zip(self.u, self.yaw_rate_deg_s, strict=True)
                            if 0.0 <= direction * u <= reach):  # fmt: skip
             if not ws or w > ws[-1]:  # rising only (the gait's own veer at u = 0 may already turn this way)
                 us.append(u)
                 ws.append(w)
+        return us, ws
+
+    def u_measured(self, yaw_rate_deg_s: float) -> float:
+        """The turning amount at which this response yaws this fast: inverted where it rises, from u = 0 to its
+        peak (at most the peak's u). ``vel`` predicts the forward speed with it: the feed-forward's secant
+        (``Turning.u_for``) asks too little of a response that rises steeply toward its peak, and the loop then
+        turns u further, where the gait walks on slower (the trot at 15 deg/s: u 0.60 by the secant, 0.69
+        measured)."""
+        direction = 1.0 if yaw_rate_deg_s >= 0.0 else -1.0
+        us, ws = self._rising[direction]
         return direction * float(np.interp(direction * yaw_rate_deg_s, ws, us))
 
-    def speed_at(self, u: float, scale: float = 1.0) -> float:
-        """Forward speed at turning amount u relative to u = 0 at a frequency scale (1 = no slowdown)."""
-        speed = self.response_speed_mps if scale == 1.0 else self.at_cadence(scale)[1]
-        v = float(np.interp(u, self.response_u, speed))
-        v0 = float(np.interp(0.0, self.response_u, speed))
-        return v / v0 if v0 > 0 else 0.0
+    def speed_at(self, u: float) -> float:
+        """Forward speed at turning amount u relative to u = 0 (1 = no slowdown)."""
+        return float(np.interp(u, self.u, self.speed_mps)) / self._v0 if self._v0 > 0 else 0.0
 
 
 @dataclass

@@ -91,11 +91,12 @@ def test_a_response_that_falls_beyond_its_peak_is_used_up_to_the_peak_only(peake
 
 def test_the_measured_response_inverted_gives_the_u_that_yaws_that_fast_up_to_the_peak(peaked_library):
     """What ``vel`` predicts forward speed with: not the secant (u_for), the response itself, where it rises."""
-    convex = with_test_steering(peaked_library, (-30.0, -12.0, 0.0, 12.0, 30.0))["trot"].turning
-    assert convex.u_measured(12.0) == pytest.approx(0.5) and convex.u_for(12.0) == pytest.approx(0.4)
+    turning = with_test_steering(peaked_library, (-30.0, -12.0, 0.0, 12.0, 30.0))["trot"].turning
+    convex = turning.response
+    assert convex.u_measured(12.0) == pytest.approx(0.5) and turning.u_for(12.0) == pytest.approx(0.4)
     assert convex.u_measured(21.0) == pytest.approx(0.75) and convex.u_measured(-21.0) == pytest.approx(-0.75)
     assert convex.u_measured(99.0) == 1.0 and convex.u_measured(-99.0) == -1.0
-    walk = peaked_library["trot"].turning  # +0.6 at u = 0, 11.6 at 0.5, 2.7 at 1: the peak at 0.5
+    walk = peaked_library["trot"].turning.response  # +0.6 at u = 0, 11.6 at 0.5, 2.7 at 1: the peak at 0.5
     assert walk.u_measured(0.6) == 0.0 and walk.u_measured(6.1) == pytest.approx(0.25)
     assert walk.u_measured(50.0) == 0.5  # never beyond the peak, where more u turns less
     assert walk.u_measured(-3.9) == pytest.approx(-0.5)
@@ -104,22 +105,25 @@ def test_the_measured_response_inverted_gives_the_u_that_yaws_that_fast_up_to_th
 
 def _with_slow_rows(lib, scale, yaw_factor, speed_factor):
     """``lib`` with every gait's response measured again at ``scale``: its yaw rates and speeds times these."""
+    from dataclasses import replace
+
     for gait in lib:
         t = gait.turning
-        t.cadence_scales = [scale]
-        t.cadence_yaw_rate_deg_s = [[yaw_factor * w for w in t.response_yaw_rate_deg_s]]
-        t.cadence_speed_mps = [[speed_factor * v for v in t.response_speed_mps]]
+        gait.turning = replace(t, cadence_scales=[scale],
+                               cadence_yaw_rate_deg_s=[[yaw_factor * w for w in t.response_yaw_rate_deg_s]],
+                               cadence_speed_mps=[[speed_factor * v for v in t.response_speed_mps]])  # fmt: skip
     return lib
 
 
 def test_the_response_between_measured_cadences_is_interpolated_and_held_beyond_them(steerable_library):
     t = _with_slow_rows(with_test_steering(steerable_library), 0.5, 0.2, 0.5)["trot"].turning
-    yaw, speed = t.at_cadence(0.75)  # halfway from x0.5 (yaw x0.2) to x1 (as measured)
-    assert yaw == pytest.approx([0.6 * w for w in t.response_yaw_rate_deg_s])
-    assert speed == pytest.approx([0.75 * v for v in t.response_speed_mps])
-    assert t.at_cadence(0.3)[0] == pytest.approx([0.2 * w for w in t.response_yaw_rate_deg_s])
-    assert t.at_cadence(1.2) == (t.response_yaw_rate_deg_s, t.response_speed_mps)
-    assert t.peak(1.0, 0.5) == (1.0, pytest.approx(0.2 * 13.0)) and t.u_measured(0.6, 0.5) == pytest.approx(0.25)
+    halfway = t.at_cadence(0.75)  # from x0.5 (yaw x0.2, speed x0.5) to x1 (as measured)
+    assert halfway.yaw_rate_deg_s == pytest.approx([0.6 * w for w in t.response_yaw_rate_deg_s])
+    assert halfway.speed_mps == pytest.approx([0.75 * v for v in t.response_speed_mps])
+    assert t.at_cadence(0.3).yaw_rate_deg_s == pytest.approx([0.2 * w for w in t.response_yaw_rate_deg_s])
+    assert t.at_cadence(1.2).yaw_rate_deg_s == t.response_yaw_rate_deg_s
+    slow = t.at_cadence(0.5)
+    assert slow.peak(1.0) == (1.0, pytest.approx(0.2 * 13.0)) and slow.u_measured(0.6) == pytest.approx(0.25)
 
 
 def test_vel_turns_at_a_cadence_whose_measured_response_reaches_the_rate(peaked_library):
@@ -131,9 +135,10 @@ def test_vel_turns_at_a_cadence_whose_measured_response_reaches_the_rate(peaked_
     c = _walking(lib).controller
     reply = c.request_velocity(0.05, 9.0)
     s = reply["speed"]
-    assert turning.peak(1.0, s)[1] >= 9.0 > turning.peak(1.0, 0.5)[1]
-    u = turning.u_measured(9.0, s)
-    assert reply["expected_vx_mps"] == pytest.approx(curve.speed(s) * turning.speed_at(u, s), abs=1e-3)
+    at = turning.at_cadence(s)
+    assert at.peak(1.0)[1] >= 9.0 > turning.at_cadence(0.5).peak(1.0)[1]
+    u = at.u_measured(9.0)
+    assert reply["expected_vx_mps"] == pytest.approx(curve.speed(s) * at.speed_at(u), abs=1e-3)
     assert turning.u_for(9.0) < u  # the secant would have asked for less and promised more speed
 
 
@@ -315,7 +320,7 @@ def test_turning_synergies_survive_a_save_and_load(tmp_path, steerable_library):
     slow = _with_slow_rows(with_test_steering(steerable_library), 0.7, 0.3, 0.8)
     c = load_library(slow.save(tmp_path / "slow.yaml"))["trot"].turning
     assert c.cadence_scales == [0.7] and c.cadence_yaw_rate_deg_s[0][-1] == pytest.approx(0.3 * 13.0)
-    assert c.at_cadence(0.8)[1] == pytest.approx(slow["trot"].turning.at_cadence(0.8)[1])
+    assert c.at_cadence(0.8).speed_mps == pytest.approx(slow["trot"].turning.at_cadence(0.8).speed_mps)
 
 
 def _slow(t, scales, yaw):

@@ -197,10 +197,12 @@ class Controller:
             return {"speed": 1.0, "turn": 0.0, "expected_vx_mps": 0.0}
         wz = self.request_turn(wz_deg_s)
         best = None
-        for s in self._cadences():  # the turning response at each cadence as measured (turning.at_cadence)
-            reach = not wz or abs(wz) <= turning.peak(1.0 if wz > 0.0 else -1.0, s)[1]
-            u = turning.u_measured(wz, s) if wz else 0.0  # the curve was measured heading held: u = 0 is it
-            forward = curve.speed(s) * turning.speed_at(u, s)
+        for s in self._cadences():
+            forward, reach = curve.speed(s), True  # the curve was measured heading held: u = 0 is it
+            if wz:
+                response = turning.at_cadence(float(s))  # as measured at that cadence
+                reach = abs(wz) <= response.peaks[0 if wz > 0.0 else 1][1]
+                forward *= response.speed_at(response.u_measured(wz))
             cost = abs(forward - vx_mps) + (0.0 if reach else 1.0) + 0.01 * abs(s - 1.0)
             if best is None or cost < best[0]:
                 best = (cost, float(s), forward)
