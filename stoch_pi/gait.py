@@ -129,7 +129,8 @@ class Turning:
     max_yaw_rate_deg_s: float
     provenance: dict[str, Any] = field(default_factory=dict)
     # the response measured again at slower cadences (frequency scales below 1), one row of each per scale: turning
-    # does not scale with the cadence (the trot at x0.7 yaws 4.1 deg/s at u = 0.5, not x0.7 of its 12.0)
+    # does not scale with the cadence (the trot at x0.7 yaws 4.1 deg/s at u = 0.5, not x0.7 of its 12.0); read
+    # at construction (at_cadence keeps what it works out from them): change them with dataclasses.replace
     cadence_scales: list[float] = field(default_factory=list)
     cadence_yaw_rate_deg_s: list[list[float]] = field(default_factory=list)
     cadence_speed_mps: list[list[float]] = field(default_factory=list)
@@ -138,10 +139,6 @@ class Turning:
         self.response = TurnResponse(self.response_u, self.response_yaw_rate_deg_s, self.response_speed_mps)
         self.left_peak, self.right_peak = self.response.peaks
         self._at: dict[float, TurnResponse] = {1.0: self.response}
-
-    def peak(self, direction: float) -> tuple[float, float]:
-        """The measured response's peak one way (+1 left, -1 right): see ``TurnResponse.peak``."""
-        return self.response.peak(direction)
 
     def u_for(self, yaw_rate_deg_s: float) -> float:
         """The feed-forward turning amount for a yaw rate at speed scale 1, at most the peak's |u|."""
@@ -196,7 +193,7 @@ class TurnResponse:
         return best
 
     def _rising_part(self, direction: float) -> tuple[list[float], list[float]]:
-        reach = self.peak(direction)[0]
+        reach = self.peaks[0 if direction > 0.0 else 1][0]
         us, ws = [], []
         for u, w in sorted((direction * u, direction * w) for u, w in zip(self.u, self.yaw_rate_deg_s, strict=True)
                            if 0.0 <= direction * u <= reach):  # fmt: skip
