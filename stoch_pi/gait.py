@@ -177,8 +177,9 @@ class TurnResponse:
 
     def __post_init__(self) -> None:
         self.peaks = (self.peak(1.0), self.peak(-1.0))
-        self._rising = {d: self._rising_part(d) for d in (1.0, -1.0)}
-        self._v0 = float(np.interp(0.0, self.u, self.speed_mps))
+        self._rising = {d: tuple(np.array(a) for a in self._rising_part(d)) for d in (1.0, -1.0)}
+        self._u, self._speed = np.array(self.u, dtype=float), np.array(self.speed_mps, dtype=float)
+        self._v0 = float(np.interp(0.0, self._u, self._speed))
 
     def peak(self, direction: float) -> tuple[float, float]:
         """|u| and |yaw rate| of the outermost measured point one way (+1 left, -1 right) up to which the yaw
@@ -214,7 +215,7 @@ class TurnResponse:
 
     def speed_at(self, u: float) -> float:
         """Forward speed at turning amount u relative to u = 0 (1 = no slowdown)."""
-        return float(np.interp(u, self.u, self.speed_mps)) / self._v0 if self._v0 > 0 else 0.0
+        return float(np.interp(u, self._u, self._speed)) / self._v0 if self._v0 > 0 else 0.0
 
 
 @dataclass
@@ -227,6 +228,10 @@ class SpeedCurve:
 
     def speed(self, scale: float) -> float:
         return float(np.interp(scale, self.frequency_scale, self.speed_mps))
+
+    def speeds(self, scales: np.ndarray) -> np.ndarray:
+        """``speed`` at many scales in one call (``vel`` weighs a few dozen cadences inside a tick)."""
+        return np.interp(scales, self.frequency_scale, self.speed_mps)
 
 
 @dataclass

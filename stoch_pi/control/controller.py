@@ -169,8 +169,7 @@ class Controller:
     def fastest_mps(self) -> float:
         """The forward speed ``vel`` accepts at most: the most the gait's speed curve gives at any cadence it may
         choose (a measured curve need not peak at the fastest: the walk's does not)."""
-        curve = self.require_steering().speed_curve
-        return max(curve.speed(float(s)) for s in self._cadences())
+        return float(self.require_steering().speed_curve.speeds(self._cadences()).max())
 
     def require_forward_speed(self, what: str) -> float:
         """``fastest_mps``, refused with a reason where the gait makes no headway with its heading held."""
@@ -197,8 +196,9 @@ class Controller:
             return {"speed": 1.0, "turn": 0.0, "expected_vx_mps": 0.0}
         wz = self.request_turn(wz_deg_s)
         best = None
-        for s in self._cadences():
-            forward, reach = curve.speed(s), True  # the curve was measured heading held: u = 0 is it
+        cadences = self._cadences()
+        for s, straight in zip(cadences, curve.speeds(cadences).tolist(), strict=True):
+            forward, reach = straight, True  # the curve was measured heading held: u = 0 is it
             if wz:
                 response = turning.at_cadence(float(s))  # as measured at that cadence
                 reach = abs(wz) <= response.peaks[0 if wz > 0.0 else 1][1]
