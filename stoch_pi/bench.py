@@ -51,7 +51,32 @@ def bench_gait_eval(library: Path | None, repeats: int) -> dict[str, Any]:
         "library_load_ms": round(load_s * 1e3, 2),
         # the controller's every-tick evaluation: one gait's pose, faded and turning (Gait.pose)
         "gait_pose_us": round(_per_call_us(lambda: gait.pose(next(phases), 0.3, 0.9), 20_000, repeats), 3),
+        **_vel_command_us(path, repeats),
     }
+
+
+def _vel_command_us(path: Path, repeats: int) -> dict[str, Any]:
+    """A console ``vel`` is applied inside a tick (held arrow keys send one per key repeat): the first one a gait
+    gets in a run (its cadences' turning worked out, on a freshly loaded library) and the ones after, on the
+    first gait that can be steered."""
+    from stoch_pi.control.controller import Controller
+    from stoch_pi.gait import load_library
+
+    lib = load_library(path)
+    gait = next((g.name for g in lib if g.turning is not None and g.speed_curve is not None), None)
+    if gait is None:
+        return {"vel_first_command_us": None, "vel_command_us": None}
+    vx = 0.5 * Controller(lib, gait).fastest_mps()
+    wz = 0.5 * lib[gait].turning.max_yaw_rate_deg_s
+    firsts = []
+    for _ in range(repeats):
+        c = Controller(load_library(path), gait)
+        t0 = time.perf_counter()
+        c.request_velocity(vx, wz)
+        firsts.append(time.perf_counter() - t0)
+    signs = itertools.cycle((1.0, -1.0))
+    after = _per_call_us(lambda: c.request_velocity(vx, next(signs) * wz), 200, repeats)
+    return {"vel_first_command_us": round(statistics.median(firsts) * 1e6, 1), "vel_command_us": round(after, 1)}
 
 
 def bench_extraction(repeats: int) -> dict[str, Any]:

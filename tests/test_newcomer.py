@@ -121,4 +121,6 @@ def test_the_bench_times_the_whole_tick_and_says_what_it_timed():
     assert 0.35 <= figures["tick_blend_fraction"] <= 0.65  # "half of the ticks inside a blend", measured
     assert figures["tick_us_p50"] > figures["tick_parts_us_p50"] > 0  # the whole tick costs more than a part
     assert figures["tick_blending_us_p50"] > figures["tick_walking_us_p50"] > 0  # two gaits cost more than one
-    assert bench_gait_eval(None, repeats=1)["gait_pose_us"] > 0
+    gait_figures = bench_gait_eval(None, repeats=1)
+    assert gait_figures["gait_pose_us"] > 0
+    assert gait_figures["vel_first_command_us"] > 0 and gait_figures["vel_command_us"] > 0  # a console vel, timed
