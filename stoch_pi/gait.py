@@ -158,11 +158,14 @@ class Turning:
             rows = [*zip(self.cadence_yaw_rate_deg_s, self.cadence_speed_mps, strict=True),
                     (self.response_yaw_rate_deg_s, self.response_speed_mps)]  # fmt: skip
             yaw, speed = (np.array([row[k] for row in rows], dtype=float) for k in (0, 1))
-            at = float(np.interp(scale, scales, np.arange(len(scales))))  # a fractional row index
-            i = min(int(at), len(scales) - 2) if len(scales) > 1 else 0
-            f = at - i
-            pick = (lambda a: a[0]) if len(scales) == 1 else (lambda a: (1.0 - f) * a[i] + f * a[i + 1])
-            response = self._at[scale] = TurnResponse(self.response_u, pick(yaw).tolist(), pick(speed).tolist())
+            if len(scales) == 1:  # measured at speed scale 1 only
+                yaw_at, speed_at = yaw[0], speed[0]
+            else:
+                at = float(np.interp(scale, scales, np.arange(len(scales))))  # a fractional row index
+                i = min(int(at), len(scales) - 2)
+                f = at - i
+                yaw_at, speed_at = ((1.0 - f) * a[i] + f * a[i + 1] for a in (yaw, speed))
+            response = self._at[scale] = TurnResponse(self.response_u, yaw_at.tolist(), speed_at.tolist())
         return response
 
 
@@ -226,12 +229,12 @@ class SpeedCurve:
     speed_mps: list[float]
     provenance: dict[str, Any] = field(default_factory=dict)
 
-    def speed(self, scale: float) -> float:
-        return float(np.interp(scale, self.frequency_scale, self.speed_mps))
-
     def speeds(self, scales: np.ndarray) -> np.ndarray:
-        """``speed`` at many scales in one call (``vel`` weighs a few dozen cadences inside a tick)."""
+        """The speed at many scales in one call (``vel`` weighs a few dozen cadences inside a tick)."""
         return np.interp(scales, self.frequency_scale, self.speed_mps)
+
+    def speed(self, scale: float) -> float:
+        return float(self.speeds(scale))
 
 
 @dataclass
