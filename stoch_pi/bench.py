@@ -38,7 +38,7 @@ def _per_call_us(fn, calls: int, repeats: int) -> float:
 
 def bench_gait_eval(library: Path | None, repeats: int) -> dict[str, Any]:
     from stoch_pi.data import default_gait_library
-    from stoch_pi.gait import load_library
+    from stoch_pi.gait import load_library, turn_weights
 
     path = library or default_gait_library()
     t0 = time.perf_counter()
@@ -47,10 +47,11 @@ def bench_gait_eval(library: Path | None, repeats: int) -> dict[str, Any]:
     gait = next(iter(lib))
     ring = np.random.default_rng(0).random(4096).tolist()  # 32 KB of phases, reused (a 10M list was 510 MB)
     phases = itertools.cycle(ring)
+    turn = turn_weights(0.3)
     return {
         "library_load_ms": round(load_s * 1e3, 2),
         # the controller's every-tick evaluation: one gait's pose, faded and turning (Gait.pose)
-        "gait_pose_us": round(_per_call_us(lambda: gait.pose(next(phases), 0.3, 0.9), 20_000, repeats), 3),
+        "gait_pose_us": round(_per_call_us(lambda: gait.pose(next(phases), turn, 0.9), 20_000, repeats), 3),
         **_vel_command_us(path, repeats),
     }
 

@@ -102,11 +102,15 @@ class TurnSide:
         return self.arc, self.spin
 
 
-def turn_weights(u: float) -> tuple[float, float]:
-    """How far along the two legs of the turning blend |u| is: straight -> arc, arc -> spin (every tick: no
+def turn_weights(u: float) -> tuple[int, float, float]:
+    """Where the turning amount u puts the blend: the side (0 left, 1 right) and how far along its two legs
+    |u| is, straight -> arc and arc -> spin. Worked out once a tick for the cadence and every gait's pose (no
     builtin min or max, which cost more than the arithmetic)."""
     w = 2.0 * abs(u)
-    return (w if w < 1.0 else 1.0), (w - 1.0 if w > 1.0 else 0.0)
+    return (0 if u >= 0.0 else 1), (w if w < 1.0 else 1.0), (w - 1.0 if w > 1.0 else 0.0)
+
+
+STRAIGHT = turn_weights(0.0)
 
 
 @dataclass
@@ -293,15 +297,15 @@ class Gait:
         """Joint angles (rad, joint order) at one phase (cycles)."""
         return self.table(phase)
 
-    def pose(self, phase: float, u: float = 0.0, amplitude: float = 1.0, weight: float = 1.0) -> np.ndarray:
-        """``weight · (Z + amplitude · (q - Z))`` with q the joint angles at one phase turning by u in -1..1
-        (+ = left): the gait faded toward its mean posture, in one dot product (the controller's every tick;
-        a blend of gaits is the sum of their weighted poses)."""
+    def pose(self, phase: float, turn=STRAIGHT, amplitude: float = 1.0, weight: float = 1.0) -> np.ndarray:
+        """``weight · (Z + amplitude · (q - Z))`` with q the joint angles at one phase turning by ``turn``
+        (``turn_weights(u)``, u in -1..1, + = left): the gait faded toward its mean posture, in one dot product
+        (the controller's every tick; a blend of gaits is the sum of their weighted poses)."""
         wa = weight * amplitude
         if len(self.drive) == 1:
             return self.drive[0](phase, (wa,), weight - wa)
-        a, b = turn_weights(u)
-        return self.drive[0 if u >= 0.0 else 1](phase, (wa, wa * a, wa * b), weight - wa)
+        side, a, b = turn
+        return self.drive[side](phase, (wa, wa * a, wa * b), weight - wa)
 
     def turning_cycles(self) -> dict[str, np.ndarray]:
         """Each turning synergy's cycle at the table's knots, by ``{left,right}_{arc,spin}`` (none without
@@ -325,12 +329,12 @@ class Gait:
         blend of two motions is never faster than the faster of them)."""
         return max(self.peak_rate_per_cycle, self.steer_peak_rate_per_cycle) * self.frequency_hz
 
-    def frequency_factor(self, u: float) -> float:
-        """How much faster (or slower) the gait cycles while turning by u."""
-        if not self.cadence_steps or u == 0.0:
+    def frequency_factor(self, turn) -> float:
+        """How much faster (or slower) the gait cycles while turning by ``turn`` (``turn_weights(u)``)."""
+        if not self.cadence_steps:
             return 1.0
-        to_arc, to_spin = self.cadence_steps[0 if u > 0.0 else 1]
-        a, b = turn_weights(u)
+        side, a, b = turn
+        to_arc, to_spin = self.cadence_steps[side]
         return 1.0 + a * to_arc + b * to_spin
 
 

@@ -12,6 +12,7 @@ from stoch_pi import robot
 from stoch_pi.control.controller import Controller, ControllerConfig, Mode, rest_pose
 from stoch_pi.control.loop import Runtime
 from stoch_pi.errors import InputError
+from stoch_pi.gait import turn_weights
 from stoch_pi.hal.null import NullBackend
 
 RATE = 200.0
@@ -114,7 +115,7 @@ def test_turning_replays_the_steered_cycle_at_the_steering_u(steerable_library):
     c.steering.open_loop_u = 0.7
     rt.run(0.5)
     q = c.update(rt.backend.read(), rt.t + 1.0 / RATE).q
-    assert np.allclose(q, gait.pose(c.phase, 0.7), atol=1e-9)
+    assert np.allclose(q, gait.pose(c.phase, turn_weights(0.7)), atol=1e-9)
     assert not np.allclose(q, gait.q(c.phase), atol=1e-3)
 
 

@@ -13,7 +13,7 @@ from stoch_pi.control.controller import Controller, Mode
 from stoch_pi.control.loop import Runtime
 from stoch_pi.control.steering import Steering, SteeringConfig, yaw_of
 from stoch_pi.errors import InputError
-from stoch_pi.gait import load_library
+from stoch_pi.gait import load_library, turn_weights
 from stoch_pi.hal.base import ImuSample
 from stoch_pi.hal.null import NullBackend
 
@@ -47,24 +47,26 @@ def test_the_steered_cycle_blends_straight_arc_and_spin_piecewise(steerable_libr
     g = steerable_library["trot"]
     P = steerable_library.kmps.P
     for phase in (0.0, 0.125, 0.625):
-        assert np.allclose(g.pose(phase, 0.0), g.q(phase), atol=1e-12)
+        assert np.allclose(g.pose(phase, turn_weights(0.0)), g.q(phase), atol=1e-12)
         for sign in (1.0, -1.0):
-            arc, spin = g.pose(phase, 0.5 * sign), g.pose(phase, sign)
-            assert np.allclose(g.pose(phase, 0.2 * sign), 0.6 * g.q(phase) + 0.4 * arc, atol=1e-9)
-            assert np.allclose(g.pose(phase, 0.8 * sign), 0.4 * arc + 0.6 * spin, atol=1e-9)
+            arc, spin = g.pose(phase, turn_weights(0.5 * sign)), g.pose(phase, turn_weights(sign))
+            assert np.allclose(g.pose(phase, turn_weights(0.2 * sign)), 0.6 * g.q(phase) + 0.4 * arc, atol=1e-9)
+            assert np.allclose(g.pose(phase, turn_weights(0.8 * sign)), 0.4 * arc + 0.6 * spin, atol=1e-9)
         i = round(phase * P.shape[0])  # on a sample: exactly P·S + Z of each synergy
         left = g.turning.left
-        assert np.allclose(g.pose(phase, 0.5), P[i] @ left.arc.S + g.Z, atol=1e-9)
-        assert np.allclose(g.pose(phase, 1.0), P[i] @ left.spin.S + g.Z, atol=1e-9)
+        assert np.allclose(g.pose(phase, turn_weights(0.5)), P[i] @ left.arc.S + g.Z, atol=1e-9)
+        assert np.allclose(g.pose(phase, turn_weights(1.0)), P[i] @ left.spin.S + g.Z, atol=1e-9)
         for u, a, w in ((0.3, 0.4, 0.7), (-0.9, 1.0, 0.25), (0.0, 0.0, 1.0)):  # faded and weighted, as blended
-            expected = w * (g.Z + a * (g.pose(phase, u) - g.Z))
-            assert np.allclose(g.pose(phase, u, a, w), expected, atol=1e-12)
+            expected = w * (g.Z + a * (g.pose(phase, turn_weights(u)) - g.Z))
+            assert np.allclose(g.pose(phase, turn_weights(u), a, w), expected, atol=1e-12)
 
 
 def test_the_frequency_follows_the_blend(steerable_library):
     g = steerable_library["trot"]  # arc 1.0, spin 0.9
-    assert g.frequency_factor(0.0) == 1.0 and g.frequency_factor(0.5) == 1.0
-    assert g.frequency_factor(-0.75) == pytest.approx(0.95) and g.frequency_factor(1.0) == pytest.approx(0.9)
+    assert g.frequency_factor(turn_weights(0.0)) == 1.0 and g.frequency_factor(turn_weights(0.5)) == 1.0
+    assert g.frequency_factor(turn_weights(-0.75)) == pytest.approx(0.95) and g.frequency_factor(
+        turn_weights(1.0)
+    ) == pytest.approx(0.9)
 
 
 def test_the_feed_forward_is_the_secant_through_the_full_turns(steerable_library):

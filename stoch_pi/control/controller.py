@@ -30,7 +30,7 @@ import numpy as np
 from stoch_pi import robot
 from stoch_pi.control.steering import Steering, SteeringConfig, approach
 from stoch_pi.errors import InputError
-from stoch_pi.gait import Gait, GaitLibrary
+from stoch_pi.gait import Gait, GaitLibrary, turn_weights
 from stoch_pi.hal.base import Command, State
 
 
@@ -295,14 +295,14 @@ class Controller:
         steering.sense(state.imu, dt)
         mode = self.mode
         walking = mode is WALK and self._move is None
-        u = steering.update(target, self.speed, walking, state.imu.valid, dt)
+        turn = turn_weights(steering.update(target, self.speed, walking, state.imu.valid, dt))
         if len(mix) > 1:  # a switch: each gait's cadence, weighted (a loop: sum() rounds differently from 3.12)
             base = 0.0
             for g, w in mix.items():
                 gait = gaits[g]
-                base += w * gait.frequency_hz * gait.frequency_factor(u)
+                base += w * gait.frequency_hz * gait.frequency_factor(turn)
         else:
-            base = target.frequency_hz * target.frequency_factor(u)
+            base = target.frequency_hz * target.frequency_factor(turn)
         frequency = base * self.speed
         self.cycles += frequency * dt
         self.phase = self.cycles % 1.0
@@ -328,10 +328,10 @@ class Controller:
             self._amp_u = approach(self._amp_u, target_u, dt / cfg.amplitude_s)
         a = smoothstep(self._amp_u)
         if len(mix) == 1:  # the usual tick: one gait, no blend
-            return self._out(target.pose(self.phase, u, a), True)
+            return self._out(target.pose(self.phase, turn, a), True)
         q = None
         for g, w in mix.items():  # the weighted poses summed into the first (each pose is a new array)
-            pose = gaits[g].pose(self.phase, u, a, w)
+            pose = gaits[g].pose(self.phase, turn, a, w)
             q = pose if q is None else np.add(q, pose, out=q)
         return self._out(q, True)
 
