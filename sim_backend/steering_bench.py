@@ -139,12 +139,12 @@ def _course(job):
     gait, k, spec = job
     backend = SimBackend() if k is None else randomised_robot(k)
     truth = TruthTracker(backend)
-    course = CourseDriver(*parse_course(spec))
+    course = CourseDriver(parse_course(spec))
     controller = Controller(_library(), gait)
     rt = Runtime(backend, controller, observers=[lambda *_: truth.after_tick(), course])
     controller.request_mode(Mode.WALK)
     with backend:
-        rt.run(180.0, until=lambda r: course.done or truth.fell)
+        rt.run(180.0, until=lambda r: course.over or truth.fell)
         rt.run(1.0)
     return gait, k, closing_error(truth.start_xy, truth.last.position[:2]), course.done, truth.fell, truth.t
 

@@ -527,8 +527,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--keyboard", action="store_true", help="drive the robot from this terminal")
     r.add_argument("--speed", type=flag("speed"), help="initial frequency scale, 0.3..1.5 (default 1)")
     r.add_argument("--turn", type=flag("turn"), help="initial yaw rate, deg/s, + = left (capped per gait; default 0)")
-    r.add_argument("--course", help="walk a course by velocity and heading only: square:SIDE[:VX] (m, m/s); "
-                   "the run ends when it is done; the summary gives course_closing_error_m (sim)")  # fmt: skip
+    r.add_argument("--course", help="walk a course by dead reckoning (velocity and heading, no position feedback): "
+                   "square:SIDE[:VX] (m, m/s); the run ends when it is done; the summary gives "
+                   "course_closing_error_m (sim)")  # fmt: skip
     _library_arg(r)
     r.add_argument("--json", action="store_true", help="last line: one JSON summary object")
     r.set_defaults(func=cmd_run)

@@ -1,11 +1,17 @@
-"""``stoch-pi run --course square:SIDE[:VX]``: walk a closed course by commanded velocity and heading only.
+"""``stoch-pi run --course square:SIDE[:VX]``: walk a closed course by dead reckoning on velocity and heading.
 
-A square of SIDE metres: four times, walk straight at VX m/s (default: what the gait's speed curve gives at its
-own cadence, where it was made to walk) for SIDE/VX' seconds, VX' the speed the curve promises for the chosen
-cadence, then turn 90 deg left on the spot at the gait's
-capped yaw rate until the heading reference has turned and the heading error is under ``TURN_DONE_DEG``. There
-is no position feedback: a course is dead reckoning on the speed curve and the IMU's heading, and its closing
-error (start to end, from the simulator's ground truth where there is one) is how good both are.
+A square of SIDE metres, left-handed, from where walking starts: its corners are waypoints in the frame of the
+start heading. The robot walks to each at VX m/s (default: what the gait's speed curve gives at its own cadence)
+and turns on the spot toward the next one at a fraction of the gait's capped yaw rate, and stands at the start
+point. There is no position feedback: where the robot is comes from ``DeadReckoning``, the forward speed the
+gait's measurements give for what it does (``Controller.expected_forward_mps``) integrated along the IMU's
+heading. Its closing error (start to end, from the simulator's ground truth where there is one) is how good both
+are.
+
+Why waypoints and not "walk SIDE, turn 90 deg" four times: a gait's turn on the spot is not on the spot (the
+trot's spin backs off at 0.18 m/s, 0.3-0.9 m a corner), and each side's start after a spin differs. Timed legs
+closed the trot's square within 1.13 m nominal, a median 1.38 m over randomised robots 0..29 (worst 2.99); aimed
+at the waypoints from the dead-reckoned position, 0.16 m and 0.44 m (worst 1.54).
 """
 
 from __future__ import annotations
@@ -19,16 +25,21 @@ from stoch_pi.errors import InputError
 TURN_DONE_DEG = 3.0  # a turn ends once the heading error is under this...
 TURN_SETTLE_MAX_S = 3.0  # ...or this long after its reference finished turning
 TURN_RATE_FRACTION = 0.8  # turn at this fraction of the gait's capped yaw rate (feedback needs headroom)
+AIM_UNTIL_M = 0.4  # a side steers for its waypoint until this close, then holds its heading (no swing at the end)
+SIDE_TIME_FACTOR, SIDE_TIME_EXTRA_S = 10.0, 10.0  # a side that takes longer than this many times its distance
+# at VX, plus this, is given up and the robot stands: its waypoint is not being reached (a robot held on a stand,
+# or whose IMU does not see it turn, would otherwise walk on for ever; at 3x + 5 s, 5 of 11 trot-highs that
+# steered slowly onto their line, and got there, were stopped)
 
 
 @dataclass(frozen=True)
-class Leg:
-    kind: str  # "straight" or "turn"
-    amount: float  # metres or degrees
+class Course:
+    waypoints: list[tuple[float, float]]  # metres: x along the start heading, y to its left
+    vx: float | None  # m/s along the sides; None: the gait's own speed
 
 
-def parse_course(text: str) -> tuple[list[Leg], float | None]:
-    """``square:SIDE[:VX]`` -> the course's legs and its speed (None: the gait's own); a bad spec is one line."""
+def parse_course(text: str) -> Course:
+    """``square:SIDE[:VX]`` -> the course; a bad spec is one line."""
     parts = text.split(":")
     if parts[0] != "square" or len(parts) not in (2, 3):
         raise InputError(f"--course: expected square:SIDE[:VX] (metres, m/s), got {text!r}")
@@ -39,52 +50,113 @@ def parse_course(text: str) -> tuple[list[Leg], float | None]:
         raise InputError(f"--course: SIDE and VX must be numbers, got {text!r}") from None
     if not (0.1 <= side <= 100.0 and (vx is None or 0.05 <= vx <= 2.0)):
         raise InputError(f"--course: SIDE must be in 0.1..100 m and VX in 0.05..2 m/s, got {text!r}")
-    return [Leg("straight", side) if i % 2 == 0 else Leg("turn", 90.0) for i in range(8)], vx
+    return Course([(side, 0.0), (side, side), (0.0, side), (0.0, 0.0)], vx)
+
+
+class DeadReckoning:
+    """Position (m) in the start frame, integrated every tick from the gait's expected forward speed along the
+    IMU's heading relative to the start heading (``heading`` when the IMU's cannot be trusted)."""
+
+    def __init__(self):
+        self.x = self.y = 0.0
+
+    def update(self, forward_mps: float, heading: float, dt: float) -> None:
+        self.x += forward_mps * math.cos(heading) * dt
+        self.y += forward_mps * math.sin(heading) * dt
+
+    def towards(self, point: tuple[float, float]) -> tuple[float, float]:
+        """Bearing (rad, start frame) and distance (m) to a point."""
+        dx, dy = point[0] - self.x, point[1] - self.y
+        return math.atan2(dy, dx), math.hypot(dx, dy)
+
+
+def near(angle: float, to: float) -> float:
+    """``angle`` plus whole turns, within half a turn of ``to``."""
+    return to + (angle - to + math.pi) % (2.0 * math.pi) - math.pi
 
 
 class CourseDriver:
-    """Observer: sends each leg's velocity command when the previous leg is done; stands at the end."""
+    """Observer: walks to each waypoint, turning toward the next between them; stands at the end."""
 
-    def __init__(self, legs: list[Leg], vx: float | None):
-        self.legs, self.vx = legs, vx
-        self.index = -1
-        self.done = False
-        self._until = 0.0  # loop time the current leg's command runs out
-        self._reference_done = 0.0
+    def __init__(self, course: Course):
+        self.course, self.vx = course, course.vx
+        self.position = DeadReckoning()
+        self.index = 0  # the waypoint walked to
+        self.turning = False
+        self.done = False  # went round and stood
+        self.abandoned = False  # walking ended before that (a fault, or a console's stop): the robot is left be
+        self._start: float | None = None  # the start heading (rad, the steering's yaw frame)
+        self._goal = 0.0  # the heading walked or turned to (rad, start frame, unwrapped)
+        self._leg_direction = 0.0  # a side ends when the waypoint is behind the robot along this
+        self._until = self._reference_done = self._give_up = 0.0
+
+    @property
+    def over(self) -> bool:
+        return self.done or self.abandoned
 
     def __call__(self, runtime, state, command) -> None:
         c = runtime.controller
-        if self.done or (self.index < 0 and not (c.mode is Mode.WALK and not c.status()["pose_move"])):
-            return  # wait for the soft start to finish walking
-        t = runtime.t
-        if self.index >= 0 and not self._leg_done(c, t):
+        if self.over:
+            return
+        steering, t = c.steering, runtime.t
+        if self._start is None:
+            if not (c.mode is Mode.WALK and not c.status()["pose_move"]):
+                return  # wait for the soft start to finish walking
+            self._start = steering.yaw if steering.yaw is not None else 0.0
+            self._side(c, t)
+            return
+        if c.mode is not Mode.WALK:
+            self.abandoned = True
+            return
+        heading = self._goal if steering.yaw is None else steering.yaw - self._start
+        self.position.update(c.expected_forward_mps(), heading, runtime.backend.period)
+        if self.turning:
+            self._turn_step(c, t)
+            return
+        waypoint = self.course.waypoints[self.index]
+        bearing, distance = self.position.towards(waypoint)
+        if distance > AIM_UNTIL_M:
+            self._goal = near(bearing, self._goal)
+        steering.hold(self._start + self._goal)
+        ahead = (waypoint[0] - self.position.x) * math.cos(self._leg_direction) + (
+            waypoint[1] - self.position.y
+        ) * math.sin(self._leg_direction)
+        last = self.index == len(self.course.waypoints) - 1
+        if ahead > (c.stopping_distance_m() if last else 0.0):
+            if t > self._give_up:
+                c.request_velocity(0.0, 0.0)
+                self.abandoned = True
             return
         self.index += 1
-        if self.index == len(self.legs):
+        if self.index == len(self.course.waypoints):
             c.request_velocity(0.0, 0.0)  # stand
             self.done = True
             return
-        leg = self.legs[self.index]
-        if leg.kind == "straight":
-            if self.vx is None:
-                self.vx = c.library[c.gait].speed_curve.speed(1.0)
-            reply = c.request_velocity(self.vx, 0.0)
-            self._until = t + leg.amount / max(reply["expected_vx_mps"], 1e-3)
-        else:
-            rate = TURN_RATE_FRACTION * c.library[c.gait].turning.max_yaw_rate_deg_s
-            reply = c.request_velocity(0.0, rate)
-            self._until = t + leg.amount / reply["turn"]
+        bearing, _ = self.position.towards(self.course.waypoints[self.index])
+        self._turn_to = near(bearing, self._goal + 0.5 * math.pi)  # left-handed: about a quarter turn
+        rate = TURN_RATE_FRACTION * c.library[c.gait].turning.max_yaw_rate_deg_s
+        amount = math.degrees(self._turn_to - self._goal)
+        reply = c.request_velocity(0.0, math.copysign(rate, amount))
+        self._until = t + abs(amount) / abs(reply["turn"])
+        self._reference_done = math.inf
+        self.turning = True
 
-    def _leg_done(self, c, t: float) -> bool:
-        leg = self.legs[self.index]
+    def _side(self, c, t: float) -> None:
+        if self.vx is None:
+            self.vx = c.library[c.gait].speed_curve.speed(1.0)
+        self._leg_direction, distance = self.position.towards(self.course.waypoints[self.index])
+        expected = c.request_velocity(self.vx, 0.0)["expected_vx_mps"]
+        self._give_up = t + SIDE_TIME_FACTOR * distance / max(expected, 0.05) + SIDE_TIME_EXTRA_S
+
+    def _turn_step(self, c, t: float) -> None:
+        """The reference turns at the commanded rate; then it is held at the bearing and the robot waited for."""
         if t < self._until:
-            return False
-        if leg.kind == "straight":
-            return True
-        if c.steering.command_deg_s != 0.0:  # the reference has turned: hold it, wait for the robot
-            c.steering.finish_turn()
-            self._reference_done = t
-        return abs(c.steering.error_deg) < TURN_DONE_DEG or t - self._reference_done > TURN_SETTLE_MAX_S
+            return
+        c.steering.hold(self._start + self._turn_to)
+        self._reference_done = min(self._reference_done, t)
+        if abs(c.steering.error_deg) < TURN_DONE_DEG or t - self._reference_done > TURN_SETTLE_MAX_S:
+            self._goal, self.turning = self._turn_to, False
+            self._side(c, t)
 
 
 def closing_error(start_xy, end_xy) -> float:

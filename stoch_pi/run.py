@@ -117,7 +117,7 @@ def run(options: RunOptions) -> dict:
         controller.request_speed(options.speed)
     if options.turn is not None:  # a gait that cannot turn refuses it here, before anything moves
         controller.request_turn(options.turn)
-    course = CourseDriver(*parse_course(options.course)) if options.course else None
+    course = CourseDriver(parse_course(options.course)) if options.course else None
     if course is not None:
         v_max = controller.require_forward_speed("--course")  # the course needs the speed curve and turning
         if course.vx is not None and not course.vx <= v_max:
@@ -203,11 +203,11 @@ def _run(options: RunOptions, library, controller, notifier, telemetry, console_
 
 
 def _course_over(course: CourseDriver):
-    """The run ends one second after the course stood still at its end."""
+    """The run ends one second after the course stood still at its end, or was abandoned (walking ended)."""
     end: list[float] = []
 
     def over(runtime: Runtime) -> bool:
-        if course.done and not end:
+        if course.over and not end:
             end.append(runtime.t + 1.0)
         return bool(end) and runtime.t >= end[0]
 

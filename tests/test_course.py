@@ -1,18 +1,40 @@
 """``stoch-pi run --course``: a square walked by commanded velocity and heading only, scored by ground truth."""
 
 import json
+import math
 
+import numpy as np
 import pytest
 
-from stoch_pi.course import Leg, parse_course
+from stoch_pi.control.controller import Controller, Mode
+from stoch_pi.control.loop import Runtime
+from stoch_pi.course import CourseDriver, DeadReckoning, near, parse_course
 from stoch_pi.errors import InputError
+from stoch_pi.hal.base import ImuSample
+from stoch_pi.hal.null import NullBackend
 from tests.conftest import needs_pybullet, stoch_pi
 
 
-def test_a_square_is_four_sides_and_four_left_corners():
-    legs, vx = parse_course("square:2")
-    assert vx is None and legs == [Leg("straight", 2.0), Leg("turn", 90.0)] * 4  # None: the gait's own speed
-    assert parse_course("square:1.5:0.5")[1] == 0.5
+def test_a_square_is_four_waypoints_turning_left_back_to_the_start():
+    course = parse_course("square:2")
+    assert course.vx is None and course.waypoints == [(2.0, 0.0), (2.0, 2.0), (0.0, 2.0), (0.0, 0.0)]
+    assert parse_course("square:1.5:0.5").vx == 0.5  # None above: the gait's own speed
+
+
+def test_dead_reckoning_integrates_the_speed_along_the_heading():
+    position = DeadReckoning()
+    for _ in range(100):
+        position.update(0.5, 0.0, 0.01)  # 0.5 m ahead
+    for _ in range(100):
+        position.update(0.25, math.pi / 2, 0.01)  # then 0.25 m to the left
+    assert (position.x, position.y) == (pytest.approx(0.5), pytest.approx(0.25))
+    bearing, distance = position.towards((0.5, 1.25))
+    assert bearing == pytest.approx(math.pi / 2) and distance == pytest.approx(1.0)
+
+
+def test_an_angle_is_taken_within_half_a_turn_of_another():
+    assert near(-math.pi / 2, 3 * math.pi / 2 + 0.1) == pytest.approx(3 * math.pi / 2)
+    assert near(0.3, 0.0) == pytest.approx(0.3) and near(0.3 + 4 * math.pi, 0.0) == pytest.approx(0.3)
 
 
 @pytest.mark.parametrize("spec", ["circle:2", "square", "square:x", "square:0", "square:2:9", "square:nan"])
@@ -50,19 +72,19 @@ def test_an_initial_turn_on_a_robot_that_cannot_turn_keeps_its_heading_error_bou
 
 @needs_pybullet
 @pytest.mark.sim
-def test_the_trot_goes_round_a_2_m_square_by_velocity_and_heading_alone():
-    """Four corners of 90 deg each by the IMU's heading: the robot ends up turned a full turn, give or take less
-    than half a corner (18 deg over today: one draw; over 20 randomised robots the median is 9 deg). The closing
-    error is dead reckoning on the speed curve: 1.13 m today, but one draw (one joint's start nudged by 1e-5 rad
-    spread it over 0.02-1.32 m; a change of how vel picks a turn's cadence moved it from 0.39 m), so the bound
-    is above the worst of 30 randomised robots (2.99 m): it catches a broken course, not a new draw. The figures
-    are the bench's: python -m sim_backend.steering_bench course."""
+def test_the_trot_goes_round_a_2_m_square_by_dead_reckoning():
+    """Three left corners by the IMU's heading, back to the start by dead reckoning: the robot ends up turned
+    three quarters, give or take half a corner, and near where it began. The closing error is 0.16 m today, but
+    one draw (one joint's start nudged by 1e-5 rad spreads it over 0.14-1.10 m, median 0.49), so the bound is
+    above the worst of 30 randomised robots (1.54 m): it catches a broken course, not a new draw (timed legs,
+    before the dead reckoning, closed within 1.13 m and 2.99 at worst). The figures are the bench's: python -m
+    sim_backend.steering_bench course."""
     proc = _run("--backend", "sim", "--gait", "trot", "--course", "square:2", "--json")
     summary = json.loads(proc.stdout.splitlines()[-1])
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert summary["course_done"] and summary["faults"] == [] and not summary["fell"]
-    assert abs(summary["yaw_drift_deg"] - 360.0) < 45.0, summary
-    assert summary["course_closing_error_m"] < 3.0, summary
+    assert abs(summary["yaw_drift_deg"] - 270.0) < 45.0, summary
+    assert summary["course_closing_error_m"] < 2.0, summary
 
 
 def test_a_course_on_a_gait_that_makes_no_headway_is_refused_before_anything_moves(tmp_path):
@@ -75,3 +97,70 @@ def test_a_course_on_a_gait_that_makes_no_headway_is_refused_before_anything_mov
     proc = _run("--backend", "sim", "--gait", "trot", "--library", str(path), "--course", "square:2", "--json")
     assert proc.returncode == 2 and "trot makes no headway with its heading held" in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1 and "mode walk" not in proc.stderr
+
+
+class ObedientRobot(NullBackend):
+    """A robot that does just what the gait's measurements say: it yaws at the turning response at the steering's
+    u and walks at ``expected_forward_mps`` along its heading, exactly (the plant of ``test_steering``, moving)."""
+
+    def __init__(self, controller):
+        super().__init__(rate_hz=100.0)
+        self.controller, self.yaw, self.x, self.y = controller, 0.0, 0.0, 0.0
+
+    def read(self):
+        state = super().read()
+        state.imu = ImuSample(np.array([math.cos(self.yaw / 2), 0.0, 0.0, math.sin(self.yaw / 2)]), np.zeros(3),
+                              np.array([0.0, 0.0, 9.81]))  # fmt: skip
+        return state
+
+    def write(self, command):
+        super().write(command)
+        c = self.controller
+        turning = c.library[c.gait].turning
+        rate = float(np.interp(c.steering.u, turning.response_u, turning.response_yaw_rate_deg_s))
+        self.yaw += math.radians(rate) * self.period
+        v = c.expected_forward_mps()
+        self.x += v * math.cos(self.yaw) * self.period
+        self.y += v * math.sin(self.yaw) * self.period
+
+
+def test_a_robot_that_walks_as_measured_goes_round_the_square_and_back_to_its_start(steerable_library):
+    """The course's geometry alone: each side's waypoint reached, three left corners, the start found again."""
+    controller = Controller(steerable_library, "trot")
+    robot = ObedientRobot(controller)
+    course = CourseDriver(parse_course("square:2:0.3"))
+    corners = []
+    rt = Runtime(robot, controller, observers=[course, lambda *_: corners.append((course.index, robot.x, robot.y))])
+    controller.request_mode(Mode.WALK)
+    rt.run(400.0, until=lambda r: course.done)
+    rt.run(2.0)  # the fade to stand
+    assert course.done and controller.mode is Mode.STAND and controller.expected_forward_mps() == 0.0
+    reached = {}
+    for i, x, y in corners:  # where each side began: at the waypoint before it
+        reached.setdefault(i, (x, y))
+    for i, corner in ((1, (2.0, 0.0)), (2, (2.0, 2.0)), (3, (0.0, 2.0))):
+        assert math.dist(reached[i], corner) < 0.1, (i, reached[i])
+    assert math.hypot(robot.x, robot.y) < 0.1 and math.degrees(robot.yaw) == pytest.approx(270.0, abs=20.0)
+
+
+def test_a_course_whose_waypoint_is_not_reached_is_given_up_and_the_robot_stands():
+    """The null backend's IMU never sees a turn: after the first corner the robot (by its heading) never nears
+    the next waypoint; the side is given up after 10x its time at VX, plus 10 s, and the run ends."""
+    proc = _run("--backend", "null", "--gait", "trot", "--course", "square:2", "--json")
+    summary = json.loads(proc.stdout.splitlines()[-1])
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert summary["course_done"] is False and summary["mode_at_end"] == "limp" and summary["seconds"] < 60.0
+
+
+def test_a_course_ends_when_walking_does(steerable_library):
+    controller = Controller(steerable_library, "trot")
+    course = CourseDriver(parse_course("square:2"))
+    rt = Runtime(NullBackend(rate_hz=100.0), controller, observers=[course])
+    controller.request_mode(Mode.WALK)
+    rt.run(5.0)
+    assert not course.over
+    controller.request_mode(Mode.STAND)  # a console's stop
+    rt.run(0.1)
+    assert course.abandoned and course.over and not course.done
+    rt.run(5.0)
+    assert controller.mode is Mode.STAND  # and it is left standing: nothing is commanded after

@@ -289,6 +289,28 @@ def test_vel_picks_a_cadence_from_the_speed_curve_and_vel_0_0_stands(steerable_l
     assert c.mode is Mode.STAND
 
 
+def test_the_expected_forward_speed_follows_the_cadence_the_turning_and_the_fade(steerable_library):
+    """Dead reckoning's input (a course): the speed curve at the cadence, times the turning response's slowdown at
+    u (0.4 m/s at u = 0, 0.02 at full turns), times the amplitude; nothing during a soft start."""
+    c = Controller(steerable_library, "trot")
+    c.request_mode(Mode.WALK)
+    assert c.expected_forward_mps() == 0.0  # the soft start's pose move
+    rt = _walking(steerable_library)
+    c = rt.controller
+    rt.run(1.0)  # the amplitude faded in
+    assert c.expected_forward_mps() == pytest.approx(0.4)
+    c.steering.open_loop_u = 1.0
+    rt.run(1.0)
+    assert c.expected_forward_mps() == pytest.approx(0.4 * 0.02 / 0.4)
+    c.steering.open_loop_u = 0.0
+    c.request_speed(0.5)
+    rt.run(2.0)  # the cadence ramped down
+    assert c.speed == 0.5 and c.expected_forward_mps() == pytest.approx(0.2)
+    c.request_mode(Mode.STAND)
+    rt.run(1.0)  # faded out
+    assert c.expected_forward_mps() == pytest.approx(0.0)
+
+
 def test_vel_reaches_the_speed_curve_s_peak_where_it_is_not_at_the_fastest_cadence(synthetic_library):
     """A measured curve may fall again at the top (the shipped walk's does): the speed at its peak is accepted
     and walked at the peak's cadence (a course at the gait's own speed once asked for more than the fastest

@@ -210,6 +210,23 @@ class Controller:
         self.velocity = (float(vx_mps), wz)
         return {"speed": round(self.speed_target, 3), "turn": wz, "expected_vx_mps": round(forward, 3)}
 
+    def expected_forward_mps(self) -> float:
+        """The forward speed the gait's measurements give for what it is doing now: its speed curve at the present
+        cadence, slowed as its turning response at that cadence is at the present turning amount, faded with the
+        amplitude; 0 outside the gait (soft start, rest, limp). Dead reckoning, for a course: the turn on the
+        spot that ``vel 0 W`` plans is not on the spot (the trot's spin backs off at 0.18 m/s)."""
+        gait = self.require_steering()
+        if self._move is not None or self.mode not in (Mode.WALK, Mode.STAND):
+            return 0.0
+        scale = round(self.speed, 2)  # at_cadence keeps what it works out per scale: a few dozen, not one a tick
+        slowdown = gait.turning.at_cadence(scale).speed_at(self.steering.u)
+        return gait.speed_curve.speed(scale) * slowdown * smoothstep(self._amp_u)
+
+    def stopping_distance_m(self) -> float:
+        """How far the fade to ``stand`` walks on from now: half the fade's length at the present speed (the
+        amplitude falls along a smoothstep, whose mean is 1/2). A course ends its last side this much early."""
+        return 0.5 * self.config.amplitude_s * self.expected_forward_mps()
+
     def request_mode(self, mode: Mode | str) -> None:
         mode = Mode(mode)
         if mode is Mode.FAULT:

@@ -75,6 +75,7 @@ class Steering:
         self.command_deg_s = 0.0
         self.u = 0.0
         self.open_loop_u: float | None = None  # set: u is held here, no feedback (measuring a gait's response)
+        self.yaw: float | None = None  # the IMU's heading, unwrapped (rad): ψ before its low-pass
         self.heading: float | None = None  # ψ, unwrapped and low-passed (rad)
         self.reference: float | None = None  # ψ_r (rad)
         self.error_deg = 0.0
@@ -90,10 +91,10 @@ class Steering:
         self.command_deg_s = float(yaw_rate_deg_s)
         self.active = self.engaged = True
 
-    def finish_turn(self) -> None:
-        """End a turn at its reference (where the robot should be by now), not where it is: for turning by an
-        angle, such as a course's corners."""
-        self.command_deg_s = 0.0
+    def hold(self, heading: float) -> None:
+        """Hold this heading (rad, in the frame of ``yaw``): a course steering for its next waypoint."""
+        self.command_deg_s, self.reference = 0.0, heading
+        self.active = self.engaged = True
 
     def reset(self) -> None:
         """Forget the command: the next walk holds the heading it starts with, or (``hold_heading`` off) walks open
@@ -110,12 +111,12 @@ class Steering:
         w, x, y, z = imu.quaternion.tolist()
         yaw = _yaw(w, x, y, z)
         if self._yaw_prev is None:
-            self.heading = self._unwrapped = yaw
+            self.heading = self.yaw = yaw
         else:
-            self._unwrapped += (yaw - self._yaw_prev + math.pi) % TAU - math.pi  # the step, wrapped to ±pi
+            self.yaw += (yaw - self._yaw_prev + math.pi) % TAU - math.pi  # the step, wrapped to ±pi
             tau = cfg.heading_filter_s
             h = dt / tau if tau > dt else 1.0
-            self.heading += h * (self._unwrapped - self.heading)
+            self.heading += h * (self.yaw - self.heading)
         self._yaw_prev = yaw
         gx, gy, gz = imu.gyro.tolist()  # body rates; world z is the third row of R times them
         rate = 2.0 * (x * z - w * y) * gx + 2.0 * (y * z + w * x) * gy + (1.0 - 2.0 * (x * x + y * y)) * gz
