@@ -5,7 +5,8 @@ straight; open loop, the shipped gaits veered by a median of 13-90 deg and up to
 robots, held 3.5-16 and at most 57). A yaw-rate command (``turn``, ``vel``, ``--turn``) is in force until
 ``stop``, ``rest``, ``limp`` or a fault, which forget it: the next walk holds the heading it starts with. With
 ``hold_heading`` off the gait walks open loop (u = 0, as it was searched) until a command. The command ω_c (deg/s,
-+ = left) moves a heading reference ψ_r, so ``turn 0`` holds the heading the robot had when the command came.
++ = left) moves a heading reference ψ_r, so ``turn 0`` holds the heading the robot had when the command came; a
+course (``stoch_pi.course``) sets ψ_r itself, every tick, to the heading of its next waypoint (``hold``).
 Each walking tick, with ψ the IMU's heading (the orientation filter's yaw, low-passed; on the MPU-9150 without
 magnetometer fusion that is the gyro's z rate, its offset measured at start, integrated) and s the speed scale:
 
