@@ -84,7 +84,7 @@ class CourseDriver:
         self.index = 0  # the waypoint walked to
         self.turning = False
         self.done = False  # went round and stood
-        self.abandoned = False  # walking ended before that (a fault, or a console's stop): the robot is left be
+        self.abandoned = False  # a side was given up (the robot stood), or walking ended first (a fault, a stop)
         self._start: float | None = None  # the start heading (rad, the steering's yaw frame)
         self._goal = 0.0  # the heading walked or turned to (rad, start frame, unwrapped)
         self._leg_direction = 0.0  # a side ends when the waypoint is behind the robot along this
