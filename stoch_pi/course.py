@@ -132,6 +132,10 @@ class CourseDriver:
             c.request_velocity(0.0, 0.0)  # stand
             self.done = True
             return
+        if steering.heading is not None:  # a goal the robot never got near is not where the turn starts from
+            pointing, most = steering.heading - self._start, math.radians(steering.config.error_max_deg)
+            self._goal = pointing + max(-most, min(most, self._goal - pointing))
+            steering.hold(self._start + self._goal)
         bearing, _ = self.position.towards(self.course.waypoints[self.index])
         self._turn_to = near(bearing, self._goal + 0.5 * math.pi)  # left-handed: about a quarter turn
         rate = TURN_RATE_FRACTION * c.library[c.gait].turning.max_yaw_rate_deg_s
