@@ -120,6 +120,8 @@ def run(options: RunOptions) -> dict:
     course = CourseDriver(parse_course(options.course)) if options.course else None
     if course is not None:
         v_max = controller.require_forward_speed("--course")  # the course needs the speed curve and turning
+        if not controller.require_steering().turning.max_yaw_rate_deg_s > 0.0:
+            raise InputError(f"--course: {options.gait} cannot turn (its yaw rate is capped at 0 deg/s); walk another")
         if course.vx is not None and not course.vx <= v_max:
             raise InputError(f"--course: VX must be at most {v_max:.2f} m/s for {options.gait}")
     telemetry = None

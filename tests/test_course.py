@@ -164,3 +164,15 @@ def test_a_course_ends_when_walking_does(steerable_library):
     assert course.abandoned and course.over and not course.done
     rt.run(5.0)
     assert controller.mode is Mode.STAND  # and it is left standing: nothing is commanded after
+
+
+def test_a_course_on_a_gait_that_cannot_turn_is_refused_before_anything_moves(tmp_path):
+    from stoch_pi.data import default_gait_library
+    from stoch_pi.gait import load_library
+
+    lib = load_library(default_gait_library())
+    lib["trot"].turning.max_yaw_rate_deg_s = 0.0  # measured: it turns neither way
+    path = lib.save(tmp_path / "straight.yaml")
+    proc = _run("--backend", "sim", "--gait", "trot", "--library", str(path), "--course", "square:2", "--json")
+    assert proc.returncode == 2 and "trot cannot turn" in proc.stderr, proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1 and "mode walk" not in proc.stderr
