@@ -105,7 +105,10 @@ class CourseDriver:
             self._start = steering.yaw if steering.yaw is not None else 0.0
             self._side(c, t)
             return
-        if c.mode is not Mode.WALK:
+        gait = c.library[c.gait]
+        if c.mode is not Mode.WALK or gait.turning is None or gait.speed_curve is None:
+            if c.mode is Mode.WALK:  # a console switched to a gait that cannot be steered: an observer must not
+                c.request_mode(Mode.STAND)  # raise (the loop would cut the outputs mid-stride), so stand
             self.abandoned = True
             return
         heading = self._goal if steering.yaw is None else steering.yaw - self._start

@@ -1,5 +1,6 @@
 """``stoch-pi run --course``: a square walked by commanded velocity and heading only, scored by ground truth."""
 
+import dataclasses
 import json
 import math
 
@@ -12,7 +13,7 @@ from stoch_pi.course import CourseDriver, DeadReckoning, near, parse_course
 from stoch_pi.errors import InputError
 from stoch_pi.hal.base import ImuSample
 from stoch_pi.hal.null import NullBackend
-from tests.conftest import needs_pybullet, stoch_pi
+from tests.conftest import needs_pybullet, stoch_pi, with_test_steering
 
 
 def test_a_square_is_four_waypoints_turning_left_back_to_the_start():
@@ -150,6 +151,19 @@ def test_a_course_whose_waypoint_is_not_reached_is_given_up_and_the_robot_stands
     summary = json.loads(proc.stdout.splitlines()[-1])
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert summary["course_done"] is False and summary["mode_at_end"] == "limp" and summary["seconds"] < 60.0
+
+
+def test_a_switch_to_a_gait_that_cannot_be_steered_ends_the_course_standing(synthetic_library):
+    lib = with_test_steering(synthetic_library)  # a copy of its own: a gait is added below
+    lib.add(dataclasses.replace(synthetic_library["walk"], name="plain"))  # no turning, no speed curve
+    controller = Controller(lib, "trot")
+    course = CourseDriver(parse_course("square:2"))
+    rt = Runtime(NullBackend(rate_hz=100.0), controller, observers=[course])
+    controller.request_mode(Mode.WALK)
+    rt.run(5.0)
+    controller.request_gait("plain")  # as a console may
+    rt.run(3.0)  # no exception out of the observer: the loop goes on
+    assert course.abandoned and controller.mode is Mode.STAND
 
 
 def test_a_course_ends_when_walking_does(steerable_library):
