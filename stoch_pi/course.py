@@ -84,8 +84,9 @@ class CourseDriver:
         self.index = 0  # the waypoint walked to
         self.turning = False
         self.done = False  # went round and stood
-        self.abandoned = False  # a side was given up (the robot stood), or walking ended first (a fault, a stop)
+        self.abandoned = False  # a side was given up, or walking ended first (a fault, a stop, a gait switch)
         self._start: float | None = None  # the start heading (rad, the steering's yaw frame)
+        self._gait = ""
         self._goal = 0.0  # the heading walked or turned to (rad, start frame, unwrapped)
         self._leg_direction = 0.0  # a side ends when the waypoint is behind the robot along this
         self._until = self._reference_done = self._give_up = 0.0
@@ -103,12 +104,12 @@ class CourseDriver:
             if not (c.mode is Mode.WALK and not c.status()["pose_move"]):
                 return  # wait for the soft start to finish walking
             self._start = steering.yaw if steering.yaw is not None else 0.0
+            self._gait = c.gait  # walked in this gait throughout
             self._side(c, t)
             return
-        gait = c.library[c.gait]
-        if c.mode is not Mode.WALK or gait.turning is None or gait.speed_curve is None:
-            if c.mode is Mode.WALK:  # a console switched to a gait that cannot be steered: an observer must not
-                c.request_mode(Mode.STAND)  # raise (the loop would cut the outputs mid-stride), so stand
+        if c.mode is not Mode.WALK or c.gait != self._gait:
+            if c.mode is Mode.WALK:  # a console switched gaits: the course's speed and dead reckoning were the
+                c.request_mode(Mode.STAND)  # old gait's (the new one may be slower, or not steerable), so stand
             self.abandoned = True
             return
         heading = self._goal if steering.yaw is None else steering.yaw - self._start

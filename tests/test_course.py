@@ -153,16 +153,21 @@ def test_a_course_whose_waypoint_is_not_reached_is_given_up_and_the_robot_stands
     assert summary["course_done"] is False and summary["mode_at_end"] == "limp" and summary["seconds"] < 60.0
 
 
-def test_a_switch_to_a_gait_that_cannot_be_steered_ends_the_course_standing(synthetic_library):
+@pytest.mark.parametrize("other", ["walk", "plain"])
+def test_a_gait_switch_ends_the_course_standing(synthetic_library, other):
+    """The course's speed and dead reckoning are its gait's: the walk may not reach it (vel would refuse it), and a
+    gait without turning has no dead reckoning at all. Nothing may raise out of the observer: the loop cuts the
+    outputs on any exception."""
     lib = with_test_steering(synthetic_library)  # a copy of its own: a gait is added below
+    lib["walk"].speed_curve = dataclasses.replace(lib["walk"].speed_curve, speed_mps=[0.1, 0.2, 0.25])  # slower
     lib.add(dataclasses.replace(synthetic_library["walk"], name="plain"))  # no turning, no speed curve
     controller = Controller(lib, "trot")
     course = CourseDriver(parse_course("square:2"))
     rt = Runtime(NullBackend(rate_hz=100.0), controller, observers=[course])
     controller.request_mode(Mode.WALK)
     rt.run(5.0)
-    controller.request_gait("plain")  # as a console may
-    rt.run(3.0)  # no exception out of the observer: the loop goes on
+    controller.request_gait(other)  # as a console may
+    rt.run(3.0)
     assert course.abandoned and controller.mode is Mode.STAND
 
 
