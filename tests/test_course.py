@@ -1,4 +1,4 @@
-"""``stoch-pi run --course``: a square walked by commanded velocity and heading only, scored by ground truth."""
+"""``stoch-pi run --course``: a square walked by dead reckoning on velocity and heading, scored by ground truth."""
 
 import dataclasses
 import json
