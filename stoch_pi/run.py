@@ -205,7 +205,8 @@ def _run(options: RunOptions, library, controller, notifier, telemetry, console_
 
 
 def _course_over(course: CourseDriver):
-    """The run ends one second after the course stood still at its end, or was abandoned (walking ended)."""
+    """The run ends one second after the course stood still at its end, or was abandoned (a side given up,
+    walking ended)."""
     end: list[float] = []
 
     def over(runtime: Runtime) -> bool:
