@@ -30,6 +30,9 @@ SIDE_TIME_FACTOR, SIDE_TIME_EXTRA_S = 10.0, 10.0  # a side that takes longer tha
 # at VX, plus this, is given up and the robot stands: its waypoint is not being reached (a robot held on a stand,
 # or whose IMU does not see it turn, would otherwise walk on for ever; at 3x + 5 s, 5 of 11 trot-highs that
 # steered slowly onto their line, and got there, were stopped)
+FENCE_SIDES = 2.0  # the course stands once the robot (dead reckoned) is this many sides further from the start
+# than any waypoint: a gait whose turning cannot bring it onto a waypoint walks wide loops (a bound ended 36 m
+# away); the bound's corners are arcs of ~3 m radius (it turns only at u 0.5, walking on at 0.27 m/s)
 
 
 @dataclass(frozen=True)
@@ -86,6 +89,8 @@ class CourseDriver:
         self.done = False  # went round and stood
         self.abandoned = False  # a side was given up, or walking ended first (a fault, a stop, a gait switch)
         self._start: float | None = None  # the start heading (rad, the steering's yaw frame)
+        extent = [math.hypot(x, y) for x, y in course.waypoints]
+        self._fence = max(extent) + FENCE_SIDES * extent[0]  # the first waypoint is a side away
         self._gait = ""
         self._goal = 0.0  # the heading walked or turned to (rad, start frame, unwrapped)
         self._leg_direction = 0.0  # a side ends when the waypoint is behind the robot along this
@@ -114,6 +119,10 @@ class CourseDriver:
             return
         heading = self._goal if steering.yaw is None else steering.yaw - self._start
         self.position.update(c.expected_forward_mps(), heading, runtime.backend.period)
+        if math.hypot(self.position.x, self.position.y) > self._fence:
+            c.request_velocity(0.0, 0.0)
+            self.abandoned = True
+            return
         if self.turning:
             self._turn_step(c, t)
             return

@@ -102,11 +102,13 @@ def test_a_course_on_a_gait_that_makes_no_headway_is_refused_before_anything_mov
 
 class ObedientRobot(NullBackend):
     """A robot that does just what the gait's measurements say: it yaws at the turning response at the steering's
-    u and walks at ``expected_forward_mps`` along its heading, exactly (the plant of ``test_steering``, moving)."""
+    u (times ``turn_gain``) and walks at ``expected_forward_mps`` along its heading, exactly (the plant of
+    ``test_steering``, moving), plus a veer of its own."""
 
-    def __init__(self, controller):
+    def __init__(self, controller, veer_deg_s: float = 0.0, turn_gain: float = 1.0):
         super().__init__(rate_hz=100.0)
-        self.controller, self.yaw, self.x, self.y = controller, 0.0, 0.0, 0.0
+        self.controller, self.veer, self.gain = controller, veer_deg_s, turn_gain
+        self.yaw, self.x, self.y = 0.0, 0.0, 0.0
 
     def read(self):
         state = super().read()
@@ -119,7 +121,7 @@ class ObedientRobot(NullBackend):
         c = self.controller
         turning = c.library[c.gait].turning
         rate = float(np.interp(c.steering.u, turning.response_u, turning.response_yaw_rate_deg_s))
-        self.yaw += math.radians(rate) * self.period
+        self.yaw += math.radians(self.gain * rate + self.veer) * self.period
         v = c.expected_forward_mps()
         self.x += v * math.cos(self.yaw) * self.period
         self.y += v * math.sin(self.yaw) * self.period
@@ -151,6 +153,36 @@ def test_a_course_whose_waypoint_is_not_reached_is_given_up_and_the_robot_stands
     summary = json.loads(proc.stdout.splitlines()[-1])
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert summary["course_done"] is False and summary["mode_at_end"] == "limp" and summary["seconds"] < 60.0
+
+
+def test_a_side_not_walked_in_time_is_given_up_and_the_robot_stands(steerable_library):
+    """A robot veering left at 30 deg/s (more than its turning corrects) circles within 0.6 m of where it is:
+    inside the fence, never at its waypoint; after 10x the side's time at VX, plus 10 s, it is stood."""
+    controller = Controller(steerable_library, "trot")
+    course = CourseDriver(parse_course("square:2:0.3"))
+    rt = Runtime(ObedientRobot(controller, veer_deg_s=30.0), controller, observers=[course])
+    controller.request_mode(Mode.WALK)
+    rt.run(300.0, until=lambda r: course.over)
+    limit = 10.0 * 2.0 / 0.3 + 10.0  # the side's 2 m at 0.3 m/s
+    assert course.abandoned and course.index == 0 and limit < rt.t < limit + 5.0  # (+ the soft start)
+    rt.run(2.0)
+    assert controller.mode is Mode.STAND
+
+
+def test_a_robot_that_wanders_off_its_fence_is_stood(synthetic_library):
+    """A gait that turns only in an arc (its response peaks at u = 0.5, walking on at half speed: the bound's
+    corners are 3 m arcs), on a robot that turns a fifth as hard as measured, walks wide loops (without the fence
+    it gets round, from far off); once it is (dead reckoned) two sides further from the start than any waypoint,
+    6.8 m for square:2, the course stands it, long before any side's time is up."""
+    controller = Controller(with_test_steering(synthetic_library, response=(-3.9, -3.9, 0.0, 11.6, 2.7)), "trot")
+    robot = ObedientRobot(controller, turn_gain=0.2)
+    course = CourseDriver(parse_course("square:2:0.3"))
+    rt = Runtime(robot, controller, observers=[course])
+    controller.request_mode(Mode.WALK)
+    rt.run(300.0, until=lambda r: course.over)
+    reckoned = math.hypot(course.position.x, course.position.y)
+    assert course.abandoned and reckoned == pytest.approx(2.0 * math.sqrt(2.0) + 4.0, abs=0.05), reckoned
+    assert math.hypot(robot.x, robot.y) == pytest.approx(reckoned, abs=0.1)  # it walked as measured
 
 
 @pytest.mark.parametrize("other", ["walk", "plain"])
