@@ -6,7 +6,8 @@ and turns on the spot toward the next one at a fraction of the gait's capped yaw
 point. There is no position feedback: where the robot is comes from ``DeadReckoning``, the forward speed the
 gait's measurements give for what it does (``Controller.expected_forward_mps``) integrated along the IMU's
 heading. Its closing error (start to end, from the simulator's ground truth where there is one) is how good both
-are.
+are. A side not walked in time, or a robot (dead reckoned) off the course's fence, is stood: the course never
+walks on for ever, nor far away.
 
 Why waypoints and not "walk SIDE, turn 90 deg" four times: a gait's turn on the spot is not on the spot (the
 trot's spin backs off at 0.18 m/s, 0.3-0.9 m a corner), and each side's start after a spin differs. Timed legs
