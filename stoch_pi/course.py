@@ -73,6 +73,10 @@ class DeadReckoning:
         dx, dy = point[0] - self.x, point[1] - self.y
         return math.atan2(dy, dx), math.hypot(dx, dy)
 
+    def ahead(self, point: tuple[float, float], direction: float) -> float:
+        """How far a point lies ahead (m) along a direction (rad, start frame); negative: passed."""
+        return (point[0] - self.x) * math.cos(direction) + (point[1] - self.y) * math.sin(direction)
+
 
 def near(angle: float, to: float) -> float:
     """``angle`` plus whole turns, within half a turn of ``to``."""
@@ -115,14 +119,13 @@ class CourseDriver:
             return
         if c.mode is not Mode.WALK or c.gait != self._gait:
             if c.mode is Mode.WALK:  # a console switched gaits: the course's speed and dead reckoning were the
-                c.request_mode(Mode.STAND)  # old gait's (the new one may be slower, or not steerable), so stand
+                c.request_mode(Mode.STAND)  # old gait's (the new one may be slower, or not steerable: no vel)
             self.abandoned = True
             return
         heading = self._goal if steering.yaw is None else steering.yaw - self._start
         self.position.update(c.expected_forward_mps(), heading, runtime.backend.period)
         if math.hypot(self.position.x, self.position.y) > self._fence:
-            c.request_velocity(0.0, 0.0)
-            self.abandoned = True
+            self._stand(c, done=False)
             return
         if self.turning:
             self._turn_step(c, t)
@@ -132,19 +135,14 @@ class CourseDriver:
         if distance > AIM_UNTIL_M:
             self._goal = near(bearing, self._goal)
         steering.hold(self._start + self._goal)
-        ahead = (waypoint[0] - self.position.x) * math.cos(self._leg_direction) + (
-            waypoint[1] - self.position.y
-        ) * math.sin(self._leg_direction)
         last = self.index == len(self.course.waypoints) - 1
-        if ahead > (c.stopping_distance_m() if last else 0.0):
+        if self.position.ahead(waypoint, self._leg_direction) > (c.stopping_distance_m() if last else 0.0):
             if t > self._give_up:
-                c.request_velocity(0.0, 0.0)
-                self.abandoned = True
+                self._stand(c, done=False)
             return
         self.index += 1
         if self.index == len(self.course.waypoints):
-            c.request_velocity(0.0, 0.0)  # stand
-            self.done = True
+            self._stand(c, done=True)
             return
         if steering.heading is not None:  # a goal the robot never got near is not where the turn starts from
             pointing, most = steering.heading - self._start, math.radians(steering.config.error_max_deg)
@@ -158,6 +156,11 @@ class CourseDriver:
         self._until = t + abs(amount) / abs(reply["turn"])
         self._reference_done = math.inf
         self.turning = True
+
+    def _stand(self, c, done: bool) -> None:
+        """End the course standing: gone round (``done``), or given up (``abandoned``)."""
+        c.request_velocity(0.0, 0.0)
+        self.done, self.abandoned = done, not done
 
     def _side(self, c, t: float) -> None:
         if self.vx is None:
