@@ -9,7 +9,8 @@
    (``LEARNED``) -> sources/learned-bound/, sources/learned-gallop/
 3. ``stoch-pi kmp extract``  kMPs, the trot, plain phase-shifted derived gaits -> sources/phase_shifted.yaml
 4. ``sim_backend.reshape``  each derived gait reshaped until it walks -> sources/<gait>.yaml (the bound and the
-   gallop from the learned ones' cycles over the trot's kMPs: ``--cycle-from``), and the paper's two modified
+   gallop from the learned ones' cycles over the trot's kMPs, ``--cycle-from``, then their synergies searched,
+   ``SYNERGY``), and the paper's two modified
    trots, the trot's own end-point paths reshaped (a longer stride, a higher step: ``MODIFIED``)
 5. ``stoch-pi kmp extract``  again, with the reshaped derive specs -> stoch.yaml
 6. every gait walked 10 s in simulation; a gait that falls is left out of the library, and said so.
@@ -37,6 +38,8 @@ LEARNED = {"bound": 150, "gallop": 150}  # derived gaits reshaped from a gait le
 # separately learned gait's cycle over them does
 POSTURE = {g: "knee_bias_rad=-0.15:0.15" for g in LEARNED}  # near the trot's posture: a bound whose knees folded
 # 23 deg more fell in 5 of 12 switches from the trot (the posture is blended in one cycle)
+SYNERGY = {"bound": 40, "gallop": 40}  # iterations of the synergy search after the shape's: the shape alone left
+# the learned bound and gallop over the trot's kMPs at 0.35 and 0.26 m/s
 STEERING_SEED_OFFSET = {"bound": 1, "gallop": 1}  # the turning searches restarted with the next seed: seed 0's
 # gave the gallop a right arc that turned left at u = -0.25 (its measured cap 0: no right turn at all) and the
 # bound a cap of 4.5 deg/s; the next seed's turn both ways, capped at 5.9 and 6.2 deg/s
@@ -56,6 +59,7 @@ class Scale:
     learn: tuple[str, ...] = ()
     learn_iterations: int | None = None  # every learned gait's (default: --iterations, and LEARNED's)
     reshape: tuple[str, ...] = ()
+    synergy_iterations: int | None = None  # every SYNERGY gait's (default: SYNERGY's)
     verify_seconds: float = 10.5
     steering: tuple[str, ...] = ()
     steered: tuple[str, ...] | None = None  # the gaits given turning (default every one)
@@ -77,6 +81,7 @@ SCALES = {
         ),
         learn_iterations=1,
         reshape=_flags(f"--iterations 1 --population 3 {_TINY} --seconds 1"),
+        synergy_iterations=1,
         verify_seconds=1.0,
         # the fewest that find a spin within the servo limits from where the search starts (fewer fail clearly)
         steering=_flags(f"--iterations 2 --population 6 {_TINY} --seconds 2.6 --measure-seconds 2.6 --robots="),
@@ -121,7 +126,8 @@ def main(argv: list[str] | None = None) -> int:
     for gait in DERIVED:
         own = ["--cycle-from", f"{src / f'learned-{gait}' / 'library.yaml'}:{gait}"] if gait in LEARNED else []
         posture = ["--bound", POSTURE[gait]] if gait in POSTURE else []
-        _run(py, "-m", "sim_backend.reshape", first, "--gait", gait, *own, *posture, "--seed", seed,
+        synergy = ["--synergy-iterations", str(scale.synergy_iterations or SYNERGY[gait])] if gait in SYNERGY else []
+        _run(py, "-m", "sim_backend.reshape", first, "--gait", gait, *own, *posture, *synergy, "--seed", seed,
              *scale.reshape, "--out", str(src / f"{gait}.yaml"))  # fmt: skip
     for name, bound in MODIFIED.items():
         _run(py, "-m", "sim_backend.reshape", first, "--gait", "trot", "--name", name, "--bound", bound,

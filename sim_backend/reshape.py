@@ -18,6 +18,11 @@ a parameter's range, which is what makes two modified trots different gaits (a l
 ``--cycle-from LIB:GAIT`` derives from a separately learned gait's cycle instead of the source's, aligned to the
 library's kMPs and carried in the spec (``kmp.derive.OwnSource``, whose module says what it gained the bound and
 the gallop).
+
+``--synergy-iterations N`` then searches the synergy itself (``SynergyProblem``): a step ΔS, ΔZ over the same
+kMPs and the cadence, from the shape found, carried in the spec (``kmp.derive.SynergyStep``). Five numbers scale
+and shift a cycle; they cannot change its form, and a cycle learned as one body's bound, projected onto another
+gait's kMPs, is not the form that bounds fastest over them.
 """
 
 from __future__ import annotations
@@ -25,7 +30,7 @@ from __future__ import annotations
 import argparse
 import multiprocessing as mp
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -38,6 +43,7 @@ from stoch_pi.kmp.derive import (
     CANONICAL_PHASE_OFFSETS,
     DeriveSpec,
     OwnSource,
+    SynergyStep,
     aligned_to,
     footfall_phases,
     spec_to_dict,
@@ -99,7 +105,10 @@ class ReshapeProblem:
         )
 
     def evaluate(self, x: np.ndarray) -> Scored:
-        spec = self.decode(x)
+        return self.judge(self.decode(x))
+
+    def judge(self, spec: DeriveSpec) -> Scored:
+        """Walk the gait a spec derives (``search.judge``), unless it leaves the joint limits."""
         gait = derived_gait(
             self.P, self.source_cycle, self.source_offsets, self.source_frequency_hz, spec, self.source_name
         )
@@ -109,6 +118,50 @@ class ReshapeProblem:
         scored = judge(self.P, gait.S, gait.Z, gait.frequency_hz, self.seconds, self.robots, self.wander_weight)
         scored.summary["frequency_hz"] = round(gait.frequency_hz, 4)
         return scored
+
+
+STEP_SPAN_RAD = 0.15  # each entry of a synergy step searched within +-this (the bound's grew to ~0.1)
+SHARED_WITHIN = 0.05  # legs whose footfalls are this close (cycles) share their step
+
+
+@dataclass
+class SynergyProblem:
+    """The synergy searched from a reshaped gait's spec: the cadence (the shape search's range) and a step ΔS,
+    ΔZ over the kMPs, one per group of legs that fall together (the bound's fore pair, its hind pair), so a
+    symmetric gait stays symmetric: a gait that is not veers."""
+
+    shape: ReshapeProblem
+    base: DeriveSpec
+
+    def __post_init__(self):
+        offsets = self.base.phase_offsets
+        self.groups: list[list[int]] = []  # leg indices
+        for i, leg in enumerate(robot.LEGS):
+            for group in self.groups:
+                if abs((offsets[robot.LEGS[group[0]]] - offsets[leg] + 0.5) % 1.0 - 0.5) < SHARED_WITHIN:
+                    group.append(i)
+                    break
+            else:
+                self.groups.append([i])
+        self.components = self.shape.P.shape[1]
+        n = 2 * len(self.groups) * (self.components + 1)
+        lo, hi = self.shape.lower[0], self.shape.upper[0]
+        self.lower = np.r_[lo, np.full(n, -STEP_SPAN_RAD)]
+        self.upper = np.r_[hi, np.full(n, STEP_SPAN_RAD)]
+
+    def start(self) -> np.ndarray:
+        return np.r_[self.base.frequency_scale, np.zeros(self.lower.size - 1)]
+
+    def decode(self, x: np.ndarray) -> DeriveSpec:
+        step = np.zeros((self.components + 1, robot.N_JOINTS))
+        per_group = x[1:].reshape(self.components + 1, len(self.groups), 2)
+        for k, legs in enumerate(self.groups):
+            for leg in legs:
+                step[:, 2 * leg : 2 * leg + 2] = per_group[:, k]
+        return replace(self.base, frequency_scale=float(x[0]), synergy_step=SynergyStep(step[:-1], step[-1]))
+
+    def evaluate(self, x: np.ndarray) -> Scored:
+        return self.shape.judge(self.decode(x))
 
 
 def _cycle_from(P: np.ndarray, where: str) -> OwnSource:
@@ -147,6 +200,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--iterations", type=int, default=10)
     p.add_argument("--population", type=int, default=24)
     p.add_argument("--elites", type=int, default=6)
+    p.add_argument("--synergy-iterations", type=int, default=0, metavar="N",
+                   help="then search the synergy itself (a step over the kMPs, and the cadence) for N iterations "
+                   "(default 0: the shape alone)")  # fmt: skip
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=max(1, mp.cpu_count()))
     p.add_argument("--out", required=True)
@@ -172,9 +228,16 @@ def main(argv: list[str] | None = None) -> int:
         p.error(str(exc))
     t0 = time.monotonic()
     x, scored = cross_entropy(problem, args.iterations, args.population, args.elites, args.seed, args.workers)
+    spec = problem.decode(x)
+    if args.synergy_iterations > 0:
+        print(f"shape: {scored.summary}; now the synergy", flush=True)
+        problem = SynergyProblem(problem, spec)
+        x, scored = cross_entropy(problem, args.synergy_iterations, args.population, args.elites, args.seed,
+                                  args.workers)  # fmt: skip
+        spec = problem.decode(x)
     record = {
         "format": "stoch-derive/1",
-        "derive": [spec_to_dict(problem.decode(x))],
+        "derive": [spec_to_dict(spec)],
         "evaluation": {"score": scored.score, **(scored.summary or {}), "horizon_s": args.seconds},
         "provenance": provenance(
             invoked_command(),
@@ -183,7 +246,8 @@ def main(argv: list[str] | None = None) -> int:
             search_wall_s=round(time.monotonic() - t0, 1),
             method=f"cross-entropy, {args.iterations} iterations x {args.population}, {args.elites} elites"
             + (f", nominal + payload + randomised robots {list(args.robots)}" if args.robots else "")
-            + (f", heading wander charged {args.wander_weight:g} m/s per deg" if args.wander_weight else ""),
+            + (f", heading wander charged {args.wander_weight:g} m/s per deg" if args.wander_weight else "")
+            + (f"; then the synergy, {args.synergy_iterations} iterations" if args.synergy_iterations > 0 else ""),
         ),
     }
     write_atomic(args.out, dump_yaml(record), header="# a reshaped derived gait found by sim_backend.reshape\n")

@@ -342,3 +342,74 @@ def test_reshaping_from_a_carried_cycle_puts_it_in_every_spec(synthetic_library)
                              "bound", 1.0, own_source=own)  # fmt: skip
     spec = problem.decode(problem.start())
     assert spec.source is own and spec.phase_offsets == CANONICAL_PHASE_OFFSETS["bound"]
+
+
+def _step(components, seed=0):
+    from stoch_pi.kmp.derive import SynergyStep
+
+    rng = np.random.default_rng(seed)
+    return SynergyStep(rng.uniform(-0.05, 0.05, (components, 8)), rng.uniform(-0.05, 0.05, 8))
+
+
+def test_a_synergy_step_moves_the_derived_synergy_by_exactly_itself(synthetic_library):
+    from stoch_pi.kmp.extract import derived_gait
+
+    trot, P = synthetic_library["trot"], synthetic_library.kmps.P
+    args = (P, trot.reference_cycle, trot.phase_offsets, trot.frequency_hz)
+    plain = derived_gait(*args, DeriveSpec.canonical("bound"), "trot")
+    stepped = DeriveSpec.canonical("bound")
+    stepped.synergy_step = step = _step(P.shape[1])
+    moved = derived_gait(*args, stepped, "trot")
+    assert np.allclose(moved.S, plain.S + step.S, atol=1e-12) and np.allclose(moved.Z, plain.Z + step.Z, atol=1e-12)
+    assert moved.provenance["synergy_step_max_rad"] == round(float(np.abs(step.S).max()), 4)
+    stepped.synergy_step = _step(P.shape[1] + 1)  # made for a library of more kMPs
+    with pytest.raises(InputError, match="synergy step over 5 kMPs cannot apply to a library of 4"):
+        derived_gait(*args, stepped, "trot")
+
+
+def test_a_synergy_step_survives_the_spec_file_and_bad_ones_are_one_line(tmp_path):
+    from stoch_pi.fileio import dump_yaml
+    from stoch_pi.kmp.derive import load_derive_specs, spec_to_dict
+
+    spec = DeriveSpec.canonical("bound")
+    spec.synergy_step = _step(4)
+    path = tmp_path / "bound.yaml"
+    path.write_text(dump_yaml({"format": "stoch-derive/1", "derive": [spec_to_dict(spec)]}))
+    (loaded,) = load_derive_specs(path)
+    assert np.allclose(loaded.synergy_step.S, spec.synergy_step.S, rtol=1e-8, atol=1e-12)
+    assert np.allclose(loaded.synergy_step.Z, spec.synergy_step.Z, rtol=1e-8, atol=1e-12)
+    good = spec_to_dict(spec)["synergy_step"]
+    nan_S = [[float("nan")] * 8, *good["S"][1:]]
+    for field, bad in [("S", nan_S), ("S", [row[:7] for row in good["S"]]), ("S", good["Z"]), ("Z", good["S"]),
+                       ("Z", [2.0] * 8), ("Z", "x")]:  # fmt: skip
+        broken = {**spec_to_dict(spec), "synergy_step": {**good, field: bad}}
+        path.write_text(dump_yaml({"format": "stoch-derive/1", "derive": [broken]}))
+        with pytest.raises(InputError, match=rf"derive\[0\]\.synergy_step\.{field}") as err:
+            load_derive_specs(path)
+        assert "\n" not in str(err.value) and str(path) in str(err.value)
+
+
+@pytest.mark.parametrize(("gait", "groups"), [("bound", [[0, 1], [2, 3]]), ("pace", [[0, 2], [1, 3]]),
+                                              ("gallop", [[0], [1], [2], [3]])])  # fmt: skip
+def test_the_synergy_search_shares_a_step_between_legs_that_fall_together(synthetic_library, gait, groups):
+    from sim_backend.reshape import ReshapeProblem, SynergyProblem
+    from stoch_pi.kmp.extract import derived_gait
+
+    trot, P = synthetic_library["trot"], synthetic_library.kmps.P
+    shape = ReshapeProblem(P, trot.reference_cycle, trot.phase_offsets, trot.frequency_hz, "trot", gait, 1.0)
+    base = shape.decode(shape.start())
+    problem = SynergyProblem(shape, base)
+    assert problem.groups == groups
+    start = problem.decode(problem.start())  # no step: the shape's own gait
+    args = (P, trot.reference_cycle, trot.phase_offsets, trot.frequency_hz)
+    assert np.allclose(derived_gait(*args, start, "trot").S, derived_gait(*args, base, "trot").S, atol=1e-12)
+    x = np.random.default_rng(1).uniform(problem.lower, problem.upper)
+    step = problem.decode(x).synergy_step
+    assert np.abs(step.S).max() <= 0.15 and problem.decode(x).frequency_scale == x[0]
+    for legs in groups:
+        cols = [c for leg in legs for c in (2 * leg, 2 * leg + 1)]
+        for a, b in zip(cols[2::2], cols[3::2], strict=True):  # every leg of a group: the first's hip and knee
+            assert np.array_equal(step.S[:, [a, b]], step.S[:, cols[:2]]) and np.array_equal(
+                step.Z[[a, b]], step.Z[cols[:2]]
+            )
+    assert len({tuple(step.S[:, 2 * g[0]]) for g in groups}) == len(groups)  # groups do differ

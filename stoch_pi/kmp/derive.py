@@ -13,6 +13,11 @@ as the paper reproduces separately learned gaits from one set of kMPs. The learn
 into a bound or a gallop made 0.08 and 0.00 m/s over 60 s in simulation, separately learned ones' cycles over
 the same kMPs 0.35 and 0.30 (all reshaped by search). A cycle's start is arbitrary, so it is first rolled to
 the start those kMPs reproduce best (``aligned_to``).
+
+A spec may also carry a ``synergy_step`` (ΔS over the kMPs, ΔZ), added to the reshaped cycle as P·ΔS + ΔZ
+before the projection, so the gait's synergy is the projected one plus ΔS exactly: the few shape parameters
+above scale and shift a cycle whose form was learned for another body or gait, and a search over the synergy
+itself (``sim_backend.reshape --synergy-iterations``) changes its form.
 """
 
 from __future__ import annotations
@@ -76,6 +81,23 @@ def aligned_to(P: np.ndarray, cycle: np.ndarray) -> np.ndarray:
 
 
 @dataclass
+class SynergyStep:
+    """A change of a derived gait's synergy: ΔS (n_c, 8) over the kMPs and ΔZ (8), rad."""
+
+    S: np.ndarray
+    Z: np.ndarray
+
+    def cycle(self, P: np.ndarray) -> np.ndarray:
+        """The step as a change of the joint cycle on P's grid (P·ΔS + ΔZ); a spec's rows must match P's kMPs."""
+        if self.S.shape[0] != P.shape[1]:
+            raise InputError(f"a synergy step over {self.S.shape[0]} kMPs cannot apply to a library of {P.shape[1]}")
+        return P @ self.S + self.Z
+
+    def as_dict(self) -> dict:
+        return {"S": [[float(f"{v:.9g}") for v in row] for row in self.S], "Z": [float(f"{v:.9g}") for v in self.Z]}
+
+
+@dataclass
 class DeriveSpec:
     """How to derive one gait from the source cycle (the library's, or ``source``: the spec's own)."""
 
@@ -88,6 +110,7 @@ class DeriveSpec:
     knee_bias_rad: float = 0.0
     description: str = ""
     source: OwnSource | None = None
+    synergy_step: SynergyStep | None = None
     extra: dict = field(default_factory=dict)
 
     @classmethod
@@ -99,8 +122,11 @@ class DeriveSpec:
 
     def as_record(self) -> dict:
         """The parameters, for the derived gait's provenance (an own source by its name: the cycle is the
-        gait's reference cycle)."""
-        record = {k: v for k, v in spec_to_dict(self).items() if k not in ("name", "description", "source")}
+        gait's reference cycle; a synergy step by its largest entry: it is in the gait's S)."""
+        skip = ("name", "description", "source", "synergy_step")
+        record = {k: v for k, v in spec_to_dict(self).items() if k not in skip}
+        if self.synergy_step is not None:
+            record["synergy_step_max_rad"] = round(float(np.abs(self.synergy_step.S).max()), 4)
         return record if self.source is None else {"source_cycle": self.source.name, **record}
 
 
@@ -117,6 +143,7 @@ def spec_to_dict(spec: DeriveSpec) -> dict:
         **{k: float(getattr(spec, k)) for k in _SPEC_NUMBERS},
         **spec.extra,
         **({} if spec.source is None else {"source": spec.source.as_dict()}),
+        **({} if spec.synergy_step is None else {"synergy_step": spec.synergy_step.as_dict()}),
     }
 
 
@@ -145,6 +172,27 @@ def _own_source(src: str, where: str, raw) -> OwnSource:
     )
 
 
+STEP_MAX_RAD = 1.0  # a synergy step's every entry, at most: a search's steps are tenths of a radian
+
+
+def _synergy_step(src: str, where: str, raw) -> SynergyStep:
+    if not isinstance(raw, dict):
+        raise field_error(src, where, "expected a mapping with S (rows of 8) and Z (8 values), rad")
+    parts = []
+    for key, rows in (("S", True), ("Z", False)):
+        try:
+            a = np.array(raw.get(key), dtype=float)
+        except (TypeError, ValueError, OverflowError):
+            a = np.empty(0)
+        if a.ndim != (2 if rows else 1) or a.shape[-1] != robot.N_JOINTS or a.size == 0:
+            shape = f"rows of {robot.N_JOINTS} values" if rows else f"{robot.N_JOINTS} values"
+            raise field_error(src, f"{where}.{key}", f"expected {shape} (rad)")
+        if not (np.abs(a) <= STEP_MAX_RAD).all():  # NaN fails too
+            raise field_error(src, f"{where}.{key}", f"every value must be finite, within +-{STEP_MAX_RAD:g} rad")
+        parts.append(a)
+    return SynergyStep(*parts)
+
+
 def load_derive_specs(path) -> list[DeriveSpec]:
     """Derive specs from a ``stoch-derive/1`` YAML file (written by sim_backend.reshape, or by hand)."""
     from stoch_pi.fileio import load_yaml
@@ -169,12 +217,15 @@ def load_derive_specs(path) -> list[DeriveSpec]:
             for key in _SPEC_NUMBERS
         }
         source = None if item.get("source") is None else _own_source(src, f"{at}.source", item["source"])
+        step = item.get("synergy_step")
+        step = None if step is None else _synergy_step(src, f"{at}.synergy_step", step)
         specs.append(
             DeriveSpec(
                 name=item["name"],
                 phase_offsets=offsets,
                 description=str(item.get("description", "")),
                 source=source,
+                synergy_step=step,
                 **numbers,
             )
         )

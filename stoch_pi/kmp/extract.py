@@ -97,6 +97,8 @@ def derived_gait(
         source_cycle, source_offsets = resample_cycle(own.cycle, P.shape[0]), own.phase_offsets
         source_frequency_hz, source_name = own.frequency_hz, own.name
     target = derive_cycle(source_cycle, source_offsets, spec)
+    if spec.synergy_step is not None:
+        target = target + spec.synergy_step.cycle(P)
     S, Z = synergy(P, target)
     gait = Gait(
         name=spec.name,
