@@ -122,13 +122,18 @@ class ReshapeProblem:
 
 STEP_SPAN_RAD = 0.15  # each entry of a synergy step searched within +-this (the bound's grew to ~0.1)
 SHARED_WITHIN = 0.05  # legs whose footfalls are this close (cycles) share their step
+TRACKING_RMS_DEG, TRACKING_WORST_DEG = 4.5, 25.0  # the servos' tracking error a synergy may cost, nominal
+TRACKING_CHARGE = 0.05  # m/s per deg beyond them: searched on nominal speed alone, the bound found 0.46 m/s
+# asking more than its servos follow (RMS 5.2 deg), the gallop touching down 28 deg off (the safety layer's
+# tracking fault is 30 deg for 0.5 s): speed the simulator's servo model grants and a worn servo may not
 
 
 @dataclass
 class SynergyProblem:
     """The synergy searched from a reshaped gait's spec: the cadence (the shape search's range) and a step ΔS,
     ΔZ over the kMPs, one per group of legs that fall together (the bound's fore pair, its hind pair), so a
-    symmetric gait stays symmetric: a gait that is not veers."""
+    symmetric gait stays symmetric: a gait that is not veers. Scored as the shape is, less a charge for
+    tracking error beyond what the servos follow."""
 
     shape: ReshapeProblem
     base: DeriveSpec
@@ -161,7 +166,16 @@ class SynergyProblem:
         return replace(self.base, frequency_scale=float(x[0]), synergy_step=SynergyStep(step[:-1], step[-1]))
 
     def evaluate(self, x: np.ndarray) -> Scored:
-        return self.shape.judge(self.decode(x))
+        scored = self.shape.judge(self.decode(x))
+        if scored.summary is not None:
+            scored.score -= tracking_charge(scored.summary)
+        return scored
+
+
+def tracking_charge(summary: dict) -> float:
+    """What a walk's tracking error beyond TRACKING_RMS_DEG (RMS) and TRACKING_WORST_DEG (worst tick) costs."""
+    rms, worst = summary["rms_tracking_error_deg"], summary["max_tracking_error_deg"]
+    return TRACKING_CHARGE * (max(0.0, rms - TRACKING_RMS_DEG) + max(0.0, worst - TRACKING_WORST_DEG))
 
 
 def _cycle_from(P: np.ndarray, where: str) -> OwnSource:

@@ -413,3 +413,11 @@ def test_the_synergy_search_shares_a_step_between_legs_that_fall_together(synthe
                 step.Z[[a, b]], step.Z[cols[:2]]
             )
     assert len({tuple(step.S[:, 2 * g[0]]) for g in groups}) == len(groups)  # groups do differ
+
+
+def test_the_synergy_search_charges_tracking_error_beyond_what_the_servos_follow():
+    from sim_backend.reshape import tracking_charge
+
+    assert tracking_charge({"rms_tracking_error_deg": 4.5, "max_tracking_error_deg": 25.0}) == 0.0
+    assert tracking_charge({"rms_tracking_error_deg": 5.5, "max_tracking_error_deg": 20.0}) == pytest.approx(0.05)
+    assert tracking_charge({"rms_tracking_error_deg": 3.0, "max_tracking_error_deg": 28.0}) == pytest.approx(0.15)
