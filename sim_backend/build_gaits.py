@@ -9,7 +9,7 @@
    (``LEARNED``) -> sources/learned-bound/, sources/learned-gallop/
 3. ``stoch-pi kmp extract``  kMPs, the trot, plain phase-shifted derived gaits -> sources/phase_shifted.yaml
 4. ``sim_backend.reshape``  each derived gait reshaped until it walks -> sources/<gait>.yaml (the bound and the
-   gallop from the learned ones' cycles over the trot's kMPs, ``--cycle-from``, then their synergies searched,
+   gallop from the learned ones' cycles over the trot's kMPs, ``--cycle-from``, the bound's synergy then searched,
    ``SYNERGY``), and the paper's two modified
    trots, the trot's own end-point paths reshaped (a longer stride, a higher step: ``MODIFIED``)
 5. ``stoch-pi kmp extract``  again, with the reshaped derive specs -> stoch.yaml
@@ -38,8 +38,9 @@ LEARNED = {"bound": 150, "gallop": 150}  # derived gaits reshaped from a gait le
 # separately learned gait's cycle over them does
 POSTURE = {g: "knee_bias_rad=-0.15:0.15" for g in LEARNED}  # near the trot's posture: a bound whose knees folded
 # 23 deg more fell in 5 of 12 switches from the trot (the posture is blended in one cycle)
-SYNERGY = {"bound": 40, "gallop": 40}  # iterations of the synergy search after the shape's: the shape alone left
-# the learned bound and gallop over the trot's kMPs at 0.35 and 0.26 m/s
+SYNERGY = {"bound": 40}  # iterations of the synergy search after the shape's: the shape alone left the learned
+# bound over the trot's kMPs at 0.35 m/s (the gallop's, searched so before tracking was charged, went 0.27 -> 0.32
+# over 10 s nominal; not yet shipped)
 STEERING_SEED_OFFSET = {"bound": 1, "gallop": 1}  # the turning searches restarted with the next seed: seed 0's
 # gave the gallop a right arc that turned left at u = -0.25 (its measured cap 0: no right turn at all) and the
 # bound a cap of 4.5 deg/s; the next seed's turn both ways, capped at 5.9 and 6.2 deg/s

@@ -40,9 +40,8 @@ def test_a_miniature_build_runs_every_step_into_its_own_folder_and_repeats_exact
     for step in ("sim_backend.search", "learn --gait bound", "sim_backend.reshape", "kmp extract",
                  "sim_backend.steering", "sim_backend.randomised"):  # fmt: skip
         assert step in logs[0]
-    for gait in ("bound", "gallop"):  # their synergies searched after their shapes, the step carried into the gait
-        assert "synergy_step:" in (outs[0] / "sources" / f"{gait}.yaml").read_text()
-        assert "synergy_step_max_rad" in lib[gait].provenance
+    assert "synergy_step:" in (outs[0] / "sources" / "bound.yaml").read_text()  # its synergy searched after its
+    assert "synergy_step_max_rad" in lib["bound"].provenance  # shape, and the step carried into the gait
     a, b = (_without_run_details(d / "stoch.yaml", d) for d in outs)
     assert a == b
     for gait in ("trot", "bound", "gallop"):
