@@ -135,3 +135,23 @@ def test_bad_requests_are_refused_and_change_nothing(synthetic_library, call, ma
     with pytest.raises(InputError, match=match):
         call(c)
     assert c.status() == before
+
+
+def test_a_switch_between_far_apart_gaits_never_outruns_the_servos():
+    """The weights' own motion adds to the gaits': the shipped bound into the walk in one cycle asked 1.1 % more
+    than the servos' 461 deg/s (the limiter would clamp it); the switch is lengthened instead."""
+    from stoch_pi.data import default_gait_library
+    from stoch_pi.gait import load_library
+
+    lib = load_library(default_gait_library())
+    rt, _ = _walking(lib, gait="bound")
+    asked = []  # the controller's own commands, before the limiter
+    rt.observers.append(lambda r, s, c: asked.append(r.controller.last_q.copy()))
+    lengths = []
+    for gait in ("walk", "trot", "bound", "pace", "gallop", "walk", "bound"):
+        lengths.append(rt.controller.switch_cycles(lib[gait]))
+        rt.controller.request_gait(gait)
+        rt.run(2.5)
+    v, _ = _max_rates(asked)
+    assert v <= robot.MAX_JOINT_SPEED_RAD_S * (1 + 1e-9)
+    assert max(lengths) > rt.controller.config.blend_cycles  # some switch did need longer

@@ -6,7 +6,8 @@ q(t) = Z_mix + a(t) · (Q_mix(phase, u) - Z_mix), with
 * Q_mix, Z_mix: a weighted sum of gaits. Q = P·S + Z is linear in S and Z, so blending the gaits' outputs is
   blending their synergies; a switch moves the weights along a smoothstep (zero slope at both ends), so the
   commanded angles stay continuous in position *and* velocity; a switch during a switch starts from the
-  current mix; a switch takes ``blend_cycles`` gait cycles;
+  current mix; a switch takes ``blend_cycles`` gait cycles, or longer where moving the weights that fast on top
+  of the gaits' own motion would outrun the servos (``switch_cycles``);
 * a: the gait amplitude, 0 in ``stand`` (the gait's mean posture Z) and 1 in ``walk``, moved along a smoothstep,
   so starting and stopping walking are smooth and ``stop`` finishes in the stand pose;
 * u: the turning amount in [-1, 1] (+ = left, counter-clockwise), which blends each gait's synergy toward its
@@ -97,6 +98,7 @@ class Controller:
         self._blend_from: dict[str, float] | None = None
         self._blend_to = gait
         self._blend_c0 = 0.0
+        self._blend_cycles = self.config.blend_cycles  # this switch's length
         self.cycles = 0.0  # unwrapped phase: gait cycles since start
         self._amp_u = 0.0  # 0 = stand, 1 = walk (a = smoothstep(u))
         self.speed = self.speed_target = 1.0
@@ -126,6 +128,7 @@ class Controller:
         self._blend_from = dict(self._mix)
         self._blend_to = gait.name
         self._blend_c0 = self.cycles
+        self._blend_cycles = self.switch_cycles(gait)
         self._speed_cap = None
 
     def request_speed(self, scale: float) -> None:
@@ -270,7 +273,7 @@ class Controller:
 
     def _weights(self) -> dict[str, float]:
         """The mix of gaits during a switch (outside one it is ``_mix``, unchanged)."""
-        w = smoothstep((self.cycles - self._blend_c0) / self.config.blend_cycles)
+        w = smoothstep((self.cycles - self._blend_c0) / self._blend_cycles)
         mix = {g: (1.0 - w) * v for g, v in self._blend_from.items()}
         mix[self._blend_to] = mix.get(self._blend_to, 0.0) + w
         if w >= 1.0:
@@ -279,6 +282,29 @@ class Controller:
             self._speed_cap = None  # the new gait's alone, from this tick
         self._mix = mix
         return mix
+
+    def switch_cycles(self, to: Gait) -> float:
+        """How many cycles a switch from the present mix to ``to`` takes: ``blend_cycles``, or longer where the
+        weights' own motion would outrun the servos at the present cadence (a bound into the walk in one cycle
+        asked 1.1 % more than 461 deg/s). At points x along the switch, with weight w(x) and cadence f(x), the
+        joints move at f·((1-w)·q_a' + w·q_b') + f·w'(x)/cycles·(q_b - q_a), checked at every phase; at most 4x
+        (the limiter takes what remains)."""
+        gaits, cycles = self.library.gaits, self.config.blend_cycles
+        need, top = cycles, robot.MAX_JOINT_SPEED_RAD_S
+        x = np.linspace(0.05, 0.95, 10)[:, None, None]
+        w, dw = x * x * (3.0 - 2.0 * x), 6.0 * x * (1.0 - x)
+        for g in self._mix:
+            if g == to.name:
+                continue
+            a = gaits[g]
+            f = ((1.0 - w) * a.frequency_hz + w * to.frequency_hz) * self.speed
+            own = f * ((1.0 - w) * a.table.knot_slopes()[::4] + w * to.table.knot_slopes()[::4])
+            moving = f * dw * (to.table.knots()[::4] - a.table.knots()[::4])
+            room = np.where(moving > 0.0, top - own, top + own)  # what the weights' motion may add, its way
+            if not (room > 0.0).all():
+                return 4.0 * cycles
+            need = max(need, float((np.abs(moving) / room).max()))
+        return min(need, 4.0 * cycles)
 
     def max_speed_scale(self) -> float:
         """The frequency scale at which the mixed gait reaches the servo speed limit, turning synergies included
