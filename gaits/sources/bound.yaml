@@ -8,7 +8,7 @@ derive:
     RF: 0.9889800419321163
     LH: 0.49176072890089717
     RH: 0.4825672242959709
-  frequency_scale: 1.0169605414883098
+  frequency_scale: 0.9786829502913449
   hip_amplitude: 0.8096333224773101
   knee_amplitude: 0.6619537948702559
   hip_bias_rad: 0.11812155618759276
@@ -150,26 +150,34 @@ derive:
     - [-0.162236488, -0.0626886518, -0.162236488, -0.0626886518, 0.285787783, 0.24345214, 0.285787783, 0.24345214]
     - [-0.160683759, -0.052937927, -0.160683759, -0.052937927, 0.303281099, 0.217765053, 0.303281099, 0.217765053]
     - [-0.160159609, -0.0451234347, -0.160159609, -0.0451234347, 0.321611981, 0.191285087, 0.321611981, 0.191285087]
+  synergy_step:
+    S:
+    - [0.0513199845, -0.0367953649, 0.0513199845, -0.0367953649, 0.00826951602, 0.0256435797, 0.00826951602, 0.0256435797]
+    - [0.0847416566, 0.0306915924, 0.0847416566, 0.0306915924, -0.0679138168, 0.0223931616, -0.0679138168, 0.0223931616]
+    - [-0.039329329, 0.00795080051, -0.039329329, 0.00795080051, 0.00707097728, -0.0281253589, 0.00707097728, -0.0281253589]
+    - [-0.0357097768, 0.0342676112, -0.0357097768, 0.0342676112, -0.023507857, -0.00482426214, -0.023507857, -0.00482426214]
+    Z: [0.0364605156, -0.000431461629, 0.0364605156, -0.000431461629, 0.0132452744, 0.0927712958, 0.0132452744, 0.0927712958]
 evaluation:
-  score: 0.30009695349328647
+  score: 0.3744334135149197
   seconds: 10.0
-  distance_m: 3.1678
-  speed_mps: 0.3168
-  yaw_drift_deg: -2.7175
+  distance_m: 3.8572
+  speed_mps: 0.3857
+  yaw_drift_deg: 5.2312
   fell: false
   fell_at_s: null
-  duty_factor: 0.5036
-  foot_slip_mps: 0.0815
-  max_tracking_error_deg: 25.3558
-  rms_tracking_error_deg: 4.653
-  min_height_m: 0.1857
-  energy_j: 124.6436
-  payload_speed_mps: 0.2834
+  duty_factor: 0.4883
+  foot_slip_mps: 0.1088
+  max_tracking_error_deg: 17.1208
+  rms_tracking_error_deg: 3.6699
+  min_height_m: 0.1801
+  energy_j: 135.9997
+  heading_wander_deg: 4.3478
+  payload_speed_mps: 0.3722
   payload_fell: false
-  frequency_hz: 1.955
+  frequency_hz: 1.8814
   horizon_s: 10.0
 provenance:
-  command: python -m sim_backend.reshape gaits/sources/phase_shifted.yaml --gait bound --cycle-from gaits/sources/learned-bound/library.yaml:bound --bound knee_bias_rad=-0.15:0.15 --seed 0 --out gaits/sources/bound.yaml
+  command: python -m sim_backend.reshape gaits/sources/phase_shifted.yaml --gait bound --cycle-from gaits/sources/learned-bound/library.yaml:bound --bound knee_bias_rad=-0.15:0.15 --synergy-iterations 40 --seed 0 --out gaits/sources/bound.yaml
   seed: 0
   versions:
     python: 3.11.7
@@ -177,7 +185,7 @@ provenance:
     numpy: 2.4.6
     scipy: 1.17.1
     pybullet: 3.2.7
-  date: '2026-12-15T12:44:19+00:00'
+  date: '2026-12-20T14:07:15+00:00'
   library: gaits/sources/phase_shifted.yaml
-  search_wall_s: 364.5
-  method: cross-entropy, 10 iterations x 24, 6 elites
+  search_wall_s: 1201.0
+  method: cross-entropy, 10 iterations x 24, 6 elites; then the synergy, 40 iterations
