@@ -39,8 +39,8 @@ LEARNED = {"bound": 150, "gallop": 150}  # derived gaits reshaped from a gait le
 POSTURE = {g: "knee_bias_rad=-0.15:0.15" for g in LEARNED}  # near the trot's posture: a bound whose knees folded
 # 23 deg more fell in 5 of 12 switches from the trot (the posture is blended in one cycle)
 SYNERGY = {"bound": 40}  # iterations of the synergy search after the shape's: the shape alone left the learned
-# bound over the trot's kMPs at 0.35 m/s (the gallop's, searched so before tracking was charged, went 0.27 -> 0.32
-# over 10 s nominal; not yet shipped)
+# bound over the trot's kMPs at 0.35 m/s; the gallop's found nothing better than its shape in 24 iterations with
+# tracking charged (uncharged, 0.27 -> 0.32 m/s over 10 s, touching down 28 deg off)
 STEERING_SEED_OFFSET = {"bound": 1, "gallop": 1}  # the turning searches restarted with the next seed: seed 0's
 # gave the gallop a right arc that turned left at u = -0.25 (its measured cap 0: no right turn at all) and the
 # bound a cap of 4.5 deg/s; the next seed's turn both ways, capped at 5.9 and 6.2 deg/s
