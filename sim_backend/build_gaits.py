@@ -15,6 +15,7 @@
 5. ``stoch-pi kmp extract``  again, with the reshaped derive specs -> stoch.yaml
 6. every gait walked 10 s in simulation; a gait that falls is left out of the library, and said so.
 7. ``sim_backend.steering``  turning synergies, turning response and speed curve for every gait -> stoch.yaml
+   (some searched alone, with their own seed or flags: ``STEERING_SEED_OFFSET``, ``STEERING_FLAGS``)
 8. ``sim_backend.randomised --record``  each gait's nominal 60 s speed and its figures over 20 randomised robots
 
 Nothing is written outside ``--out-dir``, which must be given: the tracked ``gaits/`` only when named. Each
@@ -44,6 +45,9 @@ SYNERGY = {"bound": 40}  # iterations of the synergy search after the shape's: t
 STEERING_SEED_OFFSET = {"bound": 1, "gallop": 1}  # the turning searches restarted with the next seed: seed 0's
 # gave the gallop a right arc that turned left at u = -0.25 (its measured cap 0: no right turn at all) and the
 # bound a cap of 4.5 deg/s; the next seed's turn both ways, capped at 5.9 and 6.2 deg/s
+STEERING_FLAGS = {"pace": ("--seconds", "8", "--robots", "100")}  # turning searches not on the tool's defaults:
+# the pace's over 8 s walks on one randomised robot peaks at 14.9 deg/s each way nominal (capped at 11.9) and
+# tracks all six nominal commands within 20 %; over 12 s on two robots it tracked +5 deg/s as +3.2
 MODIFIED = {  # the paper's modified trots 1 and 2: the trot reshaped within these ranges
     "trot-long": "hip_amplitude=1.15:1.6",  # a longer stride: the hips swing at least 15 % further
     "trot-high": "knee_amplitude=1.2:1.6",  # a higher step: the knees fold at least 20 % more
@@ -137,12 +141,15 @@ def main(argv: list[str] | None = None) -> int:
     specs = [arg for g in (*DERIVED, *MODIFIED) for arg in ("--derive-spec", str(src / f"{g}.yaml"))]
     _run(*extract, "--out", str(out), *specs)
     verify(out, scale.verify_seconds)
-    steer = [py, "-m", "sim_backend.steering", str(out), "--out", str(out), *scale.steering]
+    steer = [py, "-m", "sim_backend.steering", str(out), "--out", str(out)]
     names = [g for g in load_library(out).names() if scale.steered is None or g in scale.steered]
-    _run(*steer, "--gaits", ",".join(g for g in names if g not in STEERING_SEED_OFFSET), "--seed", seed)
-    for gait, offset in STEERING_SEED_OFFSET.items():
-        if gait in names:
-            _run(*steer, "--gaits", gait, "--seed", str(args.seed + offset))
+    alone = [g for g in names if g in STEERING_SEED_OFFSET or g in STEERING_FLAGS]
+    together = [g for g in names if g not in alone]
+    if together:  # (an empty --gaits is every gait)
+        _run(*steer, *scale.steering, "--gaits", ",".join(together), "--seed", seed)
+    for gait in alone:  # the scale's flags last: a miniature build overrides a gait's own
+        _run(*steer, *STEERING_FLAGS.get(gait, ()), *scale.steering, "--gaits", gait,
+             "--seed", str(args.seed + STEERING_SEED_OFFSET.get(gait, 0)))  # fmt: skip
     _run(py, "-m", "sim_backend.randomised", str(out), "--record", *scale.randomised)
     return 0
 
