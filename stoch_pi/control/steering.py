@@ -2,7 +2,7 @@
 
 Walking holds the heading walking started with (``hold_heading``, the default: a robot told to walk goes
 straight; open loop, the shipped gaits veered by a median of 13-90 deg and up to 330 deg over 30 s on randomised
-robots, held 3.5-16 and at most 57). A yaw-rate command (``turn``, ``vel``, ``--turn``) is in force until
+robots, held 3.5-13 and at most 50). A yaw-rate command (``turn``, ``vel``, ``--turn``) is in force until
 ``stop``, ``rest``, ``limp`` or a fault, which forget it: the next walk holds the heading it starts with. With
 ``hold_heading`` off the gait walks open loop (u = 0, as it was searched) until a command. The command ω_c (deg/s,
 + = left) moves a heading reference ψ_r, so ``turn 0`` holds the heading the robot had when the command came; a
