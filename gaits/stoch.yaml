@@ -335,7 +335,7 @@ gaits:
         speed_mps: [-0.0813, 0.176, 0.4703, 0.6735, 0.9789, 0.6637, 0.3746, 0.0786, -0.1787]
       max_yaw_rate_deg_s: 24.0
       provenance:
-        command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --gaits trot --seed 0
+        command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --gaits trot --seed 0 --seconds 8 --robots 100
         seed: 0
         versions:
           python: 3.11.7
@@ -343,8 +343,8 @@ gaits:
           numpy: 2.4.6
           scipy: 1.17.1
           pybullet: 3.2.7
-        date: '2026-12-15T04:17:44+00:00'
-        search_wall_s: 454.6
+        date: '2026-12-21T20:18:19+00:00'
+        search_wall_s: 680.8
         method: cross-entropy, 8 iterations x 20, 5 elites, nominal + randomised robots [100], 8 s walks
         search_best:
           left_arc:
@@ -376,7 +376,7 @@ gaits:
               yaw_rate_deg_s: -16.83
               forward_mps: 0.179
         response:
-          command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --seed 0 --measure-only
+          command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --gaits trot --seed 0 --seconds 8 --robots 100
           seed: 0
           versions:
             python: 3.11.7
@@ -384,7 +384,7 @@ gaits:
             numpy: 2.4.6
             scipy: 1.17.1
             pybullet: 3.2.7
-          date: '2026-12-15T20:19:50+00:00'
+          date: '2026-12-21T20:18:27+00:00'
           horizon_s: 20.0
           measured_from_s: 2.5
           robot: nominal
@@ -401,7 +401,7 @@ gaits:
       frequency_scale: [0.5, 0.562, 0.625, 0.687, 0.75, 0.812, 0.875, 0.937, 1.0, 1.062]
       speed_mps: [0.2847, 0.3353, 0.4451, 0.3631, 0.6072, 0.6958, 0.797, 0.8798, 0.9389, 1.0152]
       provenance:
-        command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --seed 0 --measure-only
+        command: python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --gaits trot --seed 0 --seconds 8 --robots 100
         seed: 0
         versions:
           python: 3.11.7
@@ -409,7 +409,7 @@ gaits:
           numpy: 2.4.6
           scipy: 1.17.1
           pybullet: 3.2.7
-        date: '2026-12-15T20:20:37+00:00'
+        date: '2026-12-21T20:18:53+00:00'
         horizon_s: 20.0
         measured_from_s: 2.5
         robot: nominal

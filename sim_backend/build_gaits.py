@@ -45,9 +45,10 @@ SYNERGY = {"bound": 40}  # iterations of the synergy search after the shape's: t
 STEERING_SEED_OFFSET = {"bound": 1, "gallop": 1}  # the turning searches restarted with the next seed: seed 0's
 # gave the gallop a right arc that turned left at u = -0.25 (its measured cap 0: no right turn at all) and the
 # bound a cap of 4.5 deg/s; the next seed's turn both ways, capped at 5.9 and 6.2 deg/s
-STEERING_FLAGS = {"pace": ("--seconds", "8", "--robots", "100")}  # turning searches not on the tool's defaults:
-# the pace's over 8 s walks on one randomised robot peaks at 14.9 deg/s each way nominal (capped at 11.9) and
-# tracks all six nominal commands within 20 %; over 12 s on two robots it tracked +5 deg/s as +3.2
+STEERING_FLAGS = {g: ("--seconds", "8", "--robots", "100") for g in ("trot", "pace")}  # turning searches not on
+# the tool's defaults (12 s walks on robots 100, 101), which were these when the trot and the pace were first
+# steered: the pace's so peaks at 14.9 deg/s each way nominal (capped at 11.9) and tracks all six nominal commands
+# within 20 %; over 12 s on two robots it tracked +5 deg/s as +3.2
 MODIFIED = {  # the paper's modified trots 1 and 2: the trot reshaped within these ranges
     "trot-long": "hip_amplitude=1.15:1.6",  # a longer stride: the hips swing at least 15 % further
     "trot-high": "knee_amplitude=1.2:1.6",  # a higher step: the knees fold at least 20 % more
