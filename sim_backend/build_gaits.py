@@ -47,7 +47,7 @@ STEERING_SEED_OFFSET = {"bound": 1, "gallop": 1}  # the turning searches restart
 # bound a cap of 4.5 deg/s; the next seed's turn both ways, capped at 5.9 and 6.2 deg/s
 STEERING_FLAGS = {g: ("--seconds", "8", "--robots", "100") for g in ("trot", "pace")}  # turning searches not on
 # the tool's defaults (12 s walks on robots 100, 101), which were these when the trot and the pace were first
-# steered: the pace's so peaks at 14.9 deg/s each way nominal (capped at 11.9) and tracks all six nominal commands
+# steered: the pace's so peaks at +14.9 and -15.0 deg/s nominal (capped at 11.9) and tracks all six nominal commands
 # within 20 %; over 12 s on two robots it tracked +5 deg/s as +3.2
 MODIFIED = {  # the paper's modified trots 1 and 2: the trot reshaped within these ranges
     "trot-long": "hip_amplitude=1.15:1.6",  # a longer stride: the hips swing at least 15 % further
