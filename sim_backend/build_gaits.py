@@ -20,6 +20,8 @@
 
 Nothing is written outside ``--out-dir``, which must be given: the tracked ``gaits/`` only when named. Each
 command's time is printed after it. ``--scale miniature`` runs the same chain in half a minute (``Scale``).
+The full build takes hours: ``--resume`` continues one that was stopped, from the first step it had not
+finished (an interrupted ``learn`` from its checkpoint), to the same library (``Ledger``).
 """
 
 from __future__ import annotations
@@ -97,11 +99,41 @@ SCALES = {
 }
 
 
-def _run(*args: str) -> None:
-    print("$", " ".join(args), flush=True)
-    t0 = time.monotonic()
-    subprocess.run(args, check=True)
-    print(f"({time.monotonic() - t0:.1f} s)", flush=True)
+class Ledger:
+    """The steps a build has finished, a command a line in ``OUT/build-steps.txt`` (gone when the build is
+    done), so that ``--resume`` skips them. Only the finished steps it starts with: once a step runs again, every
+    later one does too, since its input may have changed."""
+
+    def __init__(self, out_dir: Path, resume: bool):
+        self.path = out_dir / "build-steps.txt"
+        self.done = self.path.read_text().splitlines() if resume and self.path.exists() else []
+        self.finished: list[str] = []
+        self.skipping = resume  # still within the steps an earlier run finished
+
+    def run(self, *args: str) -> None:
+        """Run a command, unless a resumed build had finished it; the first one it had not finished, if an
+        interrupted ``learn``, continues from its checkpoint (to the same policy)."""
+        out = Path(args[args.index("--out") + 1]) if "learn" in args and "--out" in args else None
+        resumed = (*args, "--resume") if self.skipping and out and (out / "checkpoint.npz").exists() else args
+        self.step(" ".join(("python", *args[1:])) if args[0] == sys.executable else " ".join(args),
+                  lambda: subprocess.run(resumed, check=True))  # fmt: skip
+
+    def step(self, line: str, action) -> None:
+        if self.skipping and self.done[len(self.finished) : len(self.finished) + 1] == [line]:
+            print(f"$ {line}  (finished by an earlier run)", flush=True)
+        else:
+            self.skipping = False
+            print(f"$ {line}", flush=True)
+            self.path.write_text("".join(f"{d}\n" for d in self.finished))  # what follows is no longer done
+            t0 = time.monotonic()
+            action()
+            print(f"({time.monotonic() - t0:.1f} s)", flush=True)
+        self.finished.append(line)
+        with self.path.open("a") as f:
+            f.write(f"{line}\n")
+
+    def close(self) -> None:
+        self.path.unlink(missing_ok=True)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -112,46 +144,50 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--iterations", type=int, default=150, help="ARS iterations of the trot (default 150)")
     p.add_argument("--scale", choices=sorted(SCALES), default="full",
                    help="full (default): the shipped library; miniature: every step, in half a minute")  # fmt: skip
+    p.add_argument("--resume", action="store_true", help="continue a build that was stopped, where it stopped")
     args = p.parse_args(argv)
     scale = SCALES[args.scale]
     py = sys.executable
     src = args.out_dir / "sources"
     src.mkdir(parents=True, exist_ok=True)
+    ledger = Ledger(args.out_dir, args.resume)
+    run = ledger.run
     seed = str(args.seed)
     foot_path = Path("gaits/sources/trot.yaml") if args.skip_search else src / "trot.yaml"
     if not args.skip_search:
-        _run(py, "-m", "sim_backend.search", "--seed", seed, *scale.search, "--out", str(foot_path))
+        run(py, "-m", "sim_backend.search", "--seed", seed, *scale.search, "--out", str(foot_path))
     learned = src / "learned-trot"
     for gait, iterations in {"trot": args.iterations, **LEARNED}.items():
-        _run(py, "-m", "stoch_pi", "learn", "--gait", gait, "--seed", seed,
-             "--iterations", str(scale.learn_iterations or iterations), "--source", str(foot_path), *scale.learn,
-             "--out", str(src / f"learned-{gait}"))  # fmt: skip
+        run(py, "-m", "stoch_pi", "learn", "--gait", gait, "--seed", seed,
+            "--iterations", str(scale.learn_iterations or iterations), "--source", str(foot_path), *scale.learn,
+            "--out", str(src / f"learned-{gait}"))  # fmt: skip
     extract = [py, "-m", "stoch_pi", "kmp", "extract", str(learned / "trot_log.npz"), "--components", "4"]
     first = str(src / "phase_shifted.yaml")
-    _run(*extract, "--out", first, "--derive", ",".join(DERIVED))
+    run(*extract, "--out", first, "--derive", ",".join(DERIVED))
     for gait in DERIVED:
         own = ["--cycle-from", f"{src / f'learned-{gait}' / 'library.yaml'}:{gait}"] if gait in LEARNED else []
         posture = ["--bound", POSTURE[gait]] if gait in POSTURE else []
         synergy = ["--synergy-iterations", str(scale.synergy_iterations or SYNERGY[gait])] if gait in SYNERGY else []
-        _run(py, "-m", "sim_backend.reshape", first, "--gait", gait, *own, *posture, *synergy, "--seed", seed,
-             *scale.reshape, "--out", str(src / f"{gait}.yaml"))  # fmt: skip
+        run(py, "-m", "sim_backend.reshape", first, "--gait", gait, *own, *posture, *synergy, "--seed", seed,
+            *scale.reshape, "--out", str(src / f"{gait}.yaml"))  # fmt: skip
     for name, bound in MODIFIED.items():
-        _run(py, "-m", "sim_backend.reshape", first, "--gait", "trot", "--name", name, "--bound", bound,
-             "--seed", seed, *scale.reshape, "--out", str(src / f"{name}.yaml"))  # fmt: skip
+        run(py, "-m", "sim_backend.reshape", first, "--gait", "trot", "--name", name, "--bound", bound,
+            "--seed", seed, *scale.reshape, "--out", str(src / f"{name}.yaml"))  # fmt: skip
     out = args.out_dir / "stoch.yaml"
     specs = [arg for g in (*DERIVED, *MODIFIED) for arg in ("--derive-spec", str(src / f"{g}.yaml"))]
-    _run(*extract, "--out", str(out), *specs)
-    verify(out, scale.verify_seconds)
+    run(*extract, "--out", str(out), *specs)
+    ledger.step(f"verify {out} {scale.verify_seconds:g}", lambda: verify(out, scale.verify_seconds))
     steer = [py, "-m", "sim_backend.steering", str(out), "--out", str(out)]
     names = [g for g in load_library(out).names() if scale.steered is None or g in scale.steered]
     alone = [g for g in names if g in STEERING_SEED_OFFSET or g in STEERING_FLAGS]
     together = [g for g in names if g not in alone]
     if together:  # (an empty --gaits is every gait)
-        _run(*steer, *scale.steering, "--gaits", ",".join(together), "--seed", seed)
+        run(*steer, *scale.steering, "--gaits", ",".join(together), "--seed", seed)
     for gait in alone:  # the scale's flags last: a miniature build overrides a gait's own
-        _run(*steer, *STEERING_FLAGS.get(gait, ()), *scale.steering, "--gaits", gait,
-             "--seed", str(args.seed + STEERING_SEED_OFFSET.get(gait, 0)))  # fmt: skip
-    _run(py, "-m", "sim_backend.randomised", str(out), "--record", *scale.randomised)
+        run(*steer, *STEERING_FLAGS.get(gait, ()), *scale.steering, "--gaits", gait,
+            "--seed", str(args.seed + STEERING_SEED_OFFSET.get(gait, 0)))  # fmt: skip
+    run(py, "-m", "sim_backend.randomised", str(out), "--record", *scale.randomised)
+    ledger.close()
     return 0
 
 

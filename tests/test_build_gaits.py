@@ -1,12 +1,16 @@
 """The gait build (``sim_backend.build_gaits``) end to end, in miniature: every tool of the chain runs, nothing is
-written outside ``--out-dir``, and the same seed builds the same library twice."""
+written outside ``--out-dir``, and the same seed builds the same library twice, once stopped and resumed."""
 
 import hashlib
 import json
+import os
 import re
+import signal
 import subprocess
 import sys
 from pathlib import Path
+
+from sim_backend.build_gaits import Ledger
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -21,17 +25,38 @@ def _without_run_details(path: Path, out_dir: Path) -> str:
     return re.sub(r'^(\s*"?(?:date|\w*wall_s)"?: ).*$', r"\1-", text, flags=re.MULTILINE)
 
 
-def test_a_miniature_build_runs_every_step_into_its_own_folder_and_repeats_exactly(tmp_path):
+def _stopped_at(command: list[str], step: str) -> str:
+    """Run a build and stop it (SIGTERM to all its processes) as it starts ``step``; its output so far."""
+    proc = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            start_new_session=True)  # fmt: skip
+    seen = []
+    for line in proc.stdout:
+        seen.append(line)
+        if line.startswith("$ ") and step in line:
+            os.killpg(proc.pid, signal.SIGTERM)
+            break
+    proc.wait(timeout=60)
+    return "".join(seen)
+
+
+def test_a_miniature_build_runs_every_step_into_its_own_folder_and_repeats_exactly_stopped_or_not(tmp_path):
     from stoch_pi.gait import load_library
 
     before = _tracked_gaits()
     outs = [tmp_path / "a", tmp_path / "b"]
     command = [sys.executable, "-m", "sim_backend.build_gaits", "--scale", "miniature", "--seed", "0", "--out-dir"]
     pipe = {"stdout": subprocess.PIPE, "stderr": subprocess.STDOUT, "text": True}
-    runs = [subprocess.Popen([*command, str(d)], cwd=ROOT, **pipe) for d in outs]  # side by side: a core each
-    logs = [r.communicate(timeout=600)[0] for r in runs]
-    assert [r.returncode for r in runs] == [0, 0], logs[0][-2000:]
+    whole = subprocess.Popen([*command, str(outs[0])], cwd=ROOT, **pipe)  # side by side: a core each
+    stopped = _stopped_at([*command, str(outs[1])], "--gait pace")
+    assert "--gait pace" in stopped and (outs[1] / "build-steps.txt").exists()
+    resumed = subprocess.run([*command, str(outs[1]), "--resume"], cwd=ROOT, timeout=600, **pipe)
+    logs = [whole.communicate(timeout=600)[0], resumed.stdout]
+    assert [whole.returncode, resumed.returncode] == [0, 0], logs[0][-2000:] + logs[1][-2000:]
     assert _tracked_gaits() == before  # the tracked library and its sources untouched
+    finished = [line for line in logs[1].splitlines() if line.endswith("(finished by an earlier run)")]
+    started = [line for line in stopped.splitlines() if line.startswith("$ ")]
+    assert len(finished) == len(started) - 1 and "--gait walk" in finished[-1]  # every step before the pace's
+    assert not any(d.joinpath("build-steps.txt").exists() for d in outs)  # a finished build leaves no ledger
 
     lib = load_library(outs[0] / "stoch.yaml")
     assert lib.names() == ["trot", "walk", "pace", "bound", "gallop", "trot-long", "trot-high"]
@@ -47,3 +72,43 @@ def test_a_miniature_build_runs_every_step_into_its_own_folder_and_repeats_exact
     for gait in ("trot", "bound", "gallop"):
         policies = [json.loads((d / "sources" / f"learned-{gait}" / "policy.json").read_text())["W"] for d in outs]
         assert policies[0] == policies[1]
+
+
+def _record_args(out: Path) -> list[str]:
+    """A step that records its arguments: a real process, as the build runs every step."""
+    return [sys.executable, "-c", f"import sys; open({str(out)!r}, 'a').write(' '.join(sys.argv[1:]) + '\\n')"]
+
+
+def test_a_resumed_build_runs_from_its_first_unfinished_step_and_every_one_after(tmp_path):
+    calls = tmp_path / "calls.txt"
+    first = Ledger(tmp_path, resume=False)
+    for step in ("one", "two", "three"):
+        first.run(*_record_args(calls), step)
+    assert len((tmp_path / "build-steps.txt").read_text().splitlines()) == 3
+    calls.unlink()
+    again = Ledger(tmp_path, resume=True)
+    for step in ("one", "changed", "three"):  # "three" was finished, but after a step that ran again
+        again.run(*_record_args(calls), step)
+    assert calls.read_text().split() == ["changed", "three"]
+    again.close()
+    assert not (tmp_path / "build-steps.txt").exists()
+
+
+def test_an_interrupted_learn_continues_from_its_checkpoint_a_finished_or_later_one_does_not(tmp_path):
+    calls, learned = tmp_path / "calls.txt", tmp_path / "learned"
+    learned.mkdir()
+    (learned / "checkpoint.npz").write_bytes(b"")
+    build = Ledger(tmp_path, resume=False)
+    build.run(*_record_args(calls), "search")
+    resumed = Ledger(tmp_path, resume=True)
+    resumed.run(*_record_args(calls), "search")
+    resumed.run(*_record_args(calls), "learn", "--out", str(learned))  # the first step it had not finished
+    resumed.run(*_record_args(calls), "learn", "--out", str(learned), "--gait", "bound")  # a later one: afresh
+    fresh = Ledger(tmp_path, resume=False)
+    fresh.run(*_record_args(calls), "learn", "--out", str(learned))  # not resuming: afresh
+    assert calls.read_text().splitlines() == [
+        "search",
+        f"learn --out {learned} --resume",
+        f"learn --out {learned} --gait bound",
+        f"learn --out {learned}",
+    ]
