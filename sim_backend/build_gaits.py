@@ -33,6 +33,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from stoch_pi.fileio import write_atomic
 from stoch_pi.gait import load_library
 
 DERIVED = ("walk", "pace", "bound", "gallop")
@@ -123,14 +124,16 @@ class Ledger:
             print(f"$ {line}  (finished by an earlier run)", flush=True)
         else:
             self.skipping = False
+            self._save()  # what follows is no longer done
             print(f"$ {line}", flush=True)
-            self.path.write_text("".join(f"{d}\n" for d in self.finished))  # what follows is no longer done
             t0 = time.monotonic()
             action()
             print(f"({time.monotonic() - t0:.1f} s)", flush=True)
         self.finished.append(line)
-        with self.path.open("a") as f:
-            f.write(f"{line}\n")
+        self._save()
+
+    def _save(self) -> None:
+        write_atomic(self.path, "".join(f"{d}\n" for d in self.finished))  # a stop mid-write leaves the old one
 
     def close(self) -> None:
         self.path.unlink(missing_ok=True)
