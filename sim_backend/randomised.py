@@ -51,6 +51,17 @@ def robot(k: int) -> SimBackend:
     return SimBackend(**options(k))
 
 
+NUDGE_RAD = 1e-5
+
+
+def nudged(k: int) -> SimBackend:
+    """The nominal robot with every joint started within +-1e-5 rad of the model's pose (seeded by k): nothing a
+    robot would notice, but a gait whose heading wanders is chaotic, and such a nudge (or the last bits another
+    machine's BLAS kernel leaves in a product) sends it elsewhere. One nominal run is one draw of these."""
+    start = np.random.default_rng(2000 + k).uniform(-1, 1, 8) * NUDGE_RAD
+    return SimBackend(rate_hz=100.0, seed=k, initial_q=start)
+
+
 def trial(library, gait: str, k: int | None, seconds: float, hold: bool = True) -> tuple[list[str], bool, float]:
     """Fault kinds, whether it fell, and its speed along the start heading: robot k, or the nominal one; the
     heading held as ``walk`` holds it, or (``hold`` off) open loop."""

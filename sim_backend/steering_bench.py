@@ -10,7 +10,10 @@ Heading error is the true heading's largest deviation from the one walking start
 walking with its heading held, as ``walk`` does (and, to compare, open loop: ``hold_heading`` off):
 instantaneous, and cycle-averaged (the body yaws back and forth within every stride by the gait's own design; the
 average over one gait cycle is where the robot is heading; ``heading_errors``). Randomised robots are
-``sim_backend.randomised``'s (seeded: trial k is the same robot in every run). Results are Markdown tables.
+``sim_backend.randomised``'s (seeded: trial k is the same robot in every run); ``hold`` also walks the nominal
+robot nudged (``randomised.nudged``: every joint started within 1e-5 rad of the model's pose), because one
+nominal run of a gait that wanders is one draw of a chaotic walk, whose last bits differ from machine to machine
+with the BLAS kernel numpy runs on. Results are Markdown tables.
 
 ``step`` measures the two things no heading loop can beat: how long after a step of u (0 to the arc, +-0.5, at
 ``STEP_AT_S`` of open-loop walking) the heading starts to move the commanded way (the *dead time*, from a ramp
@@ -30,6 +33,7 @@ import numpy as np
 
 from sim_backend.backend import SimBackend
 from sim_backend.evaluate import heading_wander_deg
+from sim_backend.randomised import nudged
 from sim_backend.randomised import robot as randomised_robot
 from sim_backend.steering import walk
 from stoch_pi.control.controller import Controller, ControllerConfig, Mode
@@ -52,7 +56,7 @@ def _library():
 def _track(job):
     gait, command, k = job
     lib = _library()
-    backend = None if k is None else randomised_robot(k)
+    backend = _robot(k)
     w = walk(lib, gait, None, TRACK_SETTLE_S + TRACK_SECONDS, backend=backend, yaw_rate_deg_s=command,
              settle_s=TRACK_SETTLE_S)  # fmt: skip
     return gait, command, k, w
@@ -67,9 +71,16 @@ def heading_errors(yaw_deg, rate_hz: float, frequency_hz: float) -> tuple[float,
     return float(np.abs(yaw).max()), float(np.abs(mean).max())
 
 
+def _robot(which) -> SimBackend:
+    """None: the nominal robot; k: randomised robot k; ("nudged", k): the nominal one nudged (``nudged``)."""
+    if which is None:
+        return SimBackend()
+    return nudged(which[1]) if isinstance(which, tuple) else randomised_robot(which)
+
+
 def _hold(job):
     gait, k, seconds, hold = job
-    backend = SimBackend() if k is None else randomised_robot(k)
+    backend = _robot(k)
     truth = TruthTracker(backend)
     controller = Controller(_library(), gait, ControllerConfig(steering=SteeringConfig(hold_heading=hold)))
     yaw = []
@@ -137,7 +148,7 @@ def _arc(job):
 
 def _course(job):
     gait, k, spec = job
-    backend = SimBackend() if k is None else randomised_robot(k)
+    backend = _robot(k)
     truth = TruthTracker(backend)
     course = CourseDriver(parse_course(spec))
     controller = Controller(_library(), gait)
@@ -179,24 +190,35 @@ def tracking(args, pool) -> None:
 
 
 def hold(args, pool) -> None:
+    """A row per gait and steering: the nominal robot, the nominal one nudged (``args.nudges`` draws: a gait whose
+    heading wanders is chaotic, and its one nominal figure is a draw of these), the randomised robots."""
     lib = _library()
     print(f"| gait | steering | max heading error ({args.seconds:g} s), instantaneous / cycle-averaged: nominal | "
-          f"randomised median | worst ({args.trials} trials) | speed nominal / randomised median / worst m/s | "
-          "backwards | falls | faults |")  # fmt: skip
-    print("|---|---|---|---|---|---|---|---|---|")
+          f"nominal nudged, median / worst of {args.nudges} | randomised median | worst ({args.trials} trials) | "
+          "speed nominal / randomised median / worst m/s | backwards | falls | faults |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    robots = (None, *(("nudged", k) for k in range(args.nudges)), *range(args.trials))
     for gait in args.gaits or lib.names():
         for hold in (True, False):
-            rows = pool.map(_hold, [(gait, k, args.seconds, hold) for k in (None, *range(args.trials))])
-            nominal, rand = rows[0], rows[1:]
+            rows = pool.map(_hold, [(gait, k, args.seconds, hold) for k in robots])
+            nominal, near, rand = rows[0], rows[1 : 1 + args.nudges], rows[1 + args.nudges :]
             errs, averaged = [r[2] for r in rand], [r[3] for r in rand]
             faults = sorted({f for r in rows for f in r[6]})
             speeds = [r[4] for r in rand]
-            print(f"| {gait} | {'held' if hold else 'off'} | {nominal[2]:.1f} / {nominal[3]:.1f} deg | "
+            spread = _median_worst([r[2] for r in near], [r[3] for r in near])
+            print(f"| {gait} | {'held' if hold else 'off'} | {nominal[2]:.1f} / {nominal[3]:.1f} deg | {spread} | "
                   f"{np.median(errs):.1f} / {np.median(averaged):.1f} deg | "
                   f"{max(errs):.1f} / {max(averaged):.1f} deg | "
                   f"{nominal[4]:.2f} / {np.median(speeds):.2f} / {min(speeds):.2f} | "
                   f"{sum(v < 0.0 for v in speeds)} | {sum(r[5] for r in rows)} | {faults or 'none'} |",
                   flush=True)  # fmt: skip
+
+
+def _median_worst(errors: list[float], averaged: list[float]) -> str:
+    if not errors:
+        return "-"
+    return (f"{np.median(errors):.1f} / {np.median(averaged):.1f}, "
+            f"{max(errors):.1f} / {max(averaged):.1f} deg")  # fmt: skip
 
 
 def step(args, pool) -> None:
@@ -241,6 +263,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--gaits", type=lambda s: [g for g in s.split(",") if g], default=[])
     p.add_argument("--trials", type=int, default=20, help="randomised robots (tracking, hold, course)")
     p.add_argument("--seconds", type=float, default=30.0, help="heading-hold horizon")
+    p.add_argument("--nudges", type=int, default=10, help="hold: nominal robots nudged (randomised.nudged)")
     p.add_argument("--course", default="square:2", help="course spec (see stoch-pi run --help)")
     p.add_argument("--workers", type=int, default=max(1, mp.cpu_count()))
     args = p.parse_args(argv)

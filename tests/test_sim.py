@@ -199,6 +199,27 @@ def test_a_randomised_foot_friction_reaches_the_physics():
         SimBackend(spec=dataclasses.replace(StochSpec(), body_mass_kg=3.0))
 
 
+def test_a_nudged_robot_is_the_nominal_one_started_a_hair_off_its_pose():
+    """``randomised.nudged``: what ``steering_bench hold`` draws one nominal run's spread from; the model itself
+    (servos, friction, mass, calibration), only its start pose within 1e-5 rad, the same for the same draw."""
+    import pybullet as pb
+
+    from sim_backend.backend import SimBackend
+    from sim_backend.randomised import NUDGE_RAD, nudged
+
+    def start(b):
+        with b:
+            mass = pb.getDynamicsInfo(b.body, -1, physicsClientId=b.client)[0]
+            model = (b.servo, b.spec, b.encoder_noise_rad, mass, b.calibration_error.tolist())
+            return model, np.array([s[0] for s in pb.getJointStates(b.body, b.joint_ids, physicsClientId=b.client)])
+
+    nominal, _ = start(SimBackend())
+    model, q = start(nudged(3))
+    assert model == nominal
+    assert np.all(np.abs(q) <= NUDGE_RAD) and np.any(q != 0.0)
+    assert np.array_equal(q, start(nudged(3))[1]) and not np.array_equal(q, start(nudged(4))[1])
+
+
 def test_a_ground_slope_tilts_the_plane():
     import pybullet as pb
 
