@@ -10,10 +10,10 @@ Heading error is the true heading's largest deviation from the one walking start
 walking with its heading held, as ``walk`` does (and, to compare, open loop: ``hold_heading`` off):
 instantaneous, and cycle-averaged (the body yaws back and forth within every stride by the gait's own design; the
 average over one gait cycle is where the robot is heading; ``heading_errors``). Randomised robots are
-``sim_backend.randomised``'s (seeded: trial k is the same robot in every run); ``hold`` also walks the nominal
-robot nudged (``randomised.nudged``: every joint started within 1e-5 rad of the model's pose), because one
-nominal run of a gait that wanders is one draw of a chaotic walk, whose last bits differ from machine to machine
-with the BLAS kernel numpy runs on. Results are Markdown tables.
+``sim_backend.randomised``'s (seeded: trial k is the same robot in every run); ``hold`` and ``course`` also walk
+the nominal robot nudged (``randomised.nudged``: every joint started within 1e-5 rad of the model's pose),
+because one nominal run of a gait that wanders is one draw of a chaotic walk, whose last bits differ from machine
+to machine with the BLAS kernel numpy runs on. Results are Markdown tables.
 
 ``step`` measures the two things no heading loop can beat: how long after a step of u (0 to the arc, +-0.5, at
 ``STEP_AT_S`` of open-loop walking) the heading starts to move the commanded way (the *dead time*, from a ramp
@@ -244,17 +244,21 @@ def arcs(args, pool) -> None:
 
 
 def course(args, pool) -> None:
+    """A row per gait: the nominal robot, the nominal one nudged (as ``hold``), the randomised robots."""
     lib = _library()
-    print(
-        f"| gait | course | nominal closing error | randomised median | worst ({args.trials} trials) | done | falls |"
-    )
-    print("|---|---|---|---|---|---|---|")
+    print(f"| gait | course | nominal closing error | nominal nudged, median / worst of {args.nudges} | "
+          f"randomised median | worst ({args.trials} trials) | done | falls |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|---|")
+    robots = (None, *(("nudged", k) for k in range(args.nudges)), *range(args.trials))
     for gait in args.gaits or ["trot"]:
         lib[gait]
-        rows = pool.map(_course, [(gait, k, args.course) for k in (None, *range(args.trials))])
-        rand = [r[2] for r in rows[1:]] or [float("nan")]
-        print(f"| {gait} | {args.course} | {rows[0][2]:.2f} m | {np.median(rand):.2f} m | {max(rand):.2f} m | "
-              f"{sum(r[3] for r in rows)}/{len(rows)} | {sum(r[4] for r in rows)} |", flush=True)  # fmt: skip
+        rows = pool.map(_course, [(gait, k, args.course) for k in robots])
+        near = [r[2] for r in rows[1 : 1 + args.nudges]]
+        rand = [r[2] for r in rows[1 + args.nudges :]] or [float("nan")]
+        spread = f"{np.median(near):.2f} / {max(near):.2f} m" if near else "-"
+        print(f"| {gait} | {args.course} | {rows[0][2]:.2f} m | {spread} | {np.median(rand):.2f} m | "
+              f"{max(rand):.2f} m | {sum(r[3] for r in rows)}/{len(rows)} | {sum(r[4] for r in rows)} |",
+              flush=True)  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -263,7 +267,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--gaits", type=lambda s: [g for g in s.split(",") if g], default=[])
     p.add_argument("--trials", type=int, default=20, help="randomised robots (tracking, hold, course)")
     p.add_argument("--seconds", type=float, default=30.0, help="heading-hold horizon")
-    p.add_argument("--nudges", type=int, default=10, help="hold: nominal robots nudged (randomised.nudged)")
+    p.add_argument("--nudges", type=int, default=10, help="hold, course: nominal robots nudged (randomised.nudged)")
     p.add_argument("--course", default="square:2", help="course spec (see stoch-pi run --help)")
     p.add_argument("--workers", type=int, default=max(1, mp.cpu_count()))
     args = p.parse_args(argv)
