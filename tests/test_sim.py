@@ -200,8 +200,8 @@ def test_a_randomised_foot_friction_reaches_the_physics():
 
 
 def test_a_nudged_robot_is_the_nominal_one_started_a_hair_off_its_pose():
-    """``randomised.nudged``: what ``steering_bench hold`` draws one nominal run's spread from; the model itself
-    (servos, friction, mass, calibration), only its start pose within 1e-5 rad, the same for the same draw."""
+    """``randomised.nudged``: what ``steering_bench hold`` and ``course`` draw a nominal run's spread from: the model
+    itself (servos, friction, mass, calibration), only its start within 1e-5 rad, the same for the same draw."""
     import pybullet as pb
 
     from sim_backend.backend import SimBackend
