@@ -10,10 +10,10 @@ Heading error is the true heading's largest deviation from the one walking start
 walking with its heading held, as ``walk`` does (and, to compare, open loop: ``hold_heading`` off):
 instantaneous, and cycle-averaged (the body yaws back and forth within every stride by the gait's own design; the
 average over one gait cycle is where the robot is heading; ``heading_errors``). Randomised robots are
-``sim_backend.randomised``'s (seeded: trial k is the same robot in every run); ``hold`` and ``course`` also walk
-the nominal robot nudged (``randomised.nudged``: every joint started within 1e-5 rad of the model's pose),
-because one nominal run of a gait that wanders is one draw of a chaotic walk, whose last bits differ from machine
-to machine with the BLAS kernel numpy runs on. Results are Markdown tables.
+``sim_backend.randomised``'s (seeded: trial k is the same robot in every run); ``tracking``, ``hold`` and
+``course`` also walk the nominal robot nudged (``randomised.nudged``: every joint started within 1e-5 rad of the
+model's pose), because one nominal run of a gait that wanders is one draw of a chaotic walk, whose last bits
+differ from machine to machine with the BLAS kernel numpy runs on. Results are Markdown tables.
 
 ``step`` measures the two things no heading loop can beat: how long after a step of u (0 to the arc, +-0.5, at
 ``STEP_AT_S`` of open-loop walking) the heading starts to move the commanded way (the *dead time*, from a ramp
@@ -161,27 +161,31 @@ def _course(job):
 
 
 def tracking(args, pool) -> None:
-    """Nominal, a row per command; then on the randomised robots, a row per gait: how many of its trials
-    (every command on every robot) tracked within 20 %, and the median and worst error."""
+    """Nominal, a row per command, with the median and worst error of the nominal robot nudged (as ``hold``);
+    then on the randomised robots, a row per gait: how many of its trials (every command on every robot) tracked
+    within 20 %, and the median and worst error."""
     lib = _library()
-    jobs = []
+    commands = []
     for gait in args.gaits or lib.names():
         cap = lib[gait].turning.max_yaw_rate_deg_s
-        for c in (5, -5, 10, -10, cap, -cap):
-            if abs(c) <= cap + 1e-9:
-                jobs += [(gait, float(c), k) for k in (None, *range(args.trials))]
+        commands += [(gait, float(c)) for c in (5, -5, 10, -10, cap, -cap) if abs(c) <= cap + 1e-9]
+    robots = (None, *(("nudged", k) for k in range(args.nudges)), *range(args.trials))
     window = f"{TRACK_SETTLE_S:g}..{TRACK_SETTLE_S + TRACK_SECONDS:g} s"
-    print(f"| gait | command deg/s | achieved deg/s (mean over {window}) | error | forward m/s | fell |")
-    print("|---|---|---|---|---|---|")
+    print(f"| gait | command deg/s | achieved deg/s (mean over {window}) | error | "
+          f"nominal nudged error, median / worst of {args.nudges} | forward m/s | fell |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|")
     randomised: dict[str, list[float]] = {}
-    for gait, command, k, w in pool.imap(_track, jobs):
-        err = abs(w.yaw_rate_deg_s - command) / abs(command)
-        if k is not None:
-            randomised.setdefault(gait, []).append(err)
-            continue
-        cells = [gait, f"{command:+.1f}", f"{w.yaw_rate_deg_s:+.2f}", f"{100 * err:.0f} %", f"{w.forward_mps:.3f}"]
-        print("| " + " | ".join([*cells, str(w.fell)]) + " |", flush=True)
-    if randomised:
+    for gait, command in commands:
+        rows = pool.map(_track, [(gait, command, k) for k in robots])
+        errs = [abs(w.yaw_rate_deg_s - command) / abs(command) for *_, w in rows]
+        near = errs[1 : 1 + args.nudges]
+        randomised.setdefault(gait, []).extend(errs[1 + args.nudges :])
+        w = rows[0][3]
+        spread = f"{100 * np.median(near):.0f} / {100 * max(near):.0f} %" if near else "-"
+        cells = [gait, f"{command:+.1f}", f"{w.yaw_rate_deg_s:+.2f}", f"{100 * errs[0]:.0f} %", spread,
+                 f"{w.forward_mps:.3f}", str(w.fell)]  # fmt: skip
+        print("| " + " | ".join(cells) + " |", flush=True)
+    if args.trials:
         print("\n| gait | randomised robots x commands | within 20 % | median error | worst error |")
         print("|---|---|---|---|---|")
         for gait, errs in randomised.items():
@@ -267,7 +271,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--gaits", type=lambda s: [g for g in s.split(",") if g], default=[])
     p.add_argument("--trials", type=int, default=20, help="randomised robots (tracking, hold, course)")
     p.add_argument("--seconds", type=float, default=30.0, help="heading-hold horizon")
-    p.add_argument("--nudges", type=int, default=10, help="hold, course: nominal robots nudged (randomised.nudged)")
+    p.add_argument("--nudges", type=int, default=10, help="nominal robots nudged (randomised.nudged)")
     p.add_argument("--course", default="square:2", help="course spec (see stoch-pi run --help)")
     p.add_argument("--workers", type=int, default=max(1, mp.cpu_count()))
     args = p.parse_args(argv)
