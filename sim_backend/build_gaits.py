@@ -95,7 +95,7 @@ SCALES = {
         # the fewest that find a spin within the servo limits from where the search starts (fewer fail clearly)
         steering=_flags(f"--iterations 2 --population 6 {_TINY} --seconds 2.6 --measure-seconds 2.6 --robots="),
         steered=("trot",),
-        randomised=_flags("--trials 1 --seconds 1 --nominal-seconds 1 --workers 1"),
+        randomised=_flags("--trials 1 --seconds 1 --nominal-seconds 1 --nudges 0 --workers 1"),
     ),
 }
 

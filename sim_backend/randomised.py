@@ -8,6 +8,8 @@ Each trial (seeded: trial k of any run is the same robot) draws servo gains kp a
 x0.5..1.0, a payload of 0..0.45 kg (15 % of 3 kg), a calibration off by +-3 deg per joint, a start pose +-5 deg
 per joint and 0.3 deg of encoder noise. The gait walks as ``walk`` walks it, its heading held on the IMU
 (``--open-loop``: with ``hold_heading`` off, as the gaits were searched); the record says which.
+The nominal robot is also walked nudged (``nudged``, ``--nudges``, over the trials' horizon): one nominal run of
+a gait that wanders is one draw of a chaotic walk. Those figures are printed, not recorded.
 """
 
 from __future__ import annotations
@@ -62,10 +64,17 @@ def nudged(k: int) -> SimBackend:
     return SimBackend(rate_hz=100.0, seed=k, initial_q=start)
 
 
-def trial(library, gait: str, k: int | None, seconds: float, hold: bool = True) -> tuple[list[str], bool, float]:
-    """Fault kinds, whether it fell, and its speed along the start heading: robot k, or the nominal one; the
+def backend_for(which) -> SimBackend:
+    """None: the nominal robot; k: randomised robot k; ("nudged", k): the nominal one nudged (``nudged``)."""
+    if which is None:
+        return SimBackend(rate_hz=100.0)
+    return nudged(which[1]) if isinstance(which, tuple) else robot(which)
+
+
+def trial(library, gait: str, k, seconds: float, hold: bool = True) -> tuple[list[str], bool, float]:
+    """Fault kinds, whether it fell, and its speed along the start heading: robot k (``backend_for``); the
     heading held as ``walk`` holds it, or (``hold`` off) open loop."""
-    backend = SimBackend(rate_hz=100.0) if k is None else robot(k)
+    backend = backend_for(k)
     truth = TruthTracker(backend)
     controller = Controller(library, gait, ControllerConfig(steering=SteeringConfig(hold_heading=hold)))
     rt = Runtime(backend, controller, observers=[lambda *_: truth.after_tick()])
@@ -85,6 +94,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--trials", type=int, default=20, help="randomised robots 0..N-1 per gait")
     p.add_argument("--seconds", type=float, default=20.0, help="horizon of each randomised trial")
     p.add_argument("--nominal-seconds", type=float, default=60.0, help="horizon of the nominal walk")
+    p.add_argument("--nudges", type=int, default=10, help="nominal robots nudged (nudged), over --seconds each")
     p.add_argument("--gaits", default="", help="comma-separated (default: every gait)")
     p.add_argument("--record", action="store_true", help="write the figures into the library's gaits")
     p.add_argument("--open-loop", action="store_true", help="walk with the heading not held (hold_heading off)")
@@ -95,13 +105,18 @@ def main(argv: list[str] | None = None) -> int:
     with mp.get_context("fork").Pool(args.workers) as pool:
         for gait in [g for g in args.gaits.split(",") if g] or library.names():
             hold = not args.open_loop
+            robots = [("nudged", k) for k in range(args.nudges)] + list(range(args.trials))
             jobs = [(library, gait, None, args.nominal_seconds, hold)] + [(library, gait, k, args.seconds, hold)
-                                                                          for k in range(args.trials)]  # fmt: skip
-            (_, nominal_fell, nominal), *trials = pool.map(_trial_job, jobs)
+                                                                          for k in robots]  # fmt: skip
+            (_, nominal_fell, nominal), *rest = pool.map(_trial_job, jobs)
+            near, trials = [v for _, _, v in rest[: args.nudges]], rest[args.nudges :]
             kinds: collections.Counter[str] = collections.Counter(f for faults, _, _ in trials for f in faults)
             speeds = [v for _, _, v in trials]
             falls, backwards = sum(fell for _, fell, _ in trials), sum(v < 0.0 for v in speeds)
-            print(f"{gait:<7} nominal {nominal:.2f} m/s over {args.nominal_seconds:g} s{' (fell)' * nominal_fell}; "
+            spread = (f"; nudged {np.median(near):.2f} ({min(near):.2f}-{max(near):.2f}) over {args.seconds:g} s"
+                      if near else "")  # fmt: skip
+            fell = " (fell)" * nominal_fell
+            print(f"{gait:<7} nominal {nominal:.2f} m/s over {args.nominal_seconds:g} s{fell}{spread}; "
                   f"{args.trials} trials x {args.seconds:g} s: faults {dict(kinds) or 'none'}, falls {falls}, "
                   f"speed median {np.median(speeds):.2f}, worst {min(speeds):.2f} m/s, backwards {backwards}",
                   flush=True)  # fmt: skip

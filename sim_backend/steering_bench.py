@@ -33,8 +33,7 @@ import numpy as np
 
 from sim_backend.backend import SimBackend
 from sim_backend.evaluate import heading_wander_deg
-from sim_backend.randomised import nudged
-from sim_backend.randomised import robot as randomised_robot
+from sim_backend.randomised import backend_for
 from sim_backend.steering import walk
 from stoch_pi.control.controller import Controller, ControllerConfig, Mode
 from stoch_pi.control.loop import Runtime
@@ -56,7 +55,7 @@ def _library():
 def _track(job):
     gait, command, k = job
     lib = _library()
-    backend = _robot(k)
+    backend = backend_for(k)
     w = walk(lib, gait, None, TRACK_SETTLE_S + TRACK_SECONDS, backend=backend, yaw_rate_deg_s=command,
              settle_s=TRACK_SETTLE_S)  # fmt: skip
     return gait, command, k, w
@@ -71,16 +70,9 @@ def heading_errors(yaw_deg, rate_hz: float, frequency_hz: float) -> tuple[float,
     return float(np.abs(yaw).max()), float(np.abs(mean).max())
 
 
-def _robot(which) -> SimBackend:
-    """None: the nominal robot; k: randomised robot k; ("nudged", k): the nominal one nudged (``nudged``)."""
-    if which is None:
-        return SimBackend()
-    return nudged(which[1]) if isinstance(which, tuple) else randomised_robot(which)
-
-
 def _hold(job):
     gait, k, seconds, hold = job
-    backend = _robot(k)
+    backend = backend_for(k)
     truth = TruthTracker(backend)
     controller = Controller(_library(), gait, ControllerConfig(steering=SteeringConfig(hold_heading=hold)))
     yaw = []
@@ -148,7 +140,7 @@ def _arc(job):
 
 def _course(job):
     gait, k, spec = job
-    backend = _robot(k)
+    backend = backend_for(k)
     truth = TruthTracker(backend)
     course = CourseDriver(parse_course(spec))
     controller = Controller(_library(), gait)

@@ -205,7 +205,7 @@ def test_a_nudged_robot_is_the_nominal_one_started_a_hair_off_its_pose():
     import pybullet as pb
 
     from sim_backend.backend import SimBackend
-    from sim_backend.randomised import NUDGE_RAD, nudged
+    from sim_backend.randomised import NUDGE_RAD, backend_for, nudged
 
     def start(b):
         with b:
@@ -218,6 +218,8 @@ def test_a_nudged_robot_is_the_nominal_one_started_a_hair_off_its_pose():
     assert model == nominal
     assert np.all(np.abs(q) <= NUDGE_RAD) and np.any(q != 0.0)
     assert np.array_equal(q, start(nudged(3))[1]) and not np.array_equal(q, start(nudged(4))[1])
+    assert np.array_equal(q, start(backend_for(("nudged", 3)))[1])  # how the benches name it
+    assert start(backend_for(None))[0] == nominal and start(backend_for(3))[0] != nominal
 
 
 def test_a_ground_slope_tilts_the_plane():
