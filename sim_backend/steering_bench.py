@@ -70,6 +70,11 @@ def heading_errors(yaw_deg, rate_hz: float, frequency_hz: float) -> tuple[float,
     return float(np.abs(yaw).max()), float(np.abs(mean).max())
 
 
+def _robots(args) -> tuple:
+    """What a figure walks, in order: the nominal robot, ``args.nudges`` nudged ones, ``args.trials`` randomised."""
+    return (None, *(("nudged", k) for k in range(args.nudges)), *range(args.trials))
+
+
 def _hold(job):
     gait, k, seconds, hold = job
     backend = backend_for(k)
@@ -161,7 +166,7 @@ def tracking(args, pool) -> None:
     for gait in args.gaits or lib.names():
         cap = lib[gait].turning.max_yaw_rate_deg_s
         commands += [(gait, float(c)) for c in (5, -5, 10, -10, cap, -cap) if abs(c) <= cap + 1e-9]
-    robots = (None, *(("nudged", k) for k in range(args.nudges)), *range(args.trials))
+    robots = _robots(args)
     window = f"{TRACK_SETTLE_S:g}..{TRACK_SETTLE_S + TRACK_SECONDS:g} s"
     print(f"| gait | command deg/s | achieved deg/s (mean over {window}) | error | "
           f"nominal nudged error, median / worst of {args.nudges} | forward m/s | fell |")  # fmt: skip
@@ -193,7 +198,7 @@ def hold(args, pool) -> None:
           f"nominal nudged, median / worst of {args.nudges} | randomised median | worst ({args.trials} trials) | "
           "speed nominal / randomised median / worst m/s | backwards | falls | faults |")  # fmt: skip
     print("|---|---|---|---|---|---|---|---|---|---|")
-    robots = (None, *(("nudged", k) for k in range(args.nudges)), *range(args.trials))
+    robots = _robots(args)
     for gait in args.gaits or lib.names():
         for hold in (True, False):
             rows = pool.map(_hold, [(gait, k, args.seconds, hold) for k in robots])
@@ -245,7 +250,7 @@ def course(args, pool) -> None:
     print(f"| gait | course | nominal closing error | nominal nudged, median / worst of {args.nudges} | "
           f"randomised median | worst ({args.trials} trials) | done | falls |")  # fmt: skip
     print("|---|---|---|---|---|---|---|---|")
-    robots = (None, *(("nudged", k) for k in range(args.nudges)), *range(args.trials))
+    robots = _robots(args)
     for gait in args.gaits or ["trot"]:
         lib[gait]
         rows = pool.map(_course, [(gait, k, args.course) for k in robots])
