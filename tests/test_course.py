@@ -75,9 +75,9 @@ def test_an_initial_turn_on_a_robot_that_cannot_turn_keeps_its_heading_error_bou
 @pytest.mark.sim
 def test_the_trot_goes_round_a_2_m_square_by_dead_reckoning():
     """Three left corners by the IMU's heading, back to the start by dead reckoning: the robot ends up turned
-    three quarters, give or take half a corner, and near where it began. The closing error is 0.16 m today, but
-    one draw (one joint's start nudged by 1e-5 rad spreads it over 0.14-1.10 m, median 0.47), so the bound is
-    above the worst of 30 randomised robots (1.54 m): it catches a broken course, not a new draw (timed legs,
+    three quarters, give or take half a corner, and near where it began. The closing error is 0.23 m here, but
+    one draw (the nominal robot nudged by 1e-5 rad spreads it over 0.09-0.65 m, median 0.29), so the bound is
+    above the worst of 30 randomised robots (1.77 m): it catches a broken course, not a new draw (timed legs,
     before the dead reckoning, closed within 1.13 m and 2.99 at worst). The figures are the bench's: python -m
     sim_backend.steering_bench course."""
     proc = _run("--backend", "sim", "--gait", "trot", "--course", "square:2", "--json")

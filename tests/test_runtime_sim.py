@@ -75,12 +75,11 @@ def test_switching_trot_bound_walk_trot_while_walking(turn):
         assert math.degrees(truth.yaw_unwrapped) > 30.0  # it kept turning left through the switches
 
 
-@pytest.mark.parametrize(("command", "within"), [(5.0, 0.2), (-5.0, 0.3), (10.0, 0.2), (-10.0, 0.2), ("max", 0.2),
-                                                ("-max", 0.2)])  # fmt: skip
-def test_the_trot_tracks_a_yaw_rate_command_in_both_directions(command, within):
-    """Steady state (5..11 s after the command, given with walk) within 20 % of the command; -5 deg/s within 30 %
-    (25 % measured: the integral term takes ~10 s to carry u to where a small right turn lies; over 11..17 s it
-    averages -5.2). The trot's cap is about 24 deg/s."""
+@pytest.mark.parametrize("command", [5.0, -5.0, 10.0, -10.0, "max", "-max"])
+def test_the_trot_tracks_a_yaw_rate_command_in_both_directions(command):
+    """Steady state (5..11 s after the command, given with walk) within 20 % of the command: measured 15, 11, 2, 8,
+    12 and 1 %, and over the nominal robot nudged 10 times at worst 13, 15, 21, 9, 8 and 5 % (``steering_bench
+    tracking``: a draw on another machine may land near the bound). The trot's cap is about 24 deg/s."""
     from stoch_pi.control.controller import Mode
 
     rt, truth, _ = _runtime(gait="trot")
@@ -94,7 +93,7 @@ def test_the_trot_tracks_a_yaw_rate_command_in_both_directions(command, within):
         rt.run(6.0)
         rate = math.degrees(truth.yaw_unwrapped - yaw0) / 6.0
     assert not truth.fell and rt.safety.faults == []
-    assert cap >= 20.0 and abs(rate - command) < within * abs(command), rate
+    assert cap >= 20.0 and abs(rate - command) < 0.2 * abs(command), rate
 
 
 def test_turn_0_holds_the_trots_heading_for_30_s():

@@ -204,6 +204,26 @@ def test_turn_0_after_a_turn_holds_where_the_robot_is_then(steerable_library):
     assert steering.reference == pytest.approx(steering.heading)
 
 
+def test_a_turn_leaves_the_bias_its_hold_learnt_and_does_not_overshoot(steerable_library):
+    """The integral is the gait's own veer, learnt while holding a heading; a turn's lag behind its moving
+    reference is not a veer. Learnt while turning, it wound up (here to its bound, 12.5 deg/s), overshot every
+    corner of the square course (the trot's by up to 27 deg; here by 12.9 deg) and each correction wound it up the
+    other way. A yaw rate needs no integral to be tracked: the heading's lag behind its reference settles."""
+    gait = steerable_library["trot"]
+    steering = Steering()
+    headings, _ = plant(gait, steering, 20.0, bias_deg_s=2.0)
+    veer = steering.bias_deg_s
+    assert veer < -1.0  # it learnt the veer
+    steering.command(15.0)  # faster than the gait turns (its peak: 13 deg/s), as a corner asks near the cap
+    headings, _ = plant(gait, steering, 4.0, bias_deg_s=2.0, yaw0=math.radians(headings[-1]))
+    assert steering.bias_deg_s == veer
+    corner = steering.reference
+    steering.hold(corner)
+    headings, _ = plant(gait, steering, 10.0, bias_deg_s=2.0, yaw0=math.radians(headings[-1]))
+    assert (headings - math.degrees(corner)).max() < 8.0  # the loop's own overshoot (P through the heading filter)
+    assert abs(headings[-1] - math.degrees(corner)) <= SteeringConfig().deadband_deg + 0.5
+
+
 @settings(max_examples=60, deadline=None)
 @given(error=st.floats(-1e6, 1e6), command=st.floats(-30, 30))
 def test_the_feedback_is_bounded_and_u_is_rate_limited(steerable_library, error, command):

@@ -12,7 +12,9 @@ magnetometer fusion that is the gyro's z rate, its offset measured at start, int
 
     e   = wrap(ψ_r - ψ)              heading error; ψ_r is held within ±``error_max`` of ψ (bounded, no windup)
     e'  = e less a ±``deadband``      small errors are left alone: every change of u costs a gait some rhythm
-    b  += k_i·e'·dt, |b| <= F/2      the gait's own bias (every real robot veers a little), learnt slowly
+    b  += k_i·e'·dt, |b| <= F/2      the gait's own bias (every real robot veers a little), learnt slowly, and
+                                     only while holding (ω_c = 0): a turn's lag behind its moving reference is
+                                     not a veer (learnt, it wound up and overshot a course's every corner)
     ω_d = ω_c + clamp(k·e' + b, ±F)  the yaw rate to ask of the gait: command plus bounded feedback
     u   = u_p·ω_d / (s·ω_p)          the turning amount: the secant through the response's peak that way (Turning)
 
@@ -151,8 +153,10 @@ class Steering:
                     error = math.copysign(e_max, error)
                 self.error_deg = e = error * DEG
                 e = e - band if e > band else e + band if e < -band else 0.0
-                b = self.bias_deg_s + k_i * e * dt
-                self.bias_deg_s = b = b_max if b > b_max else -b_max if b < -b_max else b
+                b = self.bias_deg_s
+                if command == 0.0:
+                    b += k_i * e * dt
+                    self.bias_deg_s = b = b_max if b > b_max else -b_max if b < -b_max else b
                 fb = k * e + b
                 desired += f_max if fb > f_max else -f_max if fb < -f_max else fb
         target = gait.turning.u_for(desired / (speed if speed > 1e-3 else 1e-3))
