@@ -143,15 +143,20 @@ class Turning:
         self.response = TurnResponse(self.response_u, self.response_yaw_rate_deg_s, self.response_speed_mps)
         self.left_peak, self.right_peak = self.response.peaks
         self._at: dict[float, TurnResponse] = {1.0: self.response}
+        # each way's secant as u_for reads it, (peak rate, its u; the right's u negative): u = |ω|/ω_p·u_p to the bit
+        (reach_l, peak_l), (reach_r, peak_r) = self.left_peak, self.right_peak
+        self._left = (peak_l, reach_l) if peak_l > 0.0 else (math.inf, 0.0)  # no turn that way: u = 0
+        self._right = (peak_r, -reach_r) if peak_r > 0.0 else (math.inf, 0.0)
 
     def u_for(self, yaw_rate_deg_s: float) -> float:
-        """The feed-forward turning amount for a yaw rate at speed scale 1, at most the peak's |u|."""
-        reach, peak = self.left_peak if yaw_rate_deg_s >= 0.0 else self.right_peak
-        if not peak > 0.0:
-            return 0.0
-        u = abs(yaw_rate_deg_s) / peak * reach
-        u = reach if u > reach else u
-        return u if yaw_rate_deg_s >= 0.0 else -u
+        """The feed-forward turning amount for a yaw rate at speed scale 1, at most the peak's |u| (every tick)."""
+        if yaw_rate_deg_s >= 0.0:
+            peak, reach = self._left
+            u = yaw_rate_deg_s / peak * reach
+            return reach if u > reach else u
+        peak, reach = self._right
+        u = yaw_rate_deg_s / peak * -reach
+        return reach if u < reach else u
 
     def at_cadence(self, scale: float) -> TurnResponse:
         """The response at a frequency scale: linear between the measured ones (the response's own is 1), held at

@@ -91,6 +91,16 @@ def test_a_response_that_falls_beyond_its_peak_is_used_up_to_the_peak_only(peake
     assert wrong_way.right_peak == (0.0, 0.0) and wrong_way.u_for(-5.0) == 0.0  # no right turn to be had
 
 
+def test_the_feed_forward_is_the_secant_to_the_bit_both_ways(peaked_library):
+    """u = |ω|/ω_p·u_p with the sign of ω, capped at u_p, exactly as written: a chaotic walk amplifies the last bit of
+    u, and the published figures were measured with this arithmetic."""
+    t = peaked_library["trot"].turning
+    rng = np.random.default_rng(0)
+    for w in [*rng.normal(0.0, 8.0, 500), *rng.uniform(-1e-6, 1e-6, 50), 3.9, -3.9, 11.6, -11.6, 0.0]:
+        reach, peak = t.left_peak if w >= 0.0 else t.right_peak
+        assert t.u_for(w) == math.copysign(min(abs(w) / peak * reach, reach), w), w
+
+
 def test_the_measured_response_inverted_gives_the_u_that_yaws_that_fast_up_to_the_peak(peaked_library):
     """What ``vel`` predicts forward speed with: not the secant (u_for), the response itself, where it rises."""
     turning = with_test_steering(peaked_library, (-30.0, -12.0, 0.0, 12.0, 30.0))["trot"].turning

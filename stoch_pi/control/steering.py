@@ -73,6 +73,7 @@ class Steering:
         # the update's constants, read once a tick (the config is frozen)
         self._loop = (cfg.error_max_deg * RAD, cfg.deadband_deg, 0.5 * cfg.feedback_max_deg_s, cfg.bias_gain,
                       cfg.heading_gain, cfg.feedback_max_deg_s)  # fmt: skip
+        self._u_rate = cfg.u_rate
         self.active = False  # a yaw-rate command is in force
         self.engaged = cfg.hold_heading  # the loop steers while walking: a command is in force, or the heading held
         self.command_deg_s = 0.0
@@ -128,29 +129,29 @@ class Steering:
         self.yaw_rate_deg_s += a * (rate * DEG - self.yaw_rate_deg_s)
 
     def update(self, gait: Gait, speed: float, walking: bool, imu_valid: bool, dt: float) -> float:
-        """The turning amount u in -1..1 for this tick."""
-        cfg = self.config
+        """The turning amount u in -1..1 for this tick (in locals and plain floats: it runs every tick)."""
         if self.open_loop_u is not None:
             self.u = self.open_loop_u
             return self.u
         self.feedback = False
-        if not (walking and self.engaged) or gait.turning is None:
+        turning = gait.turning
+        if not (walking and self.engaged) or turning is None:
             self.reference, self.error_deg = self.heading, 0.0
-            self.u = approach(self.u, 0.0, cfg.u_rate * dt)
+            self.u = approach(self.u, 0.0, self._u_rate * dt)
             return self.u
-        command = self.command_deg_s
-        desired, heading = command, self.heading
+        desired = command = self.command_deg_s
+        heading = self.heading
         if heading is not None:  # None: no heading to steer by (the gyro's offset unknown): the command alone
-            if self.reference is None:
-                self.reference = heading
-            self.reference = reference = self.reference + command * RAD * dt
+            reference = self.reference
+            reference = (heading if reference is None else reference) + command * RAD * dt
             if imu_valid:
                 self.feedback = True
                 e_max, band, b_max, k_i, k, f_max = self._loop
                 error = reference - heading
-                if error > e_max or error < -e_max:
-                    self.reference = heading + math.copysign(e_max, error)
-                    error = math.copysign(e_max, error)
+                if error > e_max:
+                    reference, error = heading + e_max, e_max
+                elif error < -e_max:
+                    reference, error = heading - e_max, -e_max
                 self.error_deg = e = error * DEG
                 e = e - band if e > band else e + band if e < -band else 0.0
                 b = self.bias_deg_s
@@ -159,9 +160,9 @@ class Steering:
                     self.bias_deg_s = b = b_max if b > b_max else -b_max if b < -b_max else b
                 fb = k * e + b
                 desired += f_max if fb > f_max else -f_max if fb < -f_max else fb
-        target = gait.turning.u_for(desired / (speed if speed > 1e-3 else 1e-3))
-        self.u = approach(self.u, target, cfg.u_rate * dt)
-        return self.u
+            self.reference = reference
+        self.u = u = approach(self.u, turning.u_for(desired / (speed if speed > 1e-3 else 1e-3)), self._u_rate * dt)
+        return u
 
 
 def approach(value: float, target: float, step: float) -> float:
