@@ -5,6 +5,7 @@
     python -m sim_backend.steering_bench course --trials 10  # square:2 closing error, nominal and randomised
     python -m sim_backend.steering_bench step                # what bounds the hold: dead time and own wander
     python -m sim_backend.steering_bench arcs                # the trot's fastest turns while walking on (vel)
+    python -m sim_backend.steering_bench trace --gaits pace --robot 15   # one walk, second by second: why it failed
 
 Heading error is the true heading's largest deviation from the one walking started with (ground truth), while
 walking with its heading held, as ``walk`` does (and, to compare, open loop: ``hold_heading`` off):
@@ -21,6 +22,11 @@ fitted to the cycle-averaged heading; ``step_figures``), and how fast the gait's
 wanders with u held at 0 (its largest change over any one second before the step). A loop that waits L seconds
 to see its correction act lets a wander of w deg/s grow to about w·L before it is caught, on top of the swing
 within a cycle.
+
+``trace`` walks one gait on one robot (``--robot K``, ``--nudge K``, default nominal) with its heading held, or
+``--turn`` a yaw rate, and prints a row per second: the turning amount u (mean, least, most), the controller's
+heading error and integral, the true heading and the forward speed. ``hold --per-robot`` lists every robot's
+figures after a gait's row: which robots a median and a worst come from.
 """
 
 from __future__ import annotations
@@ -134,6 +140,48 @@ def _step(job):
     return gait, u, *step_figures(yaw, backend.rate_hz, controller.library[gait].frequency_hz), truth.fell
 
 
+TRACE_COLUMNS = ("t_s", "u_mean", "u_min", "u_max", "error_deg", "bias_deg_s", "heading_deg", "forward_mps")
+
+
+def trace_rows(gait: str, which, seconds: float, turn_deg_s: float | None = None) -> list[tuple[float, ...]]:
+    """One walk of ``gait`` on robot ``which`` (``randomised.backend_for``), one row (TRACE_COLUMNS) per whole
+    second from the first: the heading relative to the one at the start, the speed along the body's heading."""
+    backend = backend_for(which)
+    truth = TruthTracker(backend)
+    controller = Controller(_library(), gait)
+    ticks: list[tuple[float, ...]] = []
+
+    def observe(rt, state, command):
+        truth.after_tick()
+        s, gt = controller.steering, truth.last
+        forward = float(gt.velocity[0] * math.cos(gt.yaw) + gt.velocity[1] * math.sin(gt.yaw))
+        ticks.append((truth.t, s.u, s.error_deg, s.bias_deg_s, math.degrees(truth.yaw_unwrapped), forward))
+
+    rt = Runtime(backend, controller, observers=[observe])
+    controller.request_mode(Mode.WALK)
+    if turn_deg_s is not None:
+        controller.request_turn(turn_deg_s)
+    with backend:
+        rt.run(seconds, until=lambda r: truth.fell)
+    a = np.array(ticks)
+    rows = []
+    for second in range(math.ceil(a[-1, 0] - 1e-9)):  # the last one partial if it fell
+        w = a[(a[:, 0] > second) & (a[:, 0] <= second + 1)]
+        u = w[:, 1]
+        rows.append((float(second), u.mean(), u.min(), u.max(), w[:, 2].mean(), w[:, 3].mean(), w[-1, 4],
+                     w[:, 5].mean()))  # fmt: skip
+    return rows
+
+
+def trace(args, pool) -> None:
+    gait = (args.gaits or ["trot"])[0]
+    which = ("nudged", args.nudge) if args.nudge is not None else args.robot
+    print(f"| {' | '.join(TRACE_COLUMNS)} |")
+    print("|" + "---|" * len(TRACE_COLUMNS))
+    for row in trace_rows(gait, which, args.seconds, args.turn):
+        print("| " + " | ".join(f"{v:+.2f}" if i else f"{v:g}" for i, v in enumerate(row)) + " |", flush=True)
+
+
 ARC_COMMANDS = [(vx, wz) for wz in (15.0, -15.0, 18.0, -18.0, 20.0, -20.0) for vx in (0.2, 0.3, 0.4)]
 
 
@@ -213,6 +261,14 @@ def hold(args, pool) -> None:
                   f"{nominal[4]:.2f} / {np.median(speeds):.2f} / {min(speeds):.2f} | "
                   f"{sum(v < 0.0 for v in speeds)} | {sum(r[5] for r in rows)} | {faults or 'none'} |",
                   flush=True)  # fmt: skip
+            if args.per_robot:
+                for _, k, worst, averaged, speed, fell, kinds in rows:
+                    print(f"|  | {_robot_name(k)} | {worst:.1f} / {averaged:.1f} deg | | | | {speed:.2f} | | "
+                          f"{fell} | {kinds or 'none'} |")  # fmt: skip
+
+
+def _robot_name(k) -> str:
+    return "nominal" if k is None else f"nudged {k[1]}" if isinstance(k, tuple) else f"robot {k}"
 
 
 def _median_worst(errors: list[float], averaged: list[float]) -> str:
@@ -264,16 +320,21 @@ def course(args, pool) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m sim_backend.steering_bench", description=__doc__.split("\n\n")[0])
-    p.add_argument("figure", choices=["tracking", "hold", "course", "step", "arcs"])
+    p.add_argument("figure", choices=["tracking", "hold", "course", "step", "arcs", "trace"])
     p.add_argument("--gaits", type=lambda s: [g for g in s.split(",") if g], default=[])
     p.add_argument("--trials", type=int, default=20, help="randomised robots (tracking, hold, course)")
-    p.add_argument("--seconds", type=float, default=30.0, help="heading-hold horizon")
+    p.add_argument("--seconds", type=float, default=30.0, help="heading-hold (and trace) horizon")
     p.add_argument("--nudges", type=int, default=10, help="nominal robots nudged (randomised.nudged)")
     p.add_argument("--course", default="square:2", help="course spec (see stoch-pi run --help)")
+    p.add_argument("--per-robot", action="store_true", help="hold: every robot's figures after its gait's row")
+    p.add_argument("--robot", type=int, default=None, help="trace: randomised robot K (default the nominal one)")
+    p.add_argument("--nudge", type=int, default=None, help="trace: the nominal robot nudged, draw K")
+    p.add_argument("--turn", type=float, default=None, help="trace: a yaw-rate command (deg/s), not a held heading")
     p.add_argument("--workers", type=int, default=max(1, mp.cpu_count()))
     args = p.parse_args(argv)
     with mp.get_context("fork").Pool(args.workers) as pool:
-        {"tracking": tracking, "hold": hold, "course": course, "step": step, "arcs": arcs}[args.figure](args, pool)
+        figures = {"tracking": tracking, "hold": hold, "course": course, "step": step, "arcs": arcs, "trace": trace}
+        figures[args.figure](args, pool)
     return 0
 
 

@@ -138,3 +138,29 @@ def test_a_shove_that_tips_the_robot_triggers_the_safe_action():
     kinds = [f.kind for f in rt.safety.faults]
     assert "tilt" in kinds
     assert rt.controller.mode is Mode.FAULT and not enabled  # limp after a tilt
+
+
+def test_a_trace_shows_a_turn_second_by_second(capsys):
+    """``steering_bench trace``: one row per second, u within its row's least and most, the heading turning the
+    commanded way (the trot told +10 deg/s turns at least 15 deg in seconds 2..5), and the table printed."""
+    from sim_backend.steering_bench import TRACE_COLUMNS, main, trace_rows
+
+    rows = trace_rows("trot", None, 6.0, turn_deg_s=10.0)
+    assert [r[0] for r in rows] == [0.0, 1.0, 2.0, 3.0, 4.0, 5.0]
+    assert all(len(r) == len(TRACE_COLUMNS) and -1.0 <= r[2] <= r[1] <= r[3] <= 1.0 for r in rows)
+    assert rows[5][6] - rows[1][6] > 15.0 and rows[5][7] > 0.2  # still walking on
+    assert main(["trace", "--gaits", "trot", "--nudge", "3", "--seconds", "2", "--workers", "1"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("| t_s | u_mean") and len(out) == 2 + 2
+
+
+def test_hold_per_robot_lists_every_robot_it_walked(capsys):
+    from sim_backend.steering_bench import main
+
+    args = ["hold", "--gaits", "trot", "--trials", "2", "--nudges", "1", "--seconds", "2", "--per-robot"]
+    assert main([*args, "--workers", "1"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    held = lines.index(next(line for line in lines if "| held |" in line))
+    assert [line.split("|")[2].strip() for line in lines[held + 1 : held + 5]] == [
+        "nominal", "nudged 0", "robot 0", "robot 1"
+    ]  # fmt: skip
