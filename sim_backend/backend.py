@@ -29,6 +29,8 @@ log = logging.getLogger("stoch_pi.sim")
 
 GRAVITY = 9.80665
 ENCODER_COUNTS = 1024
+GROUND_TILE_M = 200.0  # plane.urdf's collision box: 200 x 200 m, so the world ended 100 m out (107 s of trotting)
+GROUND_AHEAD_M = 20.0  # a tile's neighbours are laid when the robot comes this near its edge
 
 
 def quat_xyzw_to_wxyz(q) -> np.ndarray:
@@ -85,9 +87,11 @@ class SimBackend(Backend):
             numSolverIterations=self.SOLVER_ITERATIONS, deterministicOverlappingPairs=1, physicsClientId=c
         )
         # the ground pitched about y: +slope rises ahead of the robot (which walks along +x)
-        tilt = pb.getQuaternionFromEuler([0.0, -ground_slope_rad, 0.0])
-        self.plane = pb.loadURDF("plane.urdf", [0, 0, 0], tilt, physicsClientId=c)
-        pb.changeDynamics(self.plane, -1, lateralFriction=1.0, physicsClientId=c)
+        self._tilt = pb.getQuaternionFromEuler([0.0, -ground_slope_rad, 0.0])
+        self._tilt_R = pb.getMatrixFromQuaternion(self._tilt)  # row-major: ground plane axes -> world
+        self.ground: dict[tuple[int, int], int] = {}  # the ground's tiles by their index in its plane
+        self._tile: tuple[int, int] | None = None  # the tile whose neighbours were laid last
+        self.plane = self._lay_tile(0, 0)
         q0 = np.zeros(robot.N_JOINTS) if initial_q is None else np.asarray(initial_q, dtype=float)
         foot_r, _ = robot.joints_to_polar(q0[0::2], q0[1::2])
         z0 = float(np.max(foot_r)) + self.spec.foot_radius_m + 0.005
@@ -129,6 +133,30 @@ class SimBackend(Backend):
 
     # ------------------------------------------------------------------------------------------ physics
 
+    def _lay_tile(self, i: int, j: int) -> int:
+        R, c = self._tilt_R, self._client
+        x, y = i * GROUND_TILE_M, j * GROUND_TILE_M
+        at = [R[0] * x + R[1] * y, R[3] * x + R[4] * y, R[6] * x + R[7] * y]
+        tile = self.ground[i, j] = pb.loadURDF("plane.urdf", at, self._tilt, physicsClientId=c)
+        pb.changeDynamics(tile, -1, lateralFriction=1.0, physicsClientId=c)
+        return tile
+
+    def _extend_ground(self) -> None:
+        """Lay the eight tiles around the robot's before it nears that tile's edge: the ground goes on for as long
+        as a run does. Within GROUND_TILE_M / 2 - GROUND_AHEAD_M of the start there is one tile, as there always
+        was (another body in the world is another broadphase pair: the physics would not repeat to the bit)."""
+        (px, py, pz), _ = pb.getBasePositionAndOrientation(self.body, physicsClientId=self._client)
+        R = self._tilt_R
+        x, y = R[0] * px + R[3] * py + R[6] * pz, R[1] * px + R[4] * py + R[7] * pz  # in the ground's plane
+        i, j = round(x / GROUND_TILE_M), round(y / GROUND_TILE_M)
+        edge = 0.5 * GROUND_TILE_M - GROUND_AHEAD_M
+        if (i, j) != self._tile and (abs(x - i * GROUND_TILE_M) > edge or abs(y - j * GROUND_TILE_M) > edge):
+            self._tile = i, j
+            for a in (i - 1, i, i + 1):
+                for b in (j - 1, j, j + 1):
+                    if (a, b) not in self.ground:
+                        self._lay_tile(a, b)
+
     def _joint_states(self) -> tuple[np.ndarray, np.ndarray]:
         states = pb.getJointStates(self.body, self.joint_ids, physicsClientId=self._client)
         return np.array([s[0] for s in states]), np.array([s[1] for s in states])
@@ -157,6 +185,7 @@ class SimBackend(Backend):
             energy += sum(abs(t * v) for t, v in zip(tau, qd, strict=True))
         self.energy_j += energy * dt
         self.last_torque = np.array(tau)
+        self._extend_ground()
         self._steps += 1
         self._t = self._steps * self.period
         v = np.array(pb.getBaseVelocity(self.body, physicsClientId=c)[0])
@@ -208,9 +237,9 @@ class SimBackend(Backend):
     def feet_in_contact(self) -> np.ndarray:
         """Per leg: is its foot touching the ground now."""
         c = self._client
-        return np.array(
-            [bool(pb.getContactPoints(self.body, self.plane, linkIndexA=f, physicsClientId=c)) for f in self.foot_ids]
-        )
+        tiles = list(self.ground.values())
+        return np.array([any(pb.getContactPoints(self.body, t, linkIndexA=f, physicsClientId=c) for t in tiles)
+                         for f in self.foot_ids])  # fmt: skip
 
     def foot_slip_velocities(self) -> np.ndarray:
         """(4, 3) world velocity of the lowest point of each foot sphere: zero when it rolls without slipping."""

@@ -233,6 +233,49 @@ def test_a_ground_slope_tilts_the_plane():
     assert pitch == pytest.approx(-math.radians(5.0))
 
 
+def _ground_axes(b) -> np.ndarray:
+    """The ground plane's axes in the world (columns: along, across, up), from its first tile."""
+    import pybullet as pb
+
+    _, orn = pb.getBasePositionAndOrientation(b.plane, physicsClientId=b.client)
+    return np.array(pb.getMatrixFromQuaternion(orn)).reshape(3, 3)
+
+
+def _ground_below(b, x: float, y: float):
+    """The point (in the ground's axes) where a ray down the ground's normal at (x, y) meets a tile, or None."""
+    import pybullet as pb
+
+    R = _ground_axes(b)
+    hit = pb.rayTest((R @ [x, y, 1.0]).tolist(), (R @ [x, y, -1.0]).tolist(), physicsClientId=b.client)[0]
+    return R.T @ hit[3] if hit[0] in b.ground.values() else None
+
+
+@pytest.mark.parametrize("slope_deg", [0.0, 5.0])
+def test_the_ground_goes_on_past_the_plane_s_edge(slope_deg):
+    """plane.urdf is a 200 x 200 m box: the trot reached its edge after 107 s and fell off the world. Tiles are
+    laid around the robot's before it nears an edge, in the same plane; near the start there is one, as always."""
+    from sim_backend.backend import SimBackend
+    from stoch_pi.control.controller import Controller, Mode
+    from stoch_pi.control.loop import Runtime
+    from stoch_pi.control.odometry import TruthTracker
+    from stoch_pi.data import default_gait_library
+    from stoch_pi.gait import load_library
+
+    with SimBackend(ground_slope_rad=math.radians(slope_deg)) as b:
+        assert len(b.ground) == 1 and _ground_below(b, 100.5, 0.0) is None  # the old world's end
+        R, z = _ground_axes(b), b.ground_truth().position[2]
+        b.reset_base((R @ [97.0, 0.0, 0.0] + [0.0, 0.0, z]).tolist())  # 3 m before it, standing on the ground
+        truth = TruthTracker(b)
+        controller = Controller(load_library(default_gait_library()), "trot")
+        rt = Runtime(b, controller, observers=[lambda *_: truth.after_tick()])
+        controller.request_mode(Mode.WALK)
+        rt.run(6.0, until=lambda r: truth.fell)
+        assert not truth.fell and (R.T @ truth.last.position)[0] > 100.3 and b.feet_in_contact().any()
+        for x, y in ((100.5, 3.0), (100.5, 150.0), (299.0, -99.0), (-99.0, 0.0)):  # beside the robot: a ray hits it
+            point = _ground_below(b, x, y)
+            assert point is not None and np.allclose(point, [x, y, 0.0], atol=1e-6), (x, y, point)
+
+
 def test_a_search_judged_on_randomised_robots_scores_by_the_mean_and_the_worst():
     """``judge`` with robots walks them as ``sim_backend.randomised`` makes them, and a gait that fails one of
     them scores lower than its mean: the score is the mean of the mean and the worst."""
