@@ -163,6 +163,8 @@ def trace_rows(gait: str, which, seconds: float, turn_deg_s: float | None = None
         controller.request_turn(turn_deg_s)
     with backend:
         rt.run(seconds, until=lambda r: truth.fell)
+    if not ticks:  # --seconds 0
+        return []
     a = np.array(ticks)
     rows = []
     for second in range(math.ceil(a[-1, 0] - 1e-9)):  # the last one partial if it fell
