@@ -150,7 +150,7 @@ def cross_entropy(problem, iterations: int, population: int, elites: int, seed: 
             std = np.maximum(elite.std(axis=0), (upper - lower) * 0.01)
             if best is None or scores[order[0]] > best[0]:
                 best = (float(scores[order[0]]), xs[order[0]], scored[order[0]])
-            feasible = int((scores > INFEASIBLE).sum())
+            feasible = sum(not s.problems for s in scored)
             log(
                 f"iteration {it + 1}/{iterations}: best {scores[order[0]]:.3f}, overall {best[0]:.3f}, "
                 f"{feasible}/{population} feasible"

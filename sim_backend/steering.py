@@ -12,7 +12,12 @@
    rate it reaches in the wanted direction at both of its points (the runtime inverts the response, so it
    should grow with |u|), less penalties for losing speed (arc) or moving (spin), foot slip and falls. The
    right turn starts from the left one's mirror and gets as many iterations (with half, the walk's and the
-   trot's right arcs barely turned).
+   trot's right arcs barely turned). ``--search right_arc`` (any of ``KNOTS``) searches just those synergies
+   again and keeps the library's others; a right turn whose mirror is beyond the servos then starts from the
+   one it replaces. ``--worst-weight W`` scores a candidate by (1 - W)·its mean + W·its least over the robots
+   (with the mean alone, a turn strong on the nominal robot and dead on a slippery one wins), and
+   ``--even-weight E`` charges an arc E per deg/s its yaw at |u| = 0.25 is off the line from u = 0 to 0.5 (the
+   loop's gain the same for small and large corrections).
 2. The turning response: yaw rate and forward speed at u = -1 .. 1 in quarters (nominal, speed scale 1, u held),
    and again at the slower cadences ``CADENCE_SCALES`` (what ``vel`` picks a cadence by: turning does not scale
    with the cadence).
@@ -33,7 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim_backend.search import INFEASIBLE, Scored, cross_entropy
+from sim_backend.search import Scored, cross_entropy
 from stoch_pi import robot
 from stoch_pi.errors import InputError
 from stoch_pi.fileio import invoked_command, provenance
@@ -54,6 +59,7 @@ RESPONSE_U = (-1.0, -0.75, -0.5, -0.25, 0.0, 0.25, 0.5, 0.75, 1.0)
 CADENCE_SCALES = (0.7, 0.85)  # the response measured again at these cadences, for vel (Turning.at_cadence)
 SPEED_CURVE_POINTS = 10
 YAW_CAP_FRACTION = 0.8  # commands are capped a margin below the nominal response, for feedback to work in
+INFEASIBLE_TURN = -1000.0  # below any turn walked (a robust search's slippery robot scored -30): the search's way in
 MIRROR = [robot.JOINTS.index(j.replace("L", "#").replace("R", "L").replace("#", "R")) for j in robot.JOINTS]
 
 
@@ -130,7 +136,9 @@ class TurnProblem:
     robots: tuple[int, ...]  # randomised robot numbers (sim_backend.randomised), beside the nominal one
     start_x: np.ndarray
     arc: Synergy | None = None  # searching the spin: the arc found before it
-    straight_mps: tuple[float, ...] = ()  # the gait's own speed on each robot (an arc must keep half of it)
+    straight: tuple[Walked, ...] = ()  # the gait on each robot at u = 0 (an arc must keep half its speed)
+    worst_weight: float = 0.0  # the score is (1 - w)·mean + w·least over the robots: a turn that fails on one counts
+    even_weight: float = 0.0  # per deg/s that an arc's yaw at |u| = 0.25 is off the line from u = 0 to 0.5
 
     def __post_init__(self):
         lo = 0.0 if self.knot == "arc" else -1.5  # an arc keeps every stroke's direction
@@ -142,6 +150,10 @@ class TurnProblem:
 
     def synergy(self, x: np.ndarray) -> Synergy:
         return Synergy(self.library[self.gait].S * x[None, : robot.N_JOINTS], float(x[-1]))
+
+    def excess_of(self, x: np.ndarray) -> float:
+        new = self.synergy(x)
+        return self.excess(TurnSide(new, new) if self.knot == "arc" else TurnSide(self.arc, new))
 
     def excess(self, side: TurnSide) -> float:
         """How far a refused turning is outside the servo speed and the joint limits (fractions of them)."""
@@ -160,16 +172,17 @@ class TurnProblem:
         try:
             lib = with_turning(self.library, self.library[self.gait], side, side)
         except InputError as exc:  # graded, so that a search started outside the limits finds its way in
-            return Scored(INFEASIBLE - 10.0 * self.excess(side), None, [str(exc)])
+            return Scored(INFEASIBLE_TURN - 10.0 * self.excess(side), None, [str(exc)])
         points = (0.5, 0.25) if self.knot == "arc" else (1.0, 0.75)
         scores, nominal = [], None
-        for k, straight in zip((None, *self.robots), self.straight_mps, strict=True):
+        for k, straight in zip((None, *self.robots), self.straight, strict=True):
             runs = [walk(lib, self.gait, u * self.direction, self.seconds,
                          backend=SimBackend() if k is None else randomised_robot(k)) for u in points]  # fmt: skip
             yaw = [self.direction * r.yaw_rate_deg_s for r in runs]
             score = yaw[0] + 0.5 * min(yaw)
             if self.knot == "arc":
-                score -= sum(40.0 * max(0.0, 0.5 * straight - r.forward_mps) for r in runs)
+                score -= sum(40.0 * max(0.0, 0.5 * straight.forward_mps - r.forward_mps) for r in runs)
+                score -= self.even_weight * abs(yaw[1] - 0.5 * (yaw[0] + self.direction * straight.yaw_rate_deg_s))
             else:
                 score -= 40.0 * max(0.0, abs(runs[0].forward_mps) - 0.05)
             score -= sum(20.0 * max(0.0, r.slip_mps - 0.15) + 30.0 * r.fell for r in runs)
@@ -179,7 +192,8 @@ class TurnProblem:
                     f"u{u:g}": {"yaw_rate_deg_s": round(r.yaw_rate_deg_s, 2), "forward_mps": round(r.forward_mps, 3)}
                     for u, r in zip(points, runs, strict=True)
                 }
-        return Scored(float(np.mean(scores)), nominal, [])
+        w = self.worst_weight
+        return Scored(float((1.0 - w) * np.mean(scores) + w * min(scores)), nominal, [])
 
 
 def _walk_job(job) -> Walked:
@@ -191,47 +205,74 @@ def _mirrored(x: np.ndarray) -> np.ndarray:
     return np.concatenate([x[: robot.N_JOINTS][MIRROR], x[-1:]])
 
 
+KNOTS = ("left_arc", "left_spin", "right_arc", "right_spin")  # the search's order: a spin starts from its arc
+
+
+def turn_scales(gait: Gait, synergy: Synergy) -> np.ndarray:
+    """The search's x of a turning synergy the library has: its per-joint scales of S and its frequency scale."""
+    cols = np.arange(gait.S.shape[1])
+    rows = np.abs(gait.S).argmax(axis=0)  # each column's largest entry: the ratio least touched by rounding
+    k = [synergy.S[i, j] / gait.S[i, j] if gait.S[i, j] else 1.0 for i, j in zip(rows, cols, strict=True)]
+    return np.array([*k, synergy.frequency_scale])
+
+
 def search_turning(library: GaitLibrary, name: str, args, workers: int, log=print) -> tuple[TurnSide, TurnSide, dict]:
-    """The four synergies of one gait's turning (left arc, left spin, right arc, right spin), and a record."""
+    """The four synergies of one gait's turning (left arc, left spin, right arc, right spin), and a record: those
+    named in ``args.search`` searched, the others kept from the library (re-searching one weak turn)."""
     from sim_backend.backend import SimBackend
     from sim_backend.randomised import robot as randomised_robot
 
     t0 = time.monotonic()
     gait = library[name]
+    old = gait.turning
+    kept = [k for k in KNOTS if k not in args.search]
+    if kept and old is None:
+        raise SystemExit(f"{name}: has no turning synergies to keep ({', '.join(kept)}); search all four")
     plain = with_turning(library, gait, *[TurnSide(Synergy(gait.S), Synergy(gait.S))] * 2)
     straight = tuple(walk(plain, name, 0.0, args.seconds, backend=SimBackend() if k is None else randomised_robot(k))
-                     .forward_mps for k in (None, *args.robots))  # fmt: skip
+                     for k in (None, *args.robots))  # fmt: skip
     hips = np.array([j.endswith("hip") for j in robot.JOINTS])
-    sides, found, left_x = {}, {}, {}
-    for direction, side in ((1.0, "left"), (-1.0, "right")):
-        knots = {}
-        for knot in ("arc", "spin"):
-            if side == "right":
-                start = _mirrored(left_x[knot])
-            elif knot == "arc":
-                start = np.ones(robot.N_JOINTS + 1)
-            else:  # the spin starts from the arc with the inside hips stroking backwards
-                inside = np.array([j.startswith("L") for j in robot.JOINTS])
-                start = left_x["arc"].copy()
-                start[: robot.N_JOINTS][hips & inside] = -1.0
-            problem = TurnProblem(library, name, direction, knot, args.seconds, tuple(args.robots), start,
-                                  knots.get("arc"), straight)  # fmt: skip
-            x, scored = cross_entropy(problem, args.iterations, args.population, args.elites, args.seed, workers,
-                                      log=lambda m, s=side, k=knot: log(f"{name} {s} {k}: {m}"))  # fmt: skip
-            if scored.score <= INFEASIBLE:  # nothing it tried fits the servos and joints: no turning to give
-                raise SystemExit(
-                    f"{name} {side} {knot}: none of {args.iterations} x {args.population} candidates is within the "
-                    f"servo speed and joint limits ({scored.problems[0]}); search longer (--iterations, --population)"
-                )
-            knots[knot], found[f"{side}_{knot}"] = problem.synergy(x), scored.summary
-            if side == "left":
-                left_x[knot] = x
-        sides[side] = TurnSide(knots["arc"], knots["spin"])
+    synergies, xs, found = {}, {}, {}
+    for key in KNOTS:
+        side, knot = key.split("_")
+        if key in kept:
+            synergies[key] = getattr(getattr(old, side), knot)
+            xs[key] = turn_scales(gait, synergies[key])
+            continue
+        if side == "right":
+            start = _mirrored(xs[f"left_{knot}"])
+        elif knot == "arc":
+            start = np.ones(robot.N_JOINTS + 1)
+        else:  # the spin starts from the arc with the inside hips stroking backwards
+            inside = np.array([j.startswith("L") for j in robot.JOINTS])
+            start = xs["left_arc"].copy()
+            start[: robot.N_JOINTS][hips & inside] = -1.0
+        direction = 1.0 if side == "left" else -1.0
+        problem = TurnProblem(library, name, direction, knot, args.seconds, tuple(args.robots), start,
+                              synergies.get(f"{side}_arc"), straight, args.worst_weight, args.even_weight)  # fmt: skip
+        if side == "right" and old is not None and problem.excess_of(start) > 0.0:
+            # the mirror is beyond the servos (a gait at their limit, a lopsided one): start from the turn it replaces
+            problem.start_x = turn_scales(gait, getattr(old.right, knot))
+        x, scored = cross_entropy(problem, args.iterations, args.population, args.elites, args.seed, workers,
+                                  log=lambda m, s=side, k=knot: log(f"{name} {s} {k}: {m}"))  # fmt: skip
+        if scored.problems:  # nothing it tried fits the servos and joints: no turning to give
+            raise SystemExit(
+                f"{name} {side} {knot}: none of {args.iterations} x {args.population} candidates is within the "
+                f"servo speed and joint limits ({scored.problems[0]}); search longer (--iterations, --population)"
+            )
+        synergies[key], xs[key], found[key] = problem.synergy(x), x, scored.summary
+    robots = f"nominal + randomised robots {list(args.robots)}"
+    if args.worst_weight:
+        robots += f" (score {1 - args.worst_weight:g} x mean + {args.worst_weight:g} x least over them)"
+    if args.even_weight:
+        robots += f", arcs charged {args.even_weight:g} per deg/s off a response even from u = 0 to 0.5"
+    extra = {"kept": kept, "kept_from": {k: v for k, v in old.provenance.items() if k != "response"}} if kept else {}
     prov = provenance(invoked_command(), args.seed, search_wall_s=round(time.monotonic() - t0, 1),
                       method=f"cross-entropy, {args.iterations} iterations x {args.population}, {args.elites} elites, "
-                             f"nominal + randomised robots {list(args.robots)}, {args.seconds:g} s walks",
-                      search_best=found)  # fmt: skip
-    return sides["left"], sides["right"], prov
+                             f"{robots}, {args.seconds:g} s walks",
+                      search_best=found, **extra)  # fmt: skip
+    left, right = (TurnSide(synergies[f"{side}_arc"], synergies[f"{side}_spin"]) for side in ("left", "right"))
+    return left, right, prov
 
 
 def measure(library: GaitLibrary, name: str, left: TurnSide, right: TurnSide, prov: dict, args, workers: int,
@@ -275,6 +316,14 @@ def measure(library: GaitLibrary, name: str, left: TurnSide, right: TurnSide, pr
     return turned
 
 
+def _knots(text: str) -> tuple[str, ...]:
+    knots = tuple(k for k in text.split(",") if k)
+    wrong = [k for k in knots if k not in KNOTS]
+    if wrong or not knots:
+        raise argparse.ArgumentTypeError(f"{', '.join(wrong) or 'none given'}: one or more of {', '.join(KNOTS)}")
+    return knots
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m sim_backend.steering", description=__doc__.split("\n\n")[0])
     p.add_argument("library", help="gait library to add steering to")
@@ -288,6 +337,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--measure-seconds", type=float, default=20.0, help="horizon of the response and speed walks")
     p.add_argument("--robots", type=lambda s: [int(v) for v in s.split(",") if v], default=[100, 101],
                    help="randomised robots every candidate also walks (default 100,101)")  # fmt: skip
+    p.add_argument("--worst-weight", type=float, default=0.0,
+                   help="score a candidate (1 - W) x its mean + W x its least over the robots (default 0)")  # fmt: skip
+    p.add_argument("--even-weight", type=float, default=0.0,
+                   help="an arc's score less E per deg/s its yaw at |u| = 0.25 is off the line u = 0..0.5")  # fmt: skip
+    p.add_argument("--search", type=_knots, default=KNOTS,
+                   help=f"which synergies to search, comma-separated (default all: {','.join(KNOTS)}); the others "
+                        "are kept from the library")  # fmt: skip
     p.add_argument("--workers", type=int, default=max(1, mp.cpu_count()))
     p.add_argument("--measure-only", action="store_true",
                    help="keep each gait's turning synergies, measure its response and speed curve again")  # fmt: skip

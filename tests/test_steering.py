@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import with_test_steering
+from conftest import needs_pybullet, with_test_steering
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -451,3 +451,31 @@ def test_the_hold_figures_average_out_the_strides_own_yaw_swing():
     assert instantaneous == pytest.approx(6.0, abs=0.05)
     assert averaged == pytest.approx(2.0, abs=0.05) and averaged < instantaneous
     assert heading_errors([3.0], hz, f) == (0.0, 0.0)  # a trial that fell at once
+
+
+@needs_pybullet
+def test_a_search_of_one_turn_keeps_the_other_three_to_the_bit_and_says_so():
+    """``sim_backend.steering --search right_arc``: one weak turn searched again (in miniature: two candidates,
+    3 s walks, the nominal robot), the library's other synergies kept exactly, and the record names them; a
+    candidate beyond the servos scores below any that walks (a slippery robot's turns score -30 and less)."""
+    import argparse
+
+    from sim_backend.steering import INFEASIBLE_TURN, KNOTS, TurnProblem, search_turning, turn_scales
+    from stoch_pi.data import default_gait_library
+
+    lib = load_library(default_gait_library())
+    old = lib["trot"].turning
+    fast = TurnProblem(lib, "trot", -1.0, "arc", 3.0, (), None).evaluate(np.full(9, 1.2))  # past the servos
+    assert fast.score < INFEASIBLE_TURN and "servos allow" in fast.problems[0]  # below any turn that walks
+    for side in (old.left, old.right):
+        for knot in side.knots():  # the search's x of every synergy the library has (the kept ones' starts)
+            x = turn_scales(lib["trot"], knot)
+            np.testing.assert_allclose(lib["trot"].S * x[None, :-1], knot.S, atol=1e-8)
+            assert x[-1] == knot.frequency_scale
+    args = argparse.Namespace(search=("right_arc",), robots=[], seconds=3.0, iterations=1, population=2, elites=1,
+                              seed=0, worst_weight=0.5, even_weight=0.0)  # fmt: skip
+    left, right, prov = search_turning(lib, "trot", args, workers=1, log=lambda m: None)
+    assert left.arc is old.left.arc and left.spin is old.left.spin and right.spin is old.right.spin
+    assert not np.array_equal(right.arc.S, old.right.arc.S)  # the search's start is the left arc mirrored
+    assert prov["kept"] == [k for k in KNOTS if k != "right_arc"] and list(prov["search_best"]) == ["right_arc"]
+    assert prov["kept_from"]["command"] == old.provenance["command"] and "0.5 x least" in prov["method"]
