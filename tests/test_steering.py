@@ -479,3 +479,14 @@ def test_a_search_of_one_turn_keeps_the_other_three_to_the_bit_and_says_so():
     assert not np.array_equal(right.arc.S, old.right.arc.S)  # the search's start is the left arc mirrored
     assert prov["kept"] == [k for k in KNOTS if k != "right_arc"] and list(prov["search_best"]) == ["right_arc"]
     assert prov["kept_from"]["command"] == old.provenance["command"] and "0.5 x least" in prov["method"]
+
+
+@pytest.mark.parametrize("flag, value", [("--worst-weight", "nan"), ("--worst-weight", "1.5"),
+                                         ("--even-weight", "-1"), ("--search", "left"), ("--search", ",")])  # fmt: skip
+def test_the_turning_search_refuses_a_bad_flag_in_one_line(flag, value, tmp_path, capsys):
+    from sim_backend.steering import main
+
+    with pytest.raises(SystemExit) as stop:
+        main(["gaits/stoch.yaml", "--out", str(tmp_path / "out.yaml"), flag, value])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert stop.value.code == 2 and f"argument {flag}:" in err[-1] and not (tmp_path / "out.yaml").exists()
