@@ -23,14 +23,18 @@ class Person:
         self.look_s = look_s  # the robot's time between two looks (a screen at 16x pace shows 0.3 s a frame)
 
     def eyes(self):
-        """Look until the joint has stopped moving (the looks over the last 0.1 s agree: three 50 ms apart, two
-        where a look takes longer), as a person would; at most 40 looks (a long jog takes the slew a while)."""
+        """Look until the joint has stopped moving (the pulse has reached its target and the looks over the last
+        0.1 s agree: three 50 ms apart, two where a look takes longer), as a person would; at most 40 looks (a
+        long jog takes the slew a while). Looks agree too when the screen has not been redrawn between them (a
+        busy machine): the pulse on the screen says whether the servo is still slewing."""
         same = 3 if self.look_s < 0.1 else 2
         looks: list[float] = []
         for _ in range(40):
             self.wait(self.look_s)
-            looks.append(float(read(self.screen(), r"eyes .*?:\s*([+-]?\d+\.\d+) deg")))
-            if len(looks) >= same and len(set(looks[-same:])) == 1:
+            lines = self.screen()
+            slewing = read(lines, r"pulse\s+(\d+\.\d) us") != read(lines, r"target\s+(\d+\.\d) us")
+            looks.append(float(read(lines, r"eyes .*?:\s*([+-]?\d+\.\d+) deg")))
+            if not slewing and len(looks) >= same and len(set(looks[-same:])) == 1:
                 break
         return looks[-1]
 
@@ -53,8 +57,8 @@ class Person:
             fine = max(1, round((abs(err) - coarse * abs(per_coarse)) / max(per_fine, 1e-3)))
             self.press(("D" if up else "A") * coarse + ("d" if up else "a") * fine)
             before, err = err, target - self.eyes()
-            if coarse == 0 and fine == 1 and before != err:
-                per_fine = abs(before - err)
+            if coarse == 0 and fine == 1 and before != err:  # at most twice a tenth of a coarse key: a look
+                per_fine = min(abs(before - err), abs(per_coarse) / 5.0)  # at a stale screen must not widen it
         raise AssertionError(f"could not jog the joint to {target} deg (at {target - err:.2f})")
 
     def calibrate_joint(self, kind, auto):
