@@ -152,9 +152,10 @@ class TurnProblem:
     def synergy(self, x: np.ndarray) -> Synergy:
         return Synergy(self.library[self.gait].S * x[None, : robot.N_JOINTS], float(x[-1]))
 
-    def excess_of(self, x: np.ndarray) -> float:
+    def side(self, x: np.ndarray) -> TurnSide:
+        """The direction's turning with candidate ``x`` as this knot (an arc stands in for its own spin)."""
         new = self.synergy(x)
-        return self.excess(TurnSide(new, new) if self.knot == "arc" else TurnSide(self.arc, new))
+        return TurnSide(new, new) if self.knot == "arc" else TurnSide(self.arc, new)
 
     def excess(self, side: TurnSide) -> float:
         """How far a refused turning is outside the servo speed and the joint limits (fractions of them)."""
@@ -168,8 +169,7 @@ class TurnProblem:
         from sim_backend.backend import SimBackend
         from sim_backend.randomised import robot as randomised_robot
 
-        new = self.synergy(x)
-        side = TurnSide(new, new) if self.knot == "arc" else TurnSide(self.arc, new)
+        side = self.side(x)
         try:
             lib = with_turning(self.library, self.library[self.gait], side, side)
         except InputError as exc:  # graded, so that a search started outside the limits finds its way in
@@ -251,7 +251,7 @@ def search_turning(library: GaitLibrary, name: str, args, workers: int, log=prin
         direction = 1.0 if side == "left" else -1.0
         problem = TurnProblem(library, name, direction, knot, args.seconds, tuple(args.robots), start,
                               synergies.get(f"{side}_arc"), straight, args.worst_weight, args.even_weight)  # fmt: skip
-        if side == "right" and old is not None and problem.excess_of(start) > 0.0:
+        if side == "right" and old is not None and problem.excess(problem.side(start)) > 0.0:
             # the mirror is beyond the servos (a gait at their limit, a lopsided one): start from the turn it replaces
             problem.start_x = turn_scales(gait, getattr(old.right, knot))
         x, scored = cross_entropy(problem, args.iterations, args.population, args.elites, args.seed, workers,
