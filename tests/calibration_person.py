@@ -18,23 +18,23 @@ class Person:
     step, see which way and how far the joint went, then press what the rest of the way needs. ``press``
     takes a string of keys, pressed in order."""
 
-    def __init__(self, press, screen, wait, look_s=0.05):
-        self.press, self.screen, self.wait = press, screen, wait
-        self.look_s = look_s  # the robot's time between two looks (a screen at 16x pace shows 0.3 s a frame)
+    def __init__(self, press, screen, wait):
+        self.press, self.screen, self.wait = press, screen, wait  # ``wait`` is in the robot's time
 
     def eyes(self):
-        """Look until the joint has stopped moving (the pulse has reached its target and the looks over the last
-        0.1 s agree: three 50 ms apart, two where a look takes longer), as a person would; at most 40 looks (a
-        long jog takes the slew a while). Looks agree too when the screen has not been redrawn between them (a
-        busy machine): the pulse on the screen says whether the servo is still slewing."""
-        same = 3 if self.look_s < 0.1 else 2
+        """Look until the joint has stopped moving (the pulse has reached its target and three looks at least
+        50 ms of the robot's time apart agree), as a person would; at most 40 looks (a long jog takes the slew a
+        while)."""
         looks: list[float] = []
         for _ in range(40):
-            self.wait(self.look_s)
+            self.wait(0.05)
             lines = self.screen()
             slewing = read(lines, r"pulse\s+(\d+\.\d) us") != read(lines, r"target\s+(\d+\.\d) us")
-            looks.append(float(read(lines, r"eyes .*?:\s*([+-]?\d+\.\d+) deg")))
-            if not slewing and len(looks) >= same and len(set(looks[-same:])) == 1:
+            seen = read(lines, r"eyes .*?:\s*([+-]?\d+\.\d+) deg")
+            if seen is None:  # a screen caught half drawn
+                continue
+            looks.append(float(seen))
+            if not slewing and len(looks) >= 3 and len(set(looks[-3:])) == 1:
                 break
         return looks[-1]
 
@@ -58,7 +58,7 @@ class Person:
             self.press(("D" if up else "A") * coarse + ("d" if up else "a") * fine)
             before, err = err, target - self.eyes()
             if coarse == 0 and fine == 1 and before != err:  # at most twice a tenth of a coarse key: a look
-                per_fine = min(abs(before - err), abs(per_coarse) / 5.0)  # at a stale screen must not widen it
+                per_fine = min(abs(before - err), abs(per_coarse) / 5.0)  # at a joint still settling must not widen it
         raise AssertionError(f"could not jog the joint to {target} deg (at {target - err:.2f})")
 
     def calibrate_joint(self, kind, auto):

@@ -17,7 +17,7 @@ from stoch_pi.calibrate.fit import fit_sweep, from_sweep, unwrap_counts
 from stoch_pi.calibration import load_calibration, save_calibration
 from stoch_pi.data import shipped_dir
 from stoch_pi.errors import InputError
-from tests.calibration_person import Person
+from tests.calibration_person import Person, read
 from tests.conftest import needs_pybullet, stoch_pi
 
 ZERO_TOL_US = 6.0  # about 0.5 deg
@@ -224,14 +224,26 @@ def test_the_encoder_assisted_session_through_a_pty_recovers_it_and_reports_the_
                 stream.feed(data)
         return True
 
-    def wait(robot_seconds):  # the person's waits are in the robot's time; a screen frame is ~20 ms of ours
-        pump(max(robot_seconds / PTY_PACE, 0.025))
+    def clock():
+        """The emulated robot's time on the screen (None on a screen caught half drawn)."""
+        t = read(screen.display, r"emulated robot at\s+(\d+\.\d+) s")
+        return None if t is None else float(t)
+
+    def wait(robot_seconds, within=30.0):
+        """Wait ``robot_seconds`` of the robot's time as the screen shows it: a busy machine slows the robot
+        (the tool steps at most 40 ms of it a frame), so a wait in our time would look at the robot too soon."""
+        start, end = clock(), time.monotonic() + within
+        while pump(0.01) and time.monotonic() < end:
+            now = clock()
+            start = now if start is None else start
+            if now is not None and now >= start + robot_seconds:
+                return
 
     def press(keys):
         os.write(fd, keys.replace("\n", "\r").encode())
         wait(0.05)
 
-    person = Person(press, lambda: list(screen.display), wait, look_s=0.025 * PTY_PACE)  # a frame, at the least
+    person = Person(press, lambda: list(screen.display), wait)
     try:
 
         def shown(text, within=10.0):  # as a person waits for the screen to change (a busy machine is slow)

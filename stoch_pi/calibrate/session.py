@@ -67,6 +67,7 @@ class Session:
     message: str = ""
     results: dict[str, JointResult] = field(default_factory=dict)
     quit: bool = False
+    clock_s: float = 0.0  # the rig's time the session has run (an emulated robot's own, not the wall's)
 
     def __post_init__(self) -> None:
         self.pulse = np.clip(np.array(self.start_us, dtype=float), self.min_us, self.max_us)
@@ -158,6 +159,7 @@ class Session:
 
     def tick(self, dt: float) -> None:
         """Slew the jogged servo toward its target, run the sweep, write the pulses, read the encoders."""
+        self.clock_s += dt
         if self.step == "sweeping":
             self._sweep_tick(dt)
         step = SLEW_US_PER_S * dt
@@ -216,7 +218,8 @@ class Session:
         )
         eyes = getattr(self.backend, "eyes_deg", None)
         if eyes is not None:
-            out.append(f"eyes (emulated robot, what you would see): {eyes()[j]:+7.2f} deg")
+            # stamped with the robot's time: a look at a screen a busy machine has not redrawn is seen as old
+            out.append(f"eyes (emulated robot at {self.clock_s:.2f} s, what you would see): {eyes()[j]:+7.2f} deg")
         out.append(self.message)
         return out
 
