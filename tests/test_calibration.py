@@ -233,11 +233,12 @@ def test_the_encoder_assisted_session_through_a_pty_recovers_it_and_reports_the_
         """Wait ``robot_seconds`` of the robot's time as the screen shows it: a busy machine slows the robot
         (the tool steps at most 40 ms of it a frame), so a wait in our time would look at the robot too soon."""
         start, end = clock(), time.monotonic() + within
-        while pump(0.01) and time.monotonic() < end:
+        while pump(0.01):  # until the tool exits (after q)
             now = clock()
             start = now if start is None else start
             if now is not None and now >= start + robot_seconds:
                 return
+            assert time.monotonic() < end, f"the robot's clock stood still for {within} s: {screen.display}"
 
     def press(keys):
         os.write(fd, keys.replace("\n", "\r").encode())
