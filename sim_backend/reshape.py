@@ -46,9 +46,11 @@ from stoch_pi.kmp.derive import (
     SynergyStep,
     aligned_to,
     footfall_phases,
+    load_derive_specs,
     spec_to_dict,
 )
 from stoch_pi.kmp.extract import derived_gait
+from stoch_pi.validate import flag_number
 
 
 @dataclass
@@ -120,7 +122,9 @@ class ReshapeProblem:
         return scored
 
 
-STEP_SPAN_RAD = 0.15  # each entry of a synergy step searched within +-this (the shipped bound's largest: 0.085)
+STEP_SPAN_RAD = 0.15  # each entry of a synergy step searched within +-this (the shipped bound's largest: 0.085;
+# the walk's search from its shape found nothing better than its start within 0.15 in 24 iterations, and 0.585 m/s
+# over 10 s against 0.526 within 0.04 in 16: the cross-entropy's first draws span the box)
 SHARED_WITHIN = 0.05  # legs whose footfalls are this close (cycles) share their step
 TRACKING_RMS_DEG, TRACKING_WORST_DEG = 4.5, 25.0  # the servos' tracking error a synergy may cost, nominal
 TRACKING_CHARGE = 0.05  # m/s per deg beyond them: searched on nominal speed alone, the bound found 0.46 m/s
@@ -137,6 +141,7 @@ class SynergyProblem:
 
     shape: ReshapeProblem
     base: DeriveSpec
+    span: float = STEP_SPAN_RAD  # each entry of the step within +-this
 
     def __post_init__(self):
         offsets = self.base.phase_offsets
@@ -151,8 +156,8 @@ class SynergyProblem:
         self.components = self.shape.P.shape[1]
         n = 2 * len(self.groups) * (self.components + 1)
         lo, hi = self.shape.lower[0], self.shape.upper[0]
-        self.lower = np.r_[lo, np.full(n, -STEP_SPAN_RAD)]
-        self.upper = np.r_[hi, np.full(n, STEP_SPAN_RAD)]
+        self.lower = np.r_[lo, np.full(n, -self.span)]
+        self.upper = np.r_[hi, np.full(n, self.span)]
 
     def start(self) -> np.ndarray:
         return np.r_[self.base.frequency_scale, np.zeros(self.lower.size - 1)]
@@ -191,6 +196,16 @@ def _cycle_from(P: np.ndarray, where: str) -> OwnSource:
     return OwnSource(f"{name} of {path}", cycle, footfall_phases(cycle), gait.frequency_hz)
 
 
+def _shape_from(path: str, name: str) -> DeriveSpec:
+    """The one gait of a shape search's spec file, to search its synergy from."""
+    specs = load_derive_specs(path)
+    if len(specs) != 1 or specs[0].name != name:
+        raise InputError(f"--from-spec {path}: expected one gait, {name!r}; got {', '.join(s.name for s in specs)}")
+    if specs[0].synergy_step is not None:
+        raise InputError(f"--from-spec {path}: {name} has a synergy step already; give its shape's spec")
+    return specs[0]
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m sim_backend.reshape", description=__doc__.split("\n\n")[0])
     p.add_argument("library", help="gait library with the source gait (its reference cycle) and the kMPs")
@@ -217,6 +232,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--synergy-iterations", type=int, default=0, metavar="N",
                    help="then search the synergy itself (a step over the kMPs, and the cadence) for N iterations "
                    "(default 0: the shape alone)")  # fmt: skip
+    p.add_argument("--synergy-span", type=flag_number(0.001, 0.5), default=STEP_SPAN_RAD, metavar="RAD",
+                   help=f"each entry of the synergy's step within +-RAD (default {STEP_SPAN_RAD:g})")  # fmt: skip
+    p.add_argument("--from-spec", default="", metavar="FILE",
+                   help="take the shape from this derive spec (a shape search's output) instead of searching it: "
+                   "with --synergy-iterations, refine a gait already found")  # fmt: skip
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=max(1, mp.cpu_count()))
     p.add_argument("--out", required=True)
@@ -231,9 +251,13 @@ def main(argv: list[str] | None = None) -> int:
             bounds[key.strip()] = (float(lo), float(hi))
         except ValueError:
             p.error(f"--bound {text}: expected PARAM=LO:HI, e.g. hip_amplitude=1.15:1.6")
+    if args.from_spec and (args.synergy_iterations <= 0 or args.cycle_from):
+        p.error("--from-spec takes the shape (and its own cycle) from the file: give --synergy-iterations N, "
+                "and no --cycle-from")  # fmt: skip
     lib = load_library(args.library)
     try:
-        own = _cycle_from(lib.kmps.P, args.cycle_from) if args.cycle_from else None
+        start = _shape_from(args.from_spec, args.name or args.gait) if args.from_spec else None
+        own = start.source if start else _cycle_from(lib.kmps.P, args.cycle_from) if args.cycle_from else None
         src = own or lib[args.source]
         cycle = src.cycle if own else src.reference_cycle
         problem = ReshapeProblem(lib.kmps.P, cycle, src.phase_offsets, src.frequency_hz, src.name, args.gait,
@@ -241,11 +265,14 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as exc:
         p.error(str(exc))
     t0 = time.monotonic()
-    x, scored = cross_entropy(problem, args.iterations, args.population, args.elites, args.seed, args.workers)
-    spec = problem.decode(x)
+    if start is None:
+        x, scored = cross_entropy(problem, args.iterations, args.population, args.elites, args.seed, args.workers)
+        spec = problem.decode(x)
+    else:
+        spec, scored = start, problem.judge(start)
     if args.synergy_iterations > 0:
         print(f"shape: {scored.summary}; now the synergy", flush=True)
-        problem = SynergyProblem(problem, spec)
+        problem = SynergyProblem(problem, spec, args.synergy_span)
         x, scored = cross_entropy(problem, args.synergy_iterations, args.population, args.elites, args.seed,
                                   args.workers)  # fmt: skip
         spec = problem.decode(x)
@@ -258,10 +285,15 @@ def main(argv: list[str] | None = None) -> int:
             args.seed,
             library=args.library,
             search_wall_s=round(time.monotonic() - t0, 1),
-            method=f"cross-entropy, {args.iterations} iterations x {args.population}, {args.elites} elites"
+            method=(
+                f"the shape of {args.from_spec}"
+                if args.from_spec
+                else f"cross-entropy, {args.iterations} iterations x {args.population}, {args.elites} elites"
+            )
             + (f", nominal + payload + randomised robots {list(args.robots)}" if args.robots else "")
             + (f", heading wander charged {args.wander_weight:g} m/s per deg" if args.wander_weight else "")
-            + (f"; then the synergy, {args.synergy_iterations} iterations" if args.synergy_iterations > 0 else ""),
+            + (f"; then the synergy, {args.synergy_iterations} iterations" if args.synergy_iterations > 0 else "")
+            + (f" within +-{args.synergy_span:g} rad" if args.synergy_span != STEP_SPAN_RAD else ""),
         ),
     }
     write_atomic(args.out, dump_yaml(record), header="# a reshaped derived gait found by sim_backend.reshape\n")

@@ -53,7 +53,7 @@ from stoch_pi.gait import (
     build_table,
     load_library,
 )
-from stoch_pi.validate import number
+from stoch_pi.validate import flag_number
 
 SETTLE_S = 2.5  # soft start and fade-in are over, the gait has found its rhythm
 RESPONSE_U = (-1.0, -0.75, -0.5, -0.25, 0.0, 0.25, 0.5, 0.75, 1.0)
@@ -325,18 +325,6 @@ def _knots(text: str) -> tuple[str, ...]:
     return knots
 
 
-def _weight(hi: float):
-    """An argparse ``type=``: a weight in 0..hi (NaN refused)."""
-
-    def parse(raw: str) -> float:
-        try:
-            return number("flag", "weight", float(raw), 0.0, hi)
-        except (ValueError, InputError):
-            raise argparse.ArgumentTypeError(f"must be a number in 0..{hi:g}, got {raw!r}") from None
-
-    return parse
-
-
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m sim_backend.steering", description=__doc__.split("\n\n")[0])
     p.add_argument("library", help="gait library to add steering to")
@@ -350,9 +338,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--measure-seconds", type=float, default=20.0, help="horizon of the response and speed walks")
     p.add_argument("--robots", type=lambda s: [int(v) for v in s.split(",") if v], default=[100, 101],
                    help="randomised robots every candidate also walks (default 100,101)")  # fmt: skip
-    p.add_argument("--worst-weight", type=_weight(1.0), default=0.0,
+    p.add_argument("--worst-weight", type=flag_number(0.0, 1.0), default=0.0,
                    help="score a candidate (1 - W) x its mean + W x its least over the robots (default 0)")  # fmt: skip
-    p.add_argument("--even-weight", type=_weight(100.0), default=0.0,
+    p.add_argument("--even-weight", type=flag_number(0.0, 100.0), default=0.0,
                    help="an arc's score less E per deg/s its yaw at |u| = 0.25 is off the line u = 0..0.5")  # fmt: skip
     p.add_argument("--search", type=_knots, default=KNOTS,
                    help=f"which synergies to search, comma-separated (default all: {','.join(KNOTS)}); the others "

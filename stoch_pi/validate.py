@@ -3,11 +3,12 @@ every refusal one InputError that says where the value came from, which field, a
 
 from __future__ import annotations
 
+import argparse
 import math
 from collections.abc import Iterable
 from typing import Any
 
-from stoch_pi.errors import field_error
+from stoch_pi.errors import InputError, field_error
 
 
 def number(src: str, where: str, raw: Any, lo: float, hi: float, integer: bool = False) -> float:
@@ -23,6 +24,18 @@ def number(src: str, where: str, raw: Any, lo: float, hi: float, integer: bool =
         span = f"{int(lo)}..{int(hi)}" if integer else f"{lo:g}..{hi:g}"
         raise field_error(src, where, f"must be {kind} in {span}, got {raw!r}"[:200])
     return int(raw) if integer else float(raw)
+
+
+def flag_number(lo: float, hi: float):
+    """An argparse ``type=`` for a number flag in [lo, hi] (``number``'s checks: NaN refused)."""
+
+    def parse(raw: str) -> float:
+        try:
+            return number("flag", "value", float(raw), lo, hi)
+        except (ValueError, InputError):
+            raise argparse.ArgumentTypeError(f"must be a number in {lo:g}..{hi:g}, got {raw!r}") from None
+
+    return parse
 
 
 def one_of(src: str, where: str, raw: Any, allowed: Iterable[Any]) -> Any:

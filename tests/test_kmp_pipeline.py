@@ -421,3 +421,33 @@ def test_the_synergy_search_charges_tracking_error_beyond_what_the_servos_follow
     assert tracking_charge({"rms_tracking_error_deg": 4.5, "max_tracking_error_deg": 25.0}) == 0.0
     assert tracking_charge({"rms_tracking_error_deg": 5.5, "max_tracking_error_deg": 20.0}) == pytest.approx(0.05)
     assert tracking_charge({"rms_tracking_error_deg": 3.0, "max_tracking_error_deg": 28.0}) == pytest.approx(0.15)
+
+
+def test_the_synergy_search_keeps_its_step_within_the_span_asked(synthetic_library):
+    from sim_backend.reshape import ReshapeProblem, SynergyProblem
+
+    trot, P = synthetic_library["trot"], synthetic_library.kmps.P
+    shape = ReshapeProblem(P, trot.reference_cycle, trot.phase_offsets, trot.frequency_hz, "trot", "walk", 1.0)
+    problem = SynergyProblem(shape, shape.decode(shape.start()), span=0.04)
+    for x in (problem.upper, problem.lower):
+        assert np.abs(problem.decode(x).synergy_step.S).max() == pytest.approx(0.04)
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["--synergy-span", "nan", "--synergy-iterations", "1"],
+        ["--synergy-span", "0", "--synergy-iterations", "1"],
+        ["--from-spec", "gaits/sources/walk-shape.yaml"],  # nothing to search: no synergy iterations
+        ["--from-spec", "gaits/sources/walk-shape.yaml", "--synergy-iterations", "1", "--name", "amble"],
+        ["--from-spec", "gaits/sources/bound.yaml", "--synergy-iterations", "1", "--name", "bound"],  # stepped
+    ],
+)
+def test_reshape_refuses_a_bad_refinement_in_one_line(args, tmp_path, capsys):
+    from sim_backend.reshape import main
+
+    out = tmp_path / "out.yaml"
+    with pytest.raises(SystemExit) as stop:
+        main(["gaits/sources/phase_shifted.yaml", "--gait", "walk", *args, "--out", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert stop.value.code == 2 and "error:" in err[-1] and not out.exists(), err
