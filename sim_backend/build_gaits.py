@@ -10,8 +10,8 @@
 3. ``stoch-pi kmp extract``  kMPs, the trot, plain phase-shifted derived gaits -> sources/phase_shifted.yaml
 4. ``sim_backend.reshape``  each derived gait reshaped until it walks -> sources/<gait>.yaml (the bound and the
    gallop from the learned ones' cycles over the trot's kMPs, ``--cycle-from``, the bound's synergy then searched,
-   ``SYNERGY``; the walk's searched from its shape's file, sources/walk-shape.yaml, ``REFINED``), and the paper's
-   two modified trots, the trot's own end-point paths reshaped (a longer stride, a higher step: ``MODIFIED``)
+   ``SYNERGY``), and the paper's two modified
+   trots, the trot's own end-point paths reshaped (a longer stride, a higher step: ``MODIFIED``)
 5. ``stoch-pi kmp extract``  again, with the reshaped derive specs -> stoch.yaml
 6. every gait walked 10 s in simulation; a gait that falls is left out of the library, and said so.
 7. ``sim_backend.steering``  turning synergies, turning response and speed curve for every gait -> stoch.yaml
@@ -45,9 +45,6 @@ POSTURE = {g: "knee_bias_rad=-0.15:0.15" for g in LEARNED}  # near the trot's po
 SYNERGY = {"bound": 40}  # iterations of the synergy search after the shape's: the shape alone left the learned
 # bound over the trot's kMPs at 0.35 m/s; the gallop's found nothing better than its shape in 24 iterations with
 # tracking charged (uncharged, 0.27 -> 0.32 m/s over 10 s, touching down 28 deg off)
-REFINED = {"walk": (16, 0.04)}  # a synergy search from the shape's own file (``reshape --from-spec``, iterations and
-# span): the walk's shape was shipped before its synergy was searched; within +-0.15 rad a search found nothing
-# better than that shape in 24 iterations, within +-0.04 it walked 0.585 m/s over 10 s against 0.526
 STEERING_SEED_OFFSET = {"bound": 1, "gallop": 1}  # the turning searches restarted with the next seed: seed 0's
 # gave the gallop a right arc that turned left at u = -0.25 (its measured cap 0: no right turn at all) and the
 # bound a cap of 4.5 deg/s; the next seed's turn both ways, capped at 5.9 and 6.2 deg/s
@@ -71,7 +68,7 @@ class Scale:
     learn: tuple[str, ...] = ()
     learn_iterations: int | None = None  # every learned gait's (default: --iterations, and LEARNED's)
     reshape: tuple[str, ...] = ()
-    synergy_iterations: int | None = None  # every SYNERGY and REFINED gait's (default: theirs)
+    synergy_iterations: int | None = None  # every SYNERGY gait's (default: SYNERGY's)
     verify_seconds: float = 10.5
     steering: tuple[str, ...] = ()
     steered: tuple[str, ...] | None = None  # the gaits given turning (default every one)
@@ -174,14 +171,8 @@ def main(argv: list[str] | None = None) -> int:
         own = ["--cycle-from", f"{src / f'learned-{gait}' / 'library.yaml'}:{gait}"] if gait in LEARNED else []
         posture = ["--bound", POSTURE[gait]] if gait in POSTURE else []
         synergy = ["--synergy-iterations", str(scale.synergy_iterations or SYNERGY[gait])] if gait in SYNERGY else []
-        shape = src / (f"{gait}-shape.yaml" if gait in REFINED else f"{gait}.yaml")
         run(py, "-m", "sim_backend.reshape", first, "--gait", gait, *own, *posture, *synergy, "--seed", seed,
-            *scale.reshape, "--out", str(shape))  # fmt: skip
-        if gait in REFINED:
-            iterations, span = REFINED[gait]
-            run(py, "-m", "sim_backend.reshape", first, "--gait", gait, "--from-spec", str(shape),
-                "--synergy-iterations", str(scale.synergy_iterations or iterations), "--synergy-span", str(span),
-                "--seed", seed, *scale.reshape, "--out", str(src / f"{gait}.yaml"))  # fmt: skip
+            *scale.reshape, "--out", str(src / f"{gait}.yaml"))  # fmt: skip
     for name, bound in MODIFIED.items():
         run(py, "-m", "sim_backend.reshape", first, "--gait", "trot", "--name", name, "--bound", bound,
             "--seed", seed, *scale.reshape, "--out", str(src / f"{name}.yaml"))  # fmt: skip

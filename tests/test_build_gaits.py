@@ -67,8 +67,6 @@ def test_a_miniature_build_runs_every_step_into_its_own_folder_and_repeats_exact
         assert step in logs[0]
     assert "synergy_step:" in (outs[0] / "sources" / "bound.yaml").read_text()  # its synergy searched after its
     assert "synergy_step_max_rad" in lib["bound"].provenance  # shape, and the step carried into the gait
-    walk = (outs[0] / "sources" / "walk.yaml").read_text()  # the walk's synergy searched from its shape's own file
-    assert "--from-spec" in walk and "synergy_step:" in walk and (outs[0] / "sources" / "walk-shape.yaml").exists()
     a, b = (_without_run_details(d / "stoch.yaml", d) for d in outs)
     assert a == b
     for gait in ("trot", "bound", "gallop"):

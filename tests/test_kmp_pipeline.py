@@ -433,13 +433,28 @@ def test_the_synergy_search_keeps_its_step_within_the_span_asked(synthetic_libra
         assert np.abs(problem.decode(x).synergy_step.S).max() == pytest.approx(0.04)
 
 
+def test_reshape_from_a_shapes_spec_searches_only_the_synergy_within_its_span(tmp_path):
+    from sim_backend.reshape import main
+    from stoch_pi.kmp.derive import load_derive_specs
+
+    out = tmp_path / "walk.yaml"
+    tiny = ["--population", "2", "--elites", "1", "--workers", "1", "--seconds", "0.5"]
+    argv = ["gaits/sources/phase_shifted.yaml", "--gait", "walk", "--from-spec", "gaits/sources/walk.yaml"]
+    assert main([*argv, "--synergy-iterations", "1", "--synergy-span", "0.04", *tiny, "--out", str(out)]) == 0
+    (shape,), (found,) = load_derive_specs("gaits/sources/walk.yaml"), load_derive_specs(out)
+    assert found.synergy_step is not None and np.abs(found.synergy_step.S).max() <= 0.04
+    assert "the shape of gaits/sources/walk.yaml; then the synergy, 1 iterations within +-0.04 rad" in out.read_text()
+    kept = ("phase_offsets", "hip_amplitude", "knee_amplitude", "hip_bias_rad", "knee_bias_rad")
+    assert all(getattr(found, k) == getattr(shape, k) for k in kept)  # the shape as it was: the step (and cadence) new
+
+
 @pytest.mark.parametrize(
     "args",
     [
         ["--synergy-span", "nan", "--synergy-iterations", "1"],
         ["--synergy-span", "0", "--synergy-iterations", "1"],
-        ["--from-spec", "gaits/sources/walk-shape.yaml"],  # nothing to search: no synergy iterations
-        ["--from-spec", "gaits/sources/walk-shape.yaml", "--synergy-iterations", "1", "--name", "amble"],
+        ["--from-spec", "gaits/sources/walk.yaml"],  # nothing to search: no synergy iterations
+        ["--from-spec", "gaits/sources/walk.yaml", "--synergy-iterations", "1", "--name", "amble"],
         ["--from-spec", "gaits/sources/bound.yaml", "--synergy-iterations", "1", "--name", "bound"],  # stepped
     ],
 )
