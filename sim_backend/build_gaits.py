@@ -10,12 +10,13 @@
 3. ``stoch-pi kmp extract``  kMPs, the trot, plain phase-shifted derived gaits -> sources/phase_shifted.yaml
 4. ``sim_backend.reshape``  each derived gait reshaped until it walks -> sources/<gait>.yaml (the bound and the
    gallop from the learned ones' cycles over the trot's kMPs, ``--cycle-from``, the bound's synergy then searched,
-   ``SYNERGY``), and the paper's two modified
-   trots, the trot's own end-point paths reshaped (a longer stride, a higher step: ``MODIFIED``)
+   ``SYNERGY``; the walk's searched from its shape's file, sources/walk-shape.yaml, ``REFINED``), and the paper's
+   two modified trots, the trot's own end-point paths reshaped (a longer stride, a higher step: ``MODIFIED``)
 5. ``stoch-pi kmp extract``  again, with the reshaped derive specs -> stoch.yaml
 6. every gait walked 10 s in simulation; a gait that falls is left out of the library, and said so.
 7. ``sim_backend.steering``  turning synergies, turning response and speed curve for every gait -> stoch.yaml
-   (some searched alone, with their own seed or flags: ``STEERING_SEED_OFFSET``, ``STEERING_FLAGS``)
+   (some searched alone, with their own seed or flags: ``STEERING_SEED_OFFSET``, ``STEERING_FLAGS``; some
+   synergies searched again, longer: ``STEERING_AGAIN``)
 8. ``sim_backend.randomised --record``  each gait's nominal 60 s speed and its figures over 20 randomised robots
 
 Nothing is written outside ``--out-dir``, which must be given: the tracked ``gaits/`` only when named. Each
@@ -45,6 +46,9 @@ POSTURE = {g: "knee_bias_rad=-0.15:0.15" for g in LEARNED}  # near the trot's po
 SYNERGY = {"bound": 40}  # iterations of the synergy search after the shape's: the shape alone left the learned
 # bound over the trot's kMPs at 0.35 m/s; the gallop's found nothing better than its shape in 24 iterations with
 # tracking charged (uncharged, 0.27 -> 0.32 m/s over 10 s, touching down 28 deg off)
+REFINED = {"walk": (16, 0.04)}  # a synergy search from the shape's own file (``reshape --from-spec``, iterations and
+# span): the walk's shape was shipped before its synergy was searched; within +-0.15 rad a search found nothing
+# better than that shape in 24 iterations, within +-0.04 it walked 0.585 m/s over 10 s against 0.526
 STEERING_SEED_OFFSET = {"bound": 1, "gallop": 1}  # the turning searches restarted with the next seed: seed 0's
 # gave the gallop a right arc that turned left at u = -0.25 (its measured cap 0: no right turn at all) and the
 # bound a cap of 4.5 deg/s; the next seed's turn both ways, capped at 5.9 and 6.2 deg/s
@@ -52,6 +56,9 @@ STEERING_FLAGS = {g: ("--seconds", "8", "--robots", "100") for g in ("trot", "pa
 # the tool's defaults (12 s walks on robots 100, 101), which were these when the trot and the pace were first
 # steered: the pace's so peaks at +14.9 and -15.0 deg/s nominal (capped at 11.9) and tracks all six nominal commands
 # within 20 %; over 12 s on two robots it tracked +5 deg/s as +3.2
+STEERING_AGAIN = {"walk": ("--search", "right_arc", "--iterations", "16")}  # then searched again, the others kept:
+# the walk's right arc starts from its left's mirror and, the walk being lopsided, turned -7.5 deg/s at u = -0.5
+# after 8 iterations (seed 1: -7.1), capped at 6.0 deg/s; after 16, -16.9 and 11.1 deg/s
 MODIFIED = {  # the paper's modified trots 1 and 2: the trot reshaped within these ranges
     "trot-long": "hip_amplitude=1.15:1.6",  # a longer stride: the hips swing at least 15 % further
     "trot-high": "knee_amplitude=1.2:1.6",  # a higher step: the knees fold at least 20 % more
@@ -62,13 +69,13 @@ MODIFIED = {  # the paper's modified trots 1 and 2: the trot reshaped within the
 class Scale:
     """How hard each step works, as flags added to its command: ``full`` (each tool's defaults) builds the
     shipped library; ``miniature`` runs every tool of the chain in about half a minute, to test the chain and its
-    determinism (its gaits barely walk; its turning is searched for the trot alone: each gait's costs ~15 s)."""
+    determinism (its gaits barely walk; its turning is searched for the trot and the walk: each gait's costs ~15 s)."""
 
     search: tuple[str, ...] = ("--iterations", "14", "--population", "32", "--elites", "8")
     learn: tuple[str, ...] = ()
     learn_iterations: int | None = None  # every learned gait's (default: --iterations, and LEARNED's)
     reshape: tuple[str, ...] = ()
-    synergy_iterations: int | None = None  # every SYNERGY gait's (default: SYNERGY's)
+    synergy_iterations: int | None = None  # every SYNERGY and REFINED gait's (default: theirs)
     verify_seconds: float = 10.5
     steering: tuple[str, ...] = ()
     steered: tuple[str, ...] | None = None  # the gaits given turning (default every one)
@@ -94,7 +101,7 @@ SCALES = {
         verify_seconds=1.0,
         # the fewest that find a spin within the servo limits from where the search starts (fewer fail clearly)
         steering=_flags(f"--iterations 2 --population 6 {_TINY} --seconds 2.6 --measure-seconds 2.6 --robots="),
-        steered=("trot",),
+        steered=("trot", "walk"),
         randomised=_flags("--trials 1 --seconds 1 --nominal-seconds 1 --nudges 0 --workers 1"),
     ),
 }
@@ -171,8 +178,14 @@ def main(argv: list[str] | None = None) -> int:
         own = ["--cycle-from", f"{src / f'learned-{gait}' / 'library.yaml'}:{gait}"] if gait in LEARNED else []
         posture = ["--bound", POSTURE[gait]] if gait in POSTURE else []
         synergy = ["--synergy-iterations", str(scale.synergy_iterations or SYNERGY[gait])] if gait in SYNERGY else []
+        shape = src / (f"{gait}-shape.yaml" if gait in REFINED else f"{gait}.yaml")
         run(py, "-m", "sim_backend.reshape", first, "--gait", gait, *own, *posture, *synergy, "--seed", seed,
-            *scale.reshape, "--out", str(src / f"{gait}.yaml"))  # fmt: skip
+            *scale.reshape, "--out", str(shape))  # fmt: skip
+        if gait in REFINED:
+            iterations, span = REFINED[gait]
+            run(py, "-m", "sim_backend.reshape", first, "--gait", gait, "--from-spec", str(shape),
+                "--synergy-iterations", str(scale.synergy_iterations or iterations), "--synergy-span", str(span),
+                "--seed", seed, *scale.reshape, "--out", str(src / f"{gait}.yaml"))  # fmt: skip
     for name, bound in MODIFIED.items():
         run(py, "-m", "sim_backend.reshape", first, "--gait", "trot", "--name", name, "--bound", bound,
             "--seed", seed, *scale.reshape, "--out", str(src / f"{name}.yaml"))  # fmt: skip
@@ -188,6 +201,9 @@ def main(argv: list[str] | None = None) -> int:
         run(*steer, *scale.steering, "--gaits", ",".join(together), "--seed", seed)
     for gait in alone:  # the scale's flags last: a miniature build overrides a gait's own
         run(*steer, *STEERING_FLAGS.get(gait, ()), *scale.steering, "--gaits", gait,
+            "--seed", str(args.seed + STEERING_SEED_OFFSET.get(gait, 0)))  # fmt: skip
+    for gait in (g for g in STEERING_AGAIN if g in names):
+        run(*steer, *STEERING_AGAIN[gait], *scale.steering, "--gaits", gait,
             "--seed", str(args.seed + STEERING_SEED_OFFSET.get(gait, 0)))  # fmt: skip
     run(py, "-m", "sim_backend.randomised", str(out), "--record", *scale.randomised)
     ledger.close()

@@ -29,8 +29,10 @@ from stoch_pi.control.loop import Runtime
 from stoch_pi.control.odometry import TruthTracker
 from stoch_pi.control.steering import SteeringConfig
 from stoch_pi.data import default_gait_library
+from stoch_pi.errors import InputError
 from stoch_pi.fileio import invoked_command, provenance
 from stoch_pi.gait import Measured, load_library
+from stoch_pi.validate import flag_number
 
 
 def draw(rng: np.random.Generator) -> dict:
@@ -91,10 +93,12 @@ def _trial_job(job):
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m sim_backend.randomised", description=__doc__.split("\n\n")[0])
     p.add_argument("library", nargs="?", help="gait library (default: the shipped one)")
-    p.add_argument("--trials", type=int, default=20, help="randomised robots 0..N-1 per gait")
-    p.add_argument("--seconds", type=float, default=20.0, help="horizon of each randomised trial")
-    p.add_argument("--nominal-seconds", type=float, default=60.0, help="horizon of the nominal walk")
-    p.add_argument("--nudges", type=int, default=10, help="nominal robots nudged (nudged), over --seconds each")
+    p.add_argument("--trials", type=flag_number(1, 10000, integer=True), default=20,
+                   help="randomised robots 0..N-1 per gait")  # fmt: skip
+    p.add_argument("--seconds", type=flag_number(0.1, 3600.0), default=20.0, help="horizon of each randomised trial")
+    p.add_argument("--nominal-seconds", type=flag_number(0.1, 3600.0), default=60.0, help="horizon of the nominal walk")
+    p.add_argument("--nudges", type=flag_number(0, 1000, integer=True), default=10,
+                   help="nominal robots nudged (nudged), over --seconds each")  # fmt: skip
     p.add_argument("--gaits", default="", help="comma-separated (default: every gait)")
     p.add_argument("--record", action="store_true", help="write the figures into the library's gaits")
     p.add_argument("--open-loop", action="store_true", help="walk with the heading not held (hold_heading off)")
@@ -102,8 +106,13 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     path = args.library or default_gait_library()
     library = load_library(path)
+    names = [g for g in args.gaits.split(",") if g] or library.names()
+    try:
+        gaits = [library[g].name for g in names]
+    except InputError as exc:
+        p.error(str(exc))
     with mp.get_context("fork").Pool(args.workers) as pool:
-        for gait in [g for g in args.gaits.split(",") if g] or library.names():
+        for gait in gaits:
             hold = not args.open_loop
             robots = [("nudged", k) for k in range(args.nudges)] + list(range(args.trials))
             jobs = [(library, gait, None, args.nominal_seconds, hold)] + [(library, gait, k, args.seconds, hold)

@@ -26,14 +26,16 @@ def number(src: str, where: str, raw: Any, lo: float, hi: float, integer: bool =
     return int(raw) if integer else float(raw)
 
 
-def flag_number(lo: float, hi: float):
+def flag_number(lo: float, hi: float, integer: bool = False):
     """An argparse ``type=`` for a number flag in [lo, hi] (``number``'s checks: NaN refused)."""
 
     def parse(raw: str) -> float:
         try:
-            return number("flag", "value", float(raw), lo, hi)
+            value = float(raw)
+            return number("flag", "value", int(value) if integer and value.is_integer() else value, lo, hi, integer)
         except (ValueError, InputError):
-            raise argparse.ArgumentTypeError(f"must be a number in {lo:g}..{hi:g}, got {raw!r}") from None
+            kind = "a whole number" if integer else "a number"
+            raise argparse.ArgumentTypeError(f"must be {kind} in {lo:g}..{hi:g}, got {raw!r}") from None
 
     return parse
 

@@ -187,7 +187,7 @@ def _token_file(path: Path, data: bytes) -> Path:
     return path
 
 
-FUZZ_GAITS = ("trot", "bound", "trot-long")  # between them, every field a shipped gait has
+FUZZ_GAITS = ("trot", "walk", "bound")  # between them, every field a shipped gait has (the walk: a turning re-searched)
 
 
 def _lean(text: str) -> str:

@@ -61,12 +61,16 @@ def test_a_miniature_build_runs_every_step_into_its_own_folder_and_repeats_exact
     lib = load_library(outs[0] / "stoch.yaml")
     assert lib.names() == ["trot", "walk", "pace", "bound", "gallop", "trot-long", "trot-high"]
     assert lib["trot"].turning is not None and lib["trot"].speed_curve is not None  # the miniature steers the trot
+    again = lib["walk"].turning.provenance  # and the walk, its right arc searched again with the others kept
+    assert "--search right_arc" in again["command"] and again["kept"] == ["left_arc", "left_spin", "right_spin"]
     assert all(lib[g].measured is not None for g in lib.names())  # and measures every gait
     for step in ("sim_backend.search", "learn --gait bound", "sim_backend.reshape", "kmp extract",
                  "sim_backend.steering", "sim_backend.randomised"):  # fmt: skip
         assert step in logs[0]
     assert "synergy_step:" in (outs[0] / "sources" / "bound.yaml").read_text()  # its synergy searched after its
     assert "synergy_step_max_rad" in lib["bound"].provenance  # shape, and the step carried into the gait
+    walk = (outs[0] / "sources" / "walk.yaml").read_text()  # the walk's synergy searched from its shape's own file
+    assert "--from-spec" in walk and "synergy_step:" in walk and (outs[0] / "sources" / "walk-shape.yaml").exists()
     a, b = (_without_run_details(d / "stoch.yaml", d) for d in outs)
     assert a == b
     for gait in ("trot", "bound", "gallop"):

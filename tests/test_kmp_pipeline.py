@@ -439,11 +439,12 @@ def test_reshape_from_a_shapes_spec_searches_only_the_synergy_within_its_span(tm
 
     out = tmp_path / "walk.yaml"
     tiny = ["--population", "2", "--elites", "1", "--workers", "1", "--seconds", "0.5"]
-    argv = ["gaits/sources/phase_shifted.yaml", "--gait", "walk", "--from-spec", "gaits/sources/walk.yaml"]
+    argv = ["gaits/sources/phase_shifted.yaml", "--gait", "walk", "--from-spec", "gaits/sources/walk-shape.yaml"]
     assert main([*argv, "--synergy-iterations", "1", "--synergy-span", "0.04", *tiny, "--out", str(out)]) == 0
-    (shape,), (found,) = load_derive_specs("gaits/sources/walk.yaml"), load_derive_specs(out)
+    (shape,), (found,) = load_derive_specs("gaits/sources/walk-shape.yaml"), load_derive_specs(out)
     assert found.synergy_step is not None and np.abs(found.synergy_step.S).max() <= 0.04
-    assert "the shape of gaits/sources/walk.yaml; then the synergy, 1 iterations within +-0.04 rad" in out.read_text()
+    method = "the shape of gaits/sources/walk-shape.yaml; then the synergy, 1 iterations within +-0.04 rad"
+    assert method in out.read_text()
     kept = ("phase_offsets", "hip_amplitude", "knee_amplitude", "hip_bias_rad", "knee_bias_rad")
     assert all(getattr(found, k) == getattr(shape, k) for k in kept)  # the shape as it was: the step (and cadence) new
 
@@ -453,8 +454,8 @@ def test_reshape_from_a_shapes_spec_searches_only_the_synergy_within_its_span(tm
     [
         ["--synergy-span", "nan", "--synergy-iterations", "1"],
         ["--synergy-span", "0", "--synergy-iterations", "1"],
-        ["--from-spec", "gaits/sources/walk.yaml"],  # nothing to search: no synergy iterations
-        ["--from-spec", "gaits/sources/walk.yaml", "--synergy-iterations", "1", "--name", "amble"],
+        ["--from-spec", "gaits/sources/walk-shape.yaml"],  # nothing to search: no synergy iterations
+        ["--from-spec", "gaits/sources/walk-shape.yaml", "--synergy-iterations", "1", "--name", "amble"],
         ["--from-spec", "gaits/sources/bound.yaml", "--synergy-iterations", "1", "--name", "bound"],  # stepped
     ],
 )

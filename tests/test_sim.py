@@ -1,10 +1,12 @@
 """The simulated Stoch (PyBullet DIRECT, lockstep): model, sensors, standing, walking, determinism."""
 
 import math
+import shutil
 
 import numpy as np
 import pytest
 
+from stoch_pi.data import default_gait_library
 from tests.conftest import needs_pybullet
 
 pytestmark = [needs_pybullet, pytest.mark.sim]
@@ -220,6 +222,21 @@ def test_a_nudged_robot_is_the_nominal_one_started_a_hair_off_its_pose():
     assert np.array_equal(q, start(nudged(3))[1]) and not np.array_equal(q, start(nudged(4))[1])
     assert np.array_equal(q, start(backend_for(("nudged", 3)))[1])  # how the benches name it
     assert start(backend_for(None))[0] == nominal and start(backend_for(3))[0] != nominal
+
+
+@pytest.mark.parametrize(
+    "args", [["--trials", "0"], ["--trials", "2.5"], ["--nudges", "-1"], ["--seconds", "nan"], ["--gaits", "nope"]]
+)
+def test_the_randomised_bench_refuses_a_bad_flag_in_one_line_and_records_nothing(args, tmp_path, capsys):
+    from sim_backend.randomised import main
+
+    lib = tmp_path / "stoch.yaml"
+    shutil.copy(default_gait_library(), lib)
+    before = lib.read_bytes()
+    with pytest.raises(SystemExit) as stop:
+        main([str(lib), "--record", *args])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert stop.value.code == 2 and "error:" in err[-1] and lib.read_bytes() == before, err
 
 
 def test_a_ground_slope_tilts_the_plane():
