@@ -137,6 +137,7 @@ class TurnProblem:
     robots: tuple[int, ...]  # randomised robot numbers (sim_backend.randomised), beside the nominal one
     start_x: np.ndarray
     arc: Synergy | None = None  # searching the spin: the arc found before it
+    spin: Synergy | None = None  # searching an arc again: the spin kept with it (their blend must fit the servos)
     straight: tuple[Walked, ...] = ()  # the gait on each robot at u = 0 (an arc must keep half its speed)
     worst_weight: float = 0.0  # the score is (1 - w)·mean + w·least over the robots: a turn that fails on one counts
     even_weight: float = 0.0  # per deg/s that an arc's yaw at |u| = 0.25 is off the line from u = 0 to 0.5
@@ -153,9 +154,9 @@ class TurnProblem:
         return Synergy(self.library[self.gait].S * x[None, : robot.N_JOINTS], float(x[-1]))
 
     def side(self, x: np.ndarray) -> TurnSide:
-        """The direction's turning with candidate ``x`` as this knot (an arc stands in for its own spin)."""
+        """The direction's turning with candidate ``x`` as this knot (an arc stands in for a spin not yet found)."""
         new = self.synergy(x)
-        return TurnSide(new, new) if self.knot == "arc" else TurnSide(self.arc, new)
+        return TurnSide(new, self.spin or new) if self.knot == "arc" else TurnSide(self.arc, new)
 
     def excess(self, side: TurnSide) -> float:
         """How far a refused turning is outside the servo speed and the joint limits (fractions of them)."""
@@ -170,10 +171,11 @@ class TurnProblem:
         from sim_backend.randomised import robot as randomised_robot
 
         side = self.side(x)
-        try:
+        try:  # within the limits as the file will hold it, too: rounded, a turn at the servos' edge went over
+            with_turning(self.library, self.library[self.gait], *[stored(side)] * 2)
             lib = with_turning(self.library, self.library[self.gait], side, side)
         except InputError as exc:  # graded, so that a search started outside the limits finds its way in
-            return Scored(INFEASIBLE_TURN - 10.0 * self.excess(side), None, [str(exc)])
+            return Scored(INFEASIBLE_TURN - 10.0 * self.excess(stored(side)), None, [str(exc)])
         points = (0.5, 0.25) if self.knot == "arc" else (1.0, 0.75)
         scores, nominal = [], None
         for k, straight in zip((None, *self.robots), self.straight, strict=True):
@@ -195,6 +197,11 @@ class TurnProblem:
                 }
         w = self.worst_weight
         return Scored(float((1.0 - w) * np.mean(scores) + w * min(scores)), nominal, [])
+
+
+def stored(side: TurnSide) -> TurnSide:
+    """The turning synergies at the precision the file holds."""
+    return TurnSide(*(Synergy(as_stored(k.S), float(as_stored(np.array(k.frequency_scale)))) for k in side.knots()))
 
 
 def _walk_job(job) -> Walked:
@@ -249,8 +256,10 @@ def search_turning(library: GaitLibrary, name: str, args, workers: int, log=prin
             start = xs["left_arc"].copy()
             start[: robot.N_JOINTS][hips & inside] = -1.0
         direction = 1.0 if side == "left" else -1.0
+        spin = getattr(old, side).spin if knot == "arc" and f"{side}_spin" in kept else None
         problem = TurnProblem(library, name, direction, knot, args.seconds, tuple(args.robots), start,
-                              synergies.get(f"{side}_arc"), straight, args.worst_weight, args.even_weight)  # fmt: skip
+                              synergies.get(f"{side}_arc"), spin, straight, args.worst_weight,
+                              args.even_weight)  # fmt: skip
         if side == "right" and old is not None and problem.excess(problem.side(start)) > 0.0:
             # the mirror is beyond the servos (a gait at their limit, a lopsided one): start from the turn it replaces
             problem.start_x = turn_scales(gait, getattr(old.right, knot))
@@ -281,10 +290,7 @@ def measure(library: GaitLibrary, name: str, left: TurnSide, right: TurnSide, pr
     """The gait with these synergies, its turning response (open loop, u held) and its speed curve (heading held:
     the speed ``vel`` and a course will get), all nominal, over ``args.measure_seconds`` each."""
     gait = library[name]
-    left, right = (
-        TurnSide(*(Synergy(as_stored(k.S), float(as_stored(np.array([k.frequency_scale]))[0])) for k in side.knots()))
-        for side in (left, right)
-    )  # what the file will hold
+    left, right = stored(left), stored(right)
     lib = with_turning(library, gait, left, right)
     with mp.get_context("fork").Pool(workers) as pool:
         resp = pool.map(_walk_job, [(lib, name, u, args.measure_seconds, 1.0, False) for u in RESPONSE_U])
