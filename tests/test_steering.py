@@ -481,30 +481,35 @@ def test_a_search_of_one_turn_keeps_the_other_three_to_the_bit_and_says_so():
     assert prov["kept_from"]["command"] == old.provenance["command"] and "0.5 x least" in prov["method"]
 
 
+def _largest_fitting(lib, side_at, lo: float, hi: float) -> float:
+    """The largest v in lo..hi (to the last bit) at which the turning side ``side_at(v)`` fits the servos and the
+    joints as the library checks them (both sides alike)."""
+    from sim_backend.steering import with_turning
+
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        try:
+            with_turning(lib, lib["trot"], *[side_at(mid)] * 2)
+        except InputError:
+            hi = mid
+        else:
+            lo = mid
+    return lo
+
+
 @needs_pybullet
 def test_a_turn_within_the_servos_only_until_it_is_rounded_for_the_file_is_refused_by_the_search():
-    """The search ranks a candidate by what the library will hold (9 significant digits): its best turn, at the
-    servos' edge, once went over it rounded (461 deg/s against 461) and the tool died as it measured it."""
-    from sim_backend.steering import INFEASIBLE_TURN, TurnProblem, stored, with_turning
+    """The search ranks a candidate by what the library will hold (9 significant digits): a turn at the servos'
+    edge can go over it rounded, and the tool would die measuring it."""
+    from sim_backend.steering import INFEASIBLE_TURN, TurnProblem, stored
     from stoch_pi.data import default_gait_library
 
     lib = load_library(default_gait_library())
     problem = TurnProblem(lib, "trot", 1.0, "arc", 0.5, (), None)
-
-    def fits(side) -> bool:
-        try:
-            with_turning(lib, lib["trot"], side, side)
-        except InputError:
-            return False
-        return True
-
     for scale in np.linspace(1.0, 1.1, 11):  # the gait's own S, each column scaled, cycled at the servos' edge
-        lo, hi = 0.5, 1.2
-        for _ in range(60):  # the fastest cadence within the servos, to the last bit
-            mid = 0.5 * (lo + hi)
-            lo, hi = (mid, hi) if fits(problem.side(np.r_[np.full(8, scale), mid])) else (lo, mid)
-        x = np.r_[np.full(8, scale), lo]
-        if not fits(stored(problem.side(x))):
+        stroke = np.full(8, scale)
+        x = np.r_[stroke, _largest_fitting(lib, lambda f, k=stroke: problem.side(np.r_[k, f]), 0.5, 1.2)]
+        if problem.excess(stored(problem.side(x))) > 0.0:
             break
     else:
         pytest.fail("no turn found that the file's rounding takes beyond the servos")
@@ -516,22 +521,14 @@ def test_a_turn_within_the_servos_only_until_it_is_rounded_for_the_file_is_refus
 def test_an_arc_searched_again_must_fit_the_servos_with_the_spin_it_is_kept_with():
     """A side's blend cycles at the faster of its two cadences: the pace's right arc, searched again, fitted on
     its own but not at its kept spin's cadence (x1.11), and the tool died as it measured the winner."""
-    from sim_backend.steering import INFEASIBLE_TURN, TurnProblem, with_turning
+    from sim_backend.steering import INFEASIBLE_TURN, TurnProblem
     from stoch_pi.data import default_gait_library
 
     lib = load_library(default_gait_library())
     spin = lib["trot"].turning.right.spin
     alone, kept = (TurnProblem(lib, "trot", -1.0, "arc", 0.5, (), None, None, s) for s in (None, spin))
-    lo, hi = 0.5, 1.5
-    for _ in range(60):  # the largest stroke that fits the servos at the gait's own cadence
-        mid = 0.5 * (lo + hi)
-        try:
-            with_turning(lib, lib["trot"], *[alone.side(np.r_[np.full(8, mid), 1.0])] * 2)
-        except InputError:
-            hi = mid
-        else:
-            lo = mid
-    x = np.r_[np.full(8, 0.99 * lo), 1.0]
+    stroke = _largest_fitting(lib, lambda c: alone.side(np.r_[np.full(8, c), 1.0]), 0.5, 1.5)  # at its own cadence
+    x = np.r_[np.full(8, 0.99 * stroke), 1.0]
     assert spin.frequency_scale > 1.0 / 0.99 and alone.excess(alone.side(x)) == 0.0  # fits on its own
     refused = kept.evaluate(x)
     assert refused.score < INFEASIBLE_TURN and "servos allow" in refused.problems[0]
