@@ -10,8 +10,9 @@
 3. ``stoch-pi kmp extract``  kMPs, the trot, plain phase-shifted derived gaits -> sources/phase_shifted.yaml
 4. ``sim_backend.reshape``  each derived gait reshaped until it walks -> sources/<gait>.yaml (the bound and the
    gallop from the learned ones' cycles over the trot's kMPs, ``--cycle-from``, the bound's synergy then searched,
-   ``SYNERGY``; the walk's searched from its shape's file, sources/walk-shape.yaml, ``REFINED``), and the paper's
-   two modified trots, the trot's own end-point paths reshaped (a longer stride, a higher step: ``MODIFIED``)
+   ``SYNERGY``; the walk's and the pace's searched from their shapes' files, sources/<gait>-shape.yaml,
+   ``REFINED``), and the paper's two modified trots, the trot's own end-point paths reshaped (a longer stride, a
+   higher step: ``MODIFIED``)
 5. ``stoch-pi kmp extract``  again, with the reshaped derive specs -> stoch.yaml
 6. every gait walked 10 s in simulation; a gait that falls is left out of the library, and said so.
 7. ``sim_backend.steering``  turning synergies, turning response and speed curve for every gait -> stoch.yaml
@@ -46,9 +47,10 @@ POSTURE = {g: "knee_bias_rad=-0.15:0.15" for g in LEARNED}  # near the trot's po
 SYNERGY = {"bound": 40}  # iterations of the synergy search after the shape's: the shape alone left the learned
 # bound over the trot's kMPs at 0.35 m/s; the gallop's found nothing better than its shape in 24 iterations with
 # tracking charged (uncharged, 0.27 -> 0.32 m/s over 10 s, touching down 28 deg off)
-REFINED = {"walk": (16, 0.04)}  # a synergy search from the shape's own file (``reshape --from-spec``, iterations and
-# span): the walk's shape was shipped before its synergy was searched; within +-0.15 rad a search found nothing
-# better than that shape in 24 iterations, within +-0.04 it walked 0.585 m/s over 10 s against 0.526
+REFINED = {g: (16, 0.04) for g in ("walk", "pace")}  # a synergy search from the shape's own file (``reshape
+# --from-spec``, iterations and span): both shapes were shipped before their synergy was searched; within +-0.15 rad
+# a search found nothing better than the walk's in 24 iterations, within +-0.04 it walked 0.585 m/s over 10 s
+# against 0.526 (the pace 0.625 against 0.540)
 STEERING_SEED_OFFSET = {"bound": 1, "gallop": 1}  # the turning searches restarted with the next seed: seed 0's
 # gave the gallop a right arc that turned left at u = -0.25 (its measured cap 0: no right turn at all) and the
 # bound a cap of 4.5 deg/s; the next seed's turn both ways, capped at 5.9 and 6.2 deg/s
@@ -56,9 +58,13 @@ STEERING_FLAGS = {g: ("--seconds", "8", "--robots", "100") for g in ("trot", "pa
 # the tool's defaults (12 s walks on robots 100, 101), which were these when the trot and the pace were first
 # steered: the pace's so peaks at +14.9 and -15.0 deg/s nominal (capped at 11.9) and tracks all six nominal commands
 # within 20 %; over 12 s on two robots it tracked +5 deg/s as +3.2
-STEERING_AGAIN = {"walk": ("--search", "right_arc", "--iterations", "16")}  # then searched again, the others kept:
-# the walk's right arc starts from its left's mirror and, the walk being lopsided, turned -7.5 deg/s at u = -0.5
-# after 8 iterations (seed 1: -7.1), capped at 6.0 deg/s; after 16, -16.9 and 11.1 deg/s
+STEERING_AGAIN = {  # then searched again for 16 iterations, the others kept (and the gait's STEERING_FLAGS):
+    "walk": ("--search", "right_arc", "--iterations", "16"),  # its right arc starts from its left's mirror and,
+    # the walk being lopsided, turned -7.5 deg/s at u = -0.5 after 8 iterations (seed 1: -7.1), capped at 6.0
+    # deg/s; after 16, -16.9 and 11.1 deg/s
+    "pace": ("--search", "left_arc,right_arc", "--iterations", "16"),  # after 8, +8.5 and -7.2 deg/s at u = +-0.5,
+    # capped at 5.8; after 16, +10.7 and -10.8, capped at 8.5
+}
 MODIFIED = {  # the paper's modified trots 1 and 2: the trot reshaped within these ranges
     "trot-long": "hip_amplitude=1.15:1.6",  # a longer stride: the hips swing at least 15 % further
     "trot-high": "knee_amplitude=1.2:1.6",  # a higher step: the knees fold at least 20 % more
@@ -203,7 +209,7 @@ def main(argv: list[str] | None = None) -> int:
         run(*steer, *STEERING_FLAGS.get(gait, ()), *scale.steering, "--gaits", gait,
             "--seed", str(args.seed + STEERING_SEED_OFFSET.get(gait, 0)))  # fmt: skip
     for gait in (g for g in STEERING_AGAIN if g in names):
-        run(*steer, *STEERING_AGAIN[gait], *scale.steering, "--gaits", gait,
+        run(*steer, *STEERING_AGAIN[gait], *STEERING_FLAGS.get(gait, ()), *scale.steering, "--gaits", gait,
             "--seed", str(args.seed + STEERING_SEED_OFFSET.get(gait, 0)))  # fmt: skip
     run(py, "-m", "sim_backend.randomised", str(out), "--record", *scale.randomised)
     ledger.close()

@@ -8,31 +8,39 @@ derive:
     RF: 0.4897490192426029
     LH: 0.04515257726539937
     RH: 0.5644540570158829
-  frequency_scale: 0.926421621654855
+  frequency_scale: 1.1665834178057957
   hip_amplitude: 0.9061173524596504
   knee_amplitude: 1.0764383512509927
   hip_bias_rad: 0.20524279676023938
   knee_bias_rad: 0.2044600806353315
+  synergy_step:
+    S:
+    - [0.00195364784, -0.0135572564, -0.00204148148, -0.00683290195, 0.00195364784, -0.0135572564, -0.0134984508, 0.00346075382]
+    - [-0.00343554597, 0.0302818042, -0.00397505065, 0.00674630129, -0.00343554597, 0.0302818042, 0.00154384251, -0.0136162045]
+    - [0.00133507873, 0.0172278796, -0.000201326655, 0.00962042054, 0.00133507873, 0.0172278796, 0.032495279, -0.00924874619]
+    - [0.00365326316, 0.00461683355, 0.00173151181, 0.0159115185, 0.00365326316, 0.00461683355, 0.000201532011, 0.03142608]
+    Z: [-0.00359407956, 0.00193081319, -0.00309438318, -0.017748165, -0.00359407956, 0.00193081319, 0.0154921091, 0.0206229847]
 evaluation:
-  score: 0.3945430372986698
+  score: 0.5033941618577582
   seconds: 10.0
-  distance_m: 5.3688
-  speed_mps: 0.5369
-  yaw_drift_deg: -3.1858
+  distance_m: 6.2514
+  speed_mps: 0.6251
+  yaw_drift_deg: -0.7894
   fell: false
   fell_at_s: null
-  duty_factor: 0.3959
-  foot_slip_mps: 0.3112
-  max_tracking_error_deg: 15.1711
-  rms_tracking_error_deg: 2.7338
-  min_height_m: 0.1804
-  energy_j: 160.1065
-  payload_speed_mps: 0.4623
+  duty_factor: 0.3932
+  foot_slip_mps: 0.3325
+  max_tracking_error_deg: 16.0988
+  rms_tracking_error_deg: 2.855
+  min_height_m: 0.1785
+  energy_j: 175.055
+  heading_wander_deg: 10.0061
+  payload_speed_mps: 0.6246
   payload_fell: false
-  frequency_hz: 2.3458
+  frequency_hz: 2.5207
   horizon_s: 10.0
 provenance:
-  command: python -m sim_backend.reshape gaits/sources/phase_shifted.yaml --gait pace --seed 0 --out gaits/sources/pace.yaml
+  command: python -m sim_backend.reshape gaits/sources/phase_shifted.yaml --gait pace --from-spec gaits/sources/pace-shape.yaml --synergy-iterations 16 --synergy-span 0.04 --seed 0 --out gaits/sources/pace.yaml
   seed: 0
   versions:
     python: 3.11.7
@@ -40,7 +48,7 @@ provenance:
     numpy: 2.4.6
     scipy: 1.17.1
     pybullet: 3.2.7
-  date: '2026-12-15T01:50:27+00:00'
+  date: '2026-12-22T11:51:45+00:00'
   library: gaits/sources/phase_shifted.yaml
-  search_wall_s: 219.9
-  method: cross-entropy, 10 iterations x 24, 6 elites
+  search_wall_s: 442.3
+  method: the shape of gaits/sources/pace-shape.yaml; then the synergy, 16 iterations within +-0.04 rad
