@@ -171,7 +171,7 @@ class TurnProblem:
         from sim_backend.randomised import robot as randomised_robot
 
         side = self.side(x)
-        try:  # within the limits as the file will hold it, too: rounded, a turn at the servos' edge went over
+        try:  # within the limits as the file will hold it, too: rounded, a turn at the servos' exact edge can go over
             with_turning(self.library, self.library[self.gait], *[stored(side)] * 2)
             lib = with_turning(self.library, self.library[self.gait], side, side)
         except InputError as exc:  # graded, so that a search started outside the limits finds its way in
