@@ -153,7 +153,9 @@ def bench_tick(library: Path | None, repeats: int, ticks: int = 10_000, rate_hz:
     tick: one gait) and inside one.
     ``tick_no_steering_us_p50``: the same, interleaved with it ``TICK_CHUNK`` ticks at a time (a difference of
     medians taken a second apart swung by +-1 us), on the library stripped of its turning synergies;
-    ``tick_steering_cost_us_p50`` the difference, ``tick_walking_steering_cost_us_p50`` that outside the switches.
+    ``tick_steering_cost_us_p50`` the difference, ``tick_walking_steering_cost_us_p50`` that outside the switches and
+    ``tick_blending_steering_cost_us_p50`` inside them (two gaits' three-synergy blends: the whole tick's p50 falls
+    between the two kinds of tick, half of each, so its difference is read beside these).
     ``tick_parts_us_p50``: the controller + limiter + calibration-to-counts part alone, on a stale state."""
     from stoch_pi.calibration import load_calibration
     from stoch_pi.control.telemetry import Telemetry
@@ -210,9 +212,12 @@ def bench_tick(library: Path | None, repeats: int, ticks: int = 10_000, rate_hz:
         "tick_blending_us_p50": round(float(np.median([b for _, b in apart[True]])), 2),
         "tick_no_steering_us_p50": round(float(np.median(plain[:, 0])), 2),
         "tick_steering_cost_us_p50": round(float(np.median(steered[:, 0] - plain[:, 0])), 2),
-        "tick_walking_steering_cost_us_p50": round(
-            float(np.median([s[0] - p[0] for s, p in zip(apart[True], apart[False], strict=True)])), 2
-        ),
+        **{
+            f"tick_{kind}_steering_cost_us_p50": round(
+                float(np.median([s[i] - p[i] for s, p in zip(apart[True], apart[False], strict=True)])), 2
+            )
+            for i, kind in enumerate(("walking", "blending"))
+        },
         "tick_blend_fraction": round(blend_ticks / (ticks * repeats), 2),
         "tick_parts_us_p50": round(statistics.median(parts_p50), 2),
     }

@@ -117,7 +117,8 @@ def test_the_bench_times_the_whole_tick_and_says_what_it_timed():
     figures = bench_tick(None, repeats=1, ticks=600)
     assert set(figures) == {"tick_us_p50", "tick_us_p99", "tick_walking_us_p50", "tick_blending_us_p50",
                             "tick_no_steering_us_p50", "tick_steering_cost_us_p50", "tick_blend_fraction",
-                            "tick_walking_steering_cost_us_p50", "tick_parts_us_p50"}  # fmt: skip
+                            "tick_walking_steering_cost_us_p50", "tick_blending_steering_cost_us_p50",
+                            "tick_parts_us_p50"}  # fmt: skip
     assert 0.35 <= figures["tick_blend_fraction"] <= 0.65  # "half of the ticks inside a blend", measured
     assert figures["tick_us_p50"] > figures["tick_parts_us_p50"] > 0  # the whole tick costs more than a part
     assert figures["tick_blending_us_p50"] > figures["tick_walking_us_p50"] > 0  # two gaits cost more than one
