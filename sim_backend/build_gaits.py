@@ -58,7 +58,7 @@ STEERING_FLAGS = {g: ("--seconds", "8", "--robots", "100") for g in ("trot", "pa
 # the tool's defaults (12 s walks on robots 100, 101), which were these when the trot and the pace were first
 # steered: the pace's so peaks at +14.9 and -15.0 deg/s nominal (capped at 11.9) and tracks all six nominal commands
 # within 20 %; over 12 s on two robots it tracked +5 deg/s as +3.2
-STEERING_AGAIN = {  # then searched again for 16 iterations, the others kept (and the gait's STEERING_FLAGS):
+STEERING_AGAIN = {  # then searched again for 16 iterations, the others kept (``again_flags``):
     "walk": ("--search", "right_arc", "--iterations", "16"),  # its right arc starts from its left's mirror and,
     # the walk being lopsided, turned -7.5 deg/s at u = -0.5 after 8 iterations (seed 1: -7.1), capped at 6.0
     # deg/s; after 16, -16.9 and 11.1 deg/s
@@ -209,11 +209,17 @@ def main(argv: list[str] | None = None) -> int:
         run(*steer, *STEERING_FLAGS.get(gait, ()), *scale.steering, "--gaits", gait,
             "--seed", str(args.seed + STEERING_SEED_OFFSET.get(gait, 0)))  # fmt: skip
     for gait in (g for g in STEERING_AGAIN if g in names):
-        run(*steer, *STEERING_AGAIN[gait], *STEERING_FLAGS.get(gait, ()), *scale.steering, "--gaits", gait,
+        run(*steer, *again_flags(gait), *scale.steering, "--gaits", gait,
             "--seed", str(args.seed + STEERING_SEED_OFFSET.get(gait, 0)))  # fmt: skip
     run(py, "-m", "sim_backend.randomised", str(out), "--record", *scale.randomised)
     ledger.close()
     return 0
+
+
+def again_flags(gait: str) -> tuple[str, ...]:
+    """A turning searched again: the gait's ``STEERING_FLAGS`` and then its ``STEERING_AGAIN`` entry, whose flags
+    win where both give one (an option's last value is the one the tool takes)."""
+    return (*STEERING_FLAGS.get(gait, ()), *STEERING_AGAIN[gait])
 
 
 def verify(path: Path, seconds: float) -> None:

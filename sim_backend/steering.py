@@ -331,7 +331,7 @@ def _knots(text: str) -> tuple[str, ...]:
     return knots
 
 
-def main(argv: list[str] | None = None) -> int:
+def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m sim_backend.steering", description=__doc__.split("\n\n")[0])
     p.add_argument("library", help="gait library to add steering to")
     p.add_argument("--out", required=True, help="where to write the library with steering")
@@ -354,7 +354,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--workers", type=int, default=max(1, mp.cpu_count()))
     p.add_argument("--measure-only", action="store_true",
                    help="keep each gait's turning synergies, measure its response and speed curve again")  # fmt: skip
-    args = p.parse_args(argv)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
     library = load_library(args.library)
     names = [g for g in args.gaits.split(",") if g] or library.names()
     for name in names:

@@ -116,3 +116,15 @@ def test_an_interrupted_learn_continues_from_its_checkpoint_a_finished_or_later_
         f"learn --out {learned} --gait bound",
         f"learn --out {learned}",
     ]
+
+
+def test_a_turning_searched_again_takes_its_own_flags_over_the_gaits_as_the_steering_tool_reads_them(monkeypatch):
+    from sim_backend import build_gaits, steering
+
+    def parsed(gait):
+        return steering.parser().parse_args(["lib.yaml", "--out", "lib.yaml", *build_gaits.again_flags(gait)])
+
+    pace = parsed("pace")  # the shipped entry: its search, and the pace's own walks and robot
+    assert (pace.search, pace.iterations, pace.seconds, pace.robots) == (("left_arc", "right_arc"), 16, 8.0, [100])
+    monkeypatch.setitem(build_gaits.STEERING_AGAIN, "pace", ("--search", "right_arc", "--robots", "100,109"))
+    assert parsed("pace").robots == [100, 109] and parsed("pace").seconds == 8.0  # (the gait's robot was 100)
