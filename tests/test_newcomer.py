@@ -79,7 +79,7 @@ def test_a_plain_sim_run_keeps_real_time():
 
 
 @needs_pybullet
-def test_a_recording_says_where_it_went_and_stays_out_of_the_loop_time(tmp_path):
+def test_a_recording_says_where_it_went_and_stays_out_of_the_loop_time(tmp_path, monkeypatch):
     gif = tmp_path / "run.gif"
     _one_line(stoch_pi("run", "--backend", "sim", "--record", gif), "--record needs --seconds")
     proc = stoch_pi("run", "--backend", "sim", "--record", gif, "--seconds", "1.0", "--json")
@@ -87,20 +87,24 @@ def test_a_recording_says_where_it_went_and_stays_out_of_the_loop_time(tmp_path)
     assert proc.returncode == 0 and gif.exists() and f"recording written to {gif.resolve()}" in proc.stderr
     assert summary["ticks"] >= 100
 
-    # rendering is not the loop's own time: with a renderer made to take 30 ms a frame (a frame every 4th tick),
-    # the loop's compute samples would be over 25 ms a quarter of the time if it were (a busy machine: a few)
+    # rendering is not the loop's own time: on a loop clock that only the renderer moves (30 ms a frame), every
+    # compute sample is exactly 0; drawn inside the timed part, the frame ticks would measure 30 ms
+    from types import SimpleNamespace
+
     from sim_backend.backend import SimBackend
+    from stoch_pi.control import loop
     from stoch_pi.control.controller import Controller
-    from stoch_pi.control.loop import Runtime
     from stoch_pi.data import default_gait_library
     from stoch_pi.gait import load_library
 
+    elapsed = [0.0]
+    monkeypatch.setattr(loop, "time", SimpleNamespace(perf_counter=lambda: elapsed[0], monotonic=time.monotonic))
     with SimBackend(rate_hz=100.0, record=tmp_path / "slow.gif") as backend:
-        backend._recorder.tick = lambda: time.sleep(0.03)
-        rt = Runtime(backend, Controller(load_library(default_gait_library()), "trot"))
+        backend._recorder.tick = lambda: elapsed.__setitem__(0, elapsed[0] + 0.03)
+        rt = loop.Runtime(backend, Controller(load_library(default_gait_library()), "trot"))
         rt.run(0.6)
         compute = rt.clock.stats.snapshot().compute
-    assert compute.size == 60 and (compute > 0.025).mean() < 0.05
+    assert elapsed[0] > 1.0 and compute.size == 60 and compute.max() == 0.0
 
 
 @pytest.mark.parametrize("text", ["speed_mps", "walk_speed_mps", "distance_m", "pose_move", "auth TOKEN"])
