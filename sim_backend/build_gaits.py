@@ -39,9 +39,10 @@ from stoch_pi.fileio import write_atomic
 from stoch_pi.gait import load_library
 
 DERIVED = ("walk", "pace", "bound", "gallop")
-LEARNED = {"bound": 150, "gallop": 150}  # derived gaits reshaped from a gait learned on its own (ARS iterations):
+LEARNED = {"bound": 150, "gallop": 300}  # derived gaits reshaped from a gait learned on its own (ARS iterations):
 # the learned trot's kMPs phase-shifted into a bound or a gallop made no headway (0.08 and 0.00 m/s); the
-# separately learned gait's cycle over them does
+# separately learned gait's cycle over them does. The gallop learned on: kept iteration 300 replays at a median
+# 0.48 m/s (worst 0.40) on held-out robots, 150's at 0.33 (0.19); the bound learned to 300 replayed no better
 POSTURE = {g: "knee_bias_rad=-0.15:0.15" for g in LEARNED}  # near the trot's posture: a bound whose knees folded
 # 23 deg more fell in 5 of 12 switches from the trot (the posture is blended in one cycle)
 SYNERGY = {"bound": 40}  # iterations of the synergy search after the shape's: the shape alone left the learned
