@@ -98,9 +98,13 @@ def test_a_recording_says_where_it_went_and_stays_out_of_the_loop_time(tmp_path,
     from stoch_pi.gait import load_library
 
     elapsed = [0.0]
+
+    def frame():
+        elapsed[0] += 0.03
+
     monkeypatch.setattr(loop, "time", SimpleNamespace(perf_counter=lambda: elapsed[0], monotonic=time.monotonic))
     with SimBackend(rate_hz=100.0, record=tmp_path / "slow.gif") as backend:
-        backend._recorder.tick = lambda: elapsed.__setitem__(0, elapsed[0] + 0.03)
+        backend._recorder.tick = frame
         rt = loop.Runtime(backend, Controller(load_library(default_gait_library()), "trot"))
         rt.run(0.6)
         compute = rt.clock.stats.snapshot().compute
