@@ -67,6 +67,7 @@ class ReshapeProblem:
     own_source: OwnSource | None = None  # the source cycle is this one (carried into the spec)
     robots: tuple[int, ...] = ()  # randomised robots every candidate also walks (search.judge)
     wander_weight: float = 0.0  # score charge per deg of heading wander (search.score_summary)
+    own_footfalls: bool = False  # footfall phases searched about the own source cycle's, not the gait's canonical
     names = ("frequency_scale", "hip_amplitude", "knee_amplitude", "hip_bias_rad", "knee_bias_rad", "RF", "LH", "RH")
 
     def __post_init__(self):
@@ -87,7 +88,7 @@ class ReshapeProblem:
 
     def decode(self, x: np.ndarray) -> DeriveSpec:
         own = self.gait == self.source_name
-        base = self.source_offsets if own else CANONICAL_PHASE_OFFSETS[self.gait]
+        base = self.source_offsets if own or self.own_footfalls else CANONICAL_PHASE_OFFSETS[self.gait]
         offsets = {"LF": base["LF"]} | {
             leg: (base[leg] + float(d)) % 1.0 for leg, d in zip(self.names[5:], x[5:], strict=True)
         }
@@ -214,6 +215,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--name", default="", help="the reshaped gait's name (default: --gait)")
     p.add_argument("--cycle-from", default="", metavar="LIB:GAIT",
                    help="derive from this gait's cycle (a separately learned one), not --source's")  # fmt: skip
+    p.add_argument("--own-footfalls", action="store_true",
+                   help="with --cycle-from: search the footfall phases about that cycle's own (read from it), not "
+                   "about the gait's canonical ones (a learned gallop's hind legs fall 0.11 cycle later than the "
+                   "canonical gallop's, beyond the +-0.1 searched)")  # fmt: skip
     shape = ", ".join(ReshapeProblem.names[:5])
     p.add_argument("--bound", action="append", default=[], metavar="PARAM=LO:HI",
                    help=f"narrow a shape parameter's range (repeatable): {shape}")  # fmt: skip
@@ -250,6 +255,8 @@ def main(argv: list[str] | None = None) -> int:
             bounds[key.strip()] = (float(lo), float(hi))
         except ValueError:
             p.error(f"--bound {text}: expected PARAM=LO:HI, e.g. hip_amplitude=1.15:1.6")
+    if args.own_footfalls and not args.cycle_from:
+        p.error("--own-footfalls searches about a --cycle-from cycle's own footfalls: give --cycle-from LIB:GAIT")
     if args.from_spec and (args.synergy_iterations <= 0 or args.cycle_from):
         p.error("--from-spec takes the shape (and its own cycle) from the file: give --synergy-iterations N, "
                 "and no --cycle-from")  # fmt: skip
@@ -260,7 +267,8 @@ def main(argv: list[str] | None = None) -> int:
         src = own or lib[args.source]
         cycle = src.cycle if own else src.reference_cycle
         problem = ReshapeProblem(lib.kmps.P, cycle, src.phase_offsets, src.frequency_hz, src.name, args.gait,
-                                 args.seconds, args.name, bounds, own, args.robots, args.wander_weight)  # fmt: skip
+                                 args.seconds, args.name, bounds, own, args.robots, args.wander_weight,
+                                 args.own_footfalls)  # fmt: skip
     except InputError as exc:
         p.error(str(exc))
     t0 = time.monotonic()
@@ -291,6 +299,7 @@ def main(argv: list[str] | None = None) -> int:
             )
             + (f", nominal + payload + randomised robots {list(args.robots)}" if args.robots else "")
             + (f", heading wander charged {args.wander_weight:g} m/s per deg" if args.wander_weight else "")
+            + (", footfalls about the source cycle's own" if args.own_footfalls else "")
             + (f"; then the synergy, {args.synergy_iterations} iterations" if args.synergy_iterations > 0 else "")
             + (f" within +-{args.synergy_span:g} rad" if args.synergy_span != STEP_SPAN_RAD else ""),
         ),

@@ -1,4 +1,5 @@
 import re
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -344,6 +345,18 @@ def test_reshaping_from_a_carried_cycle_puts_it_in_every_spec(synthetic_library)
     assert spec.source is own and spec.phase_offsets == CANONICAL_PHASE_OFFSETS["bound"]
 
 
+def test_reshaping_about_a_carried_cycles_own_footfalls_starts_at_them_and_stays_within_a_tenth(synthetic_library):
+    from sim_backend.reshape import ReshapeProblem
+
+    own = _own_trot_source(synthetic_library)
+    own = replace(own, phase_offsets={"LF": 0.0, "RF": 0.1, "LH": 0.61, "RH": 0.71})  # a learned gallop's
+    problem = ReshapeProblem(synthetic_library.kmps.P, own.cycle, own.phase_offsets, own.frequency_hz, own.name,
+                             "gallop", 1.0, own_source=own, own_footfalls=True)  # fmt: skip
+    assert problem.decode(problem.start()).phase_offsets == own.phase_offsets
+    furthest = problem.decode(problem.upper).phase_offsets
+    assert furthest == pytest.approx({"LF": 0.0, "RF": 0.2, "LH": 0.71, "RH": 0.81})  # canonical: LH 0.6 at most
+
+
 def _step(components, seed=0):
     from stoch_pi.kmp.derive import SynergyStep
 
@@ -457,6 +470,7 @@ def test_reshape_from_a_shapes_spec_searches_only_the_synergy_within_its_span(tm
         ["--from-spec", "gaits/sources/walk-shape.yaml"],  # nothing to search: no synergy iterations
         ["--from-spec", "gaits/sources/walk-shape.yaml", "--synergy-iterations", "1", "--name", "amble"],
         ["--from-spec", "gaits/sources/bound.yaml", "--synergy-iterations", "1", "--name", "bound"],  # stepped
+        ["--own-footfalls"],  # about whose footfalls? no --cycle-from
     ],
 )
 def test_reshape_refuses_a_bad_refinement_in_one_line(args, tmp_path, capsys):
