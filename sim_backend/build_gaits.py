@@ -39,10 +39,15 @@ from stoch_pi.fileio import write_atomic
 from stoch_pi.gait import load_library
 
 DERIVED = ("walk", "pace", "bound", "gallop")
-LEARNED = {"bound": 150, "gallop": 300}  # derived gaits reshaped from a gait learned on its own (ARS iterations):
+LEARNED = {"bound": 150, "gallop": 450}  # derived gaits reshaped from a gait learned on its own (ARS iterations):
 # the learned trot's kMPs phase-shifted into a bound or a gallop made no headway (0.08 and 0.00 m/s); the
-# separately learned gait's cycle over them does. The gallop learned on: kept iteration 300 replays at a median
-# 0.48 m/s (worst 0.40) on held-out robots, 150's at 0.33 (0.19); the bound learned to 300 replayed no better
+# separately learned gait's cycle over them does. The gallop learned on: kept iteration 420 replays at a median
+# 0.57 m/s (worst 0.52) on held-out robots, 300's at 0.48 (0.40), 150's at 0.33 (0.19); the bound learned to 300
+# replayed no better
+OWN_FOOTFALLS = {"gallop"}  # reshaped about the learned cycle's own footfalls (``reshape --own-footfalls``): the
+# learned gallop's hind legs fall at 0.61 / 0.71 cycle, beyond the canonical 0.5 / 0.6 +- 0.1 searched; about the
+# canonical ones its best shape walked 0.37 m/s over 10 s nominal, about its own 0.51 (held over 60 s: 0.55). The
+# bound's own (0.67 / 0.67) gave a shape no faster than the shipped bound's (0.38 against 0.39 m/s over 10 s)
 POSTURE = {g: "knee_bias_rad=-0.15:0.15" for g in LEARNED}  # near the trot's posture: a bound whose knees folded
 # 23 deg more fell in 5 of 12 switches from the trot (the posture is blended in one cycle)
 SYNERGY = {"bound": 40}  # iterations of the synergy search after the shape's: the shape alone left the learned
@@ -183,6 +188,7 @@ def main(argv: list[str] | None = None) -> int:
     run(*extract, "--out", first, "--derive", ",".join(DERIVED))
     for gait in DERIVED:
         own = ["--cycle-from", f"{src / f'learned-{gait}' / 'library.yaml'}:{gait}"] if gait in LEARNED else []
+        own += ["--own-footfalls"] if gait in OWN_FOOTFALLS else []
         posture = ["--bound", POSTURE[gait]] if gait in POSTURE else []
         synergy = ["--synergy-iterations", str(scale.synergy_iterations or SYNERGY[gait])] if gait in SYNERGY else []
         shape = src / (f"{gait}-shape.yaml" if gait in REFINED else f"{gait}.yaml")

@@ -71,6 +71,7 @@ def test_a_miniature_build_runs_every_step_into_its_own_folder_and_repeats_exact
     assert "synergy_step_max_rad" in lib["bound"].provenance  # shape, and the step carried into the gait
     walk = (outs[0] / "sources" / "walk.yaml").read_text()  # the walk's synergy searched from its shape's own file
     assert "--from-spec" in walk and "synergy_step:" in walk and (outs[0] / "sources" / "walk-shape.yaml").exists()
+    assert "--own-footfalls" in (outs[0] / "sources" / "gallop.yaml").read_text()  # about its learned footfalls
     a, b = (_without_run_details(d / "stoch.yaml", d) for d in outs)
     assert a == b
     for gait in ("trot", "bound", "gallop"):

@@ -105,7 +105,7 @@ def test_swapped_hip_and_knee_channels_are_a_wiring_fault():
     """The LH pair, in the gallop. In most legs of every shipped gait hip and knee commands move nearly together
     (the learned trot's r ~0.85, the gallop's front legs 0.9), so a swapped pair follows either command almost
     equally well and the correlation check stays silent rather than guess (it does, for LF in the trot, the
-    bound and the gallop); the gallop's hind legs move theirs apart (r = 0.05 and 0.2). So did the bound's (r = -0.39)
+    bound and the gallop); the gallop's hind legs move theirs apart (r = 0.14 and 0.19). So did the bound's (r = -0.39)
     until its synergy was searched: at r = -0.29 its LH swap went unreported over 10 s (its RH swap is found)."""
     from sim_backend.emulated import true_mounting
     from stoch_pi.control.controller import Mode

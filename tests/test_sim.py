@@ -143,7 +143,7 @@ def test_every_shipped_gait_walks_10_s_without_falling(gait):
         pytest.skip(f"{gait} is not shipped (see the library's provenance)")
     s = _walk(gait, seconds=10.5)
     assert not s["fell"] and s["faults"] == [], s
-    # the bound, from a separately learned gait's cycle over the trot's kMPs, is the slowest: 3.7 m (the gallop 3.9)
+    # the bound, from a separately learned gait's cycle over the trot's kMPs, is the slowest: 3.7 m (the gallop 5.2)
     assert s["distance_m"] > {"bound": 2.5}.get(gait, 3.0), s
 
 
@@ -151,7 +151,7 @@ def test_every_shipped_gait_walks_10_s_without_falling(gait):
 def test_joint_tracking_stays_within_its_bound(gait):
     """Walking through the runtime: RMS tracking error under 5 deg, the worst tick under 27 deg (a touch-down;
     the safety layer's tracking fault takes 30 deg held for 0.5 s). (Measured: trot 2.5 / 11.0 deg, walk 3.4 /
-    24.2, pace 2.8 / 14.7, bound 3.7 / 18.8, gallop 3.0 / 14.5, trot-long 3.1 / 20.8, trot-high 3.3 / 14.6.)"""
+    24.2, pace 2.8 / 14.7, bound 3.7 / 18.8, gallop 2.6 / 15.3, trot-long 3.1 / 20.8, trot-high 3.3 / 14.6.)"""
     from sim_backend.search import walk_gait
     from stoch_pi.data import default_gait_library
     from stoch_pi.gait import load_library
