@@ -1,8 +1,8 @@
 """Steering: a yaw-rate command tracked closed loop on the IMU by modulating the gait's turning synergy.
 
 Walking holds the heading walking started with (``hold_heading``, the default: a robot told to walk goes
-straight; open loop, the shipped gaits veered by a median of 13-90 deg and up to 330 deg over 30 s on randomised
-robots, held 3.5-13 and at most 50). A yaw-rate command (``turn``, ``vel``, ``--turn``) is in force until
+straight; open loop, the shipped gaits veered by a median of 13-66 deg and up to 391 deg over 30 s on randomised
+robots, held 3.5-17 and at most 38). A yaw-rate command (``turn``, ``vel``, ``--turn``) is in force until
 ``stop``, ``rest``, ``limp`` or a fault, which forget it: the next walk holds the heading it starts with. With
 ``hold_heading`` off the gait walks open loop (u = 0, as it was searched) until a command. The command ω_c (deg/s,
 + = left) moves a heading reference ψ_r, so ``turn 0`` holds the heading the robot had when the command came; a
