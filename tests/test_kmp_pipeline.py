@@ -88,6 +88,22 @@ def test_similarity_reports_delay_and_sign():
     assert s2.sign == 1 and abs(s2.delay - 0.1) < 1e-3
 
 
+@pytest.mark.parametrize("harmonic", [2, 3, 4])
+def test_the_cycle_is_the_fundamental_when_a_harmonic_carries_most_of_the_power(harmonic):
+    """A learned gallop's third harmonic has five times the power of its 1.70 Hz fundamental, and reading the
+    period off the strongest line cut its log's cycles at 2.55 Hz. Here the fundamental has 6 % of the power."""
+    from stoch_pi.kmp.cycles import segment_cycles
+
+    rng = np.random.default_rng(harmonic)
+    t = np.arange(4800) / 100.0
+    w = 2.0 * np.pi * 1.7 * t[:, None]
+    q = 0.06 * np.sin(w + rng.uniform(0, 2 * np.pi, 8)) + 0.24 * np.sin(harmonic * w + rng.uniform(0, 2 * np.pi, 8))
+    q += rng.normal(0.0, 0.002, q.shape)
+    cycles = segment_cycles(check_log(t, q, list(robot.JOINTS), "harmonic"))
+    assert cycles.frequency_hz == pytest.approx(1.7, rel=1e-3)
+    assert cycles.rejected == 0
+
+
 def test_a_log_with_too_few_cycles_is_rejected_clearly():
     s = synthetic_log(steps=300, rate_hz=100.0, frequency_hz=0.5, ramp_s=0)
     with pytest.raises(InputError, match="usable gait cycles"):

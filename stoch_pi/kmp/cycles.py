@@ -2,9 +2,9 @@
 
 1. Drop the first and last ``trim`` fraction of the samples (start and stop transients; the paper: 15 %).
 2. Find one peak per cycle on a reference joint with ``scipy.signal.find_peaks``: the minimum peak distance
-   is 70 % of the gait period (from the spectrum of all joints), and the prominence at least a quarter of the signal's
-   5-95 % range, so secondary bumps inside a cycle are not taken for cycle starts. Each peak is refined to
-   sub-sample time by a parabola through its three samples.
+   is 70 % of the gait period (the shortest lag at which all joints repeat), and the prominence at least a
+   quarter of the signal's 5-95 % range, so secondary bumps inside a cycle are not taken for cycle starts. Each
+   peak is refined to sub-sample time by a parabola through its three samples.
 3. Keep the cycles whose duration is within 25 % of the median (a missed or doubled peak makes one far off).
 4. Time-normalise every cycle to N samples by evaluating a cubic spline of the whole log at
    t_k = t_start + (k/N)·(t_end - t_start), k = 0..N-1 (one vectorised evaluation for all cycles), and average.
@@ -22,6 +22,8 @@ from stoch_pi.kmp.log import JointLog
 
 MIN_CYCLES = 3
 DURATION_TOLERANCE = 0.25
+MAX_HARMONIC = 4  # the strongest line may be up to the fourth harmonic
+REPEAT_TOLERANCE = 0.02  # an autocorrelation this close to the best multiple's counts as repeating
 
 
 @dataclass
@@ -40,21 +42,38 @@ class CycleSet:
 
 
 def _fundamental_period_samples(q: np.ndarray) -> float:
-    """The gait period in samples: the lowest strong line of the power spectrum summed over all joints.
+    """The gait period in samples: the shortest lag at which all joints repeat.
 
-    The strongest line of one joint can be a harmonic (a knee bends twice per stride); the fundamental is
-    present in the sum of all joints. A window of at most 8192 samples keeps the lines sharp even when the
-    frequency drifts over a long log, and keeps this cheap.
+    The lowest strong line of the power spectrum summed over all joints is the fundamental or one of its
+    harmonics: a knee bends twice per stride, and a learned gallop's third harmonic carries five times the power
+    of its fundamental. So the period is the smallest multiple of that line's period at which the joints'
+    summed autocorrelation comes within ``REPEAT_TOLERANCE`` of its best over the multiples. A window of at most
+    8192 samples keeps the lines sharp even when the frequency drifts over a long log, and keeps this cheap.
     """
     if q.shape[0] > 8192:
         mid = q.shape[0] // 2
         q = q[mid - 4096 : mid + 4096]
-    power = (np.abs(np.fft.rfft(q - q.mean(axis=0), axis=0)) ** 2).sum(axis=1)
+    n = q.shape[0]
+    x = q - q.mean(axis=0)
+    power = (np.abs(np.fft.rfft(x, axis=0)) ** 2).sum(axis=1)
     power[0] = 0.0
     if power.max() <= 0.0:
         raise InputError("the joints do not move: no cycles to find")
-    k = int(np.flatnonzero(power >= 0.2 * power.max())[0])
-    return q.shape[0] / k
+    line = n / int(np.flatnonzero(power >= 0.2 * power.max())[0])
+    # Autocorrelation by FFT (zero-padded: no wrap-around), unbiased: each lag divided by its overlap.
+    acf = np.fft.irfft((np.abs(np.fft.rfft(x, 2 * n, axis=0)) ** 2).sum(axis=1), 2 * n)[:n]
+    acf = acf / acf[0] * n / (n - np.arange(n))
+    peaks = []
+    for m in range(1, MAX_HARMONIC + 1):
+        lo, hi = int((m - 0.15) * line), int(np.ceil((m + 0.15) * line)) + 1
+        if hi > n // MIN_CYCLES:
+            break
+        lag = lo + int(np.argmax(acf[lo:hi]))
+        peaks.append((acf[lag], lag))
+    if not peaks:
+        return line
+    best = max(r for r, _ in peaks)
+    return float(next(lag for r, lag in peaks if r >= best - REPEAT_TOLERANCE))
 
 
 def _refine(x: np.ndarray, k: np.ndarray) -> np.ndarray:
