@@ -9,7 +9,7 @@
    (``LEARNED``) -> sources/learned-bound/, sources/learned-gallop/
 3. ``stoch-pi kmp extract``  kMPs, the trot, plain phase-shifted derived gaits -> sources/phase_shifted.yaml
 4. ``sim_backend.reshape``  each derived gait reshaped until it walks -> sources/<gait>.yaml (the bound and the
-   gallop from the learned ones' cycles over the trot's kMPs, ``--cycle-from``, the bound's synergy then searched,
+   gallop from the learned ones' cycles over the trot's kMPs, ``--cycle-from``, their synergies then searched,
    ``SYNERGY``; the walk's and the pace's searched from their shapes' files, sources/<gait>-shape.yaml,
    ``REFINED``), and the paper's two modified trots, the trot's own end-point paths reshaped (a longer stride, a
    higher step: ``MODIFIED``)
@@ -50,9 +50,10 @@ OWN_FOOTFALLS = {"gallop"}  # reshaped about the learned cycle's own footfalls (
 # bound's own (0.67 / 0.67) gave a shape no faster than the shipped bound's (0.38 against 0.39 m/s over 10 s)
 POSTURE = {g: "knee_bias_rad=-0.15:0.15" for g in LEARNED}  # near the trot's posture: a bound whose knees folded
 # 23 deg more fell in 5 of 12 switches from the trot (the posture is blended in one cycle)
-SYNERGY = {"bound": 40}  # iterations of the synergy search after the shape's: the shape alone left the learned
-# bound over the trot's kMPs at 0.35 m/s; the gallop's found nothing better than its shape in 24 iterations with
-# tracking charged (uncharged, 0.27 -> 0.32 m/s over 10 s, touching down 28 deg off)
+SYNERGY = {"bound": 40, "gallop": 40}  # iterations of the synergy search after the shape's: the shape alone left
+# the learned bound over the trot's kMPs at 0.35 m/s; a from-scratch gallop's (450 iterations, kept 350) at 0.35 m/s
+# over 10 s nominal, its synergy searched 0.57 (score 0.33 -> 0.54; held over 60 s, steered, 0.64 nominal, 0.42 /
+# 0.29 on randomised robots). The shipped gallop, learned by resumption, was shipped with its shape alone
 REFINED = {g: (16, 0.04) for g in ("walk", "pace")}  # a synergy search from the shape's own file (``reshape
 # --from-spec``, iterations and span): both shapes were shipped before their synergy was searched; within +-0.15 rad
 # a search found nothing better than the walk's in 24 iterations, within +-0.04 it walked 0.585 m/s over 10 s
