@@ -51,9 +51,9 @@ OWN_FOOTFALLS = {"gallop"}  # reshaped about the learned cycle's own footfalls (
 POSTURE = {g: "knee_bias_rad=-0.15:0.15" for g in LEARNED}  # near the trot's posture: a bound whose knees folded
 # 23 deg more fell in 5 of 12 switches from the trot (the posture is blended in one cycle)
 SYNERGY = {"bound": 40, "gallop": 40}  # iterations of the synergy search after the shape's: the shape alone left
-# the learned bound over the trot's kMPs at 0.35 m/s; a from-scratch gallop's (450 iterations, kept 350) at 0.35 m/s
-# over 10 s nominal, its synergy searched 0.57 (score 0.33 -> 0.54; held over 60 s, steered, 0.64 nominal, 0.42 /
-# 0.29 on randomised robots). The shipped gallop, learned by resumption, was shipped with its shape alone
+# the learned bound over the trot's kMPs at 0.35 m/s, and a gallop learned from scratch (450 iterations, kept 350)
+# at 0.35 m/s over 10 s nominal; its synergy searched, 0.57 (score 0.33 -> 0.54; steered and held over 60 s, 0.64
+# nominal, 0.42 / 0.29 on randomised robots). The shipped gallop, learned by resumption, is its shape alone
 REFINED = {g: (16, 0.04) for g in ("walk", "pace")}  # a synergy search from the shape's own file (``reshape
 # --from-spec``, iterations and span): both shapes were shipped before their synergy was searched; within +-0.15 rad
 # a search found nothing better than the walk's in 24 iterations, within +-0.04 it walked 0.585 m/s over 10 s

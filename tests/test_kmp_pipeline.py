@@ -90,8 +90,9 @@ def test_similarity_reports_delay_and_sign():
 
 @pytest.mark.parametrize("harmonic", [2, 3, 4])
 def test_the_cycle_is_the_fundamental_when_a_harmonic_carries_most_of_the_power(harmonic):
-    """A learned gallop's third harmonic has five times the power of its 1.70 Hz fundamental, and reading the
-    period off the strongest line cut its log's cycles at 2.55 Hz. Here the fundamental has 6 % of the power."""
+    """A learned gallop's third harmonic has five times the power of its 1.70 Hz fundamental, and taking the
+    period from the lowest line with a fifth of the strongest's power cut its log's cycles at 2.55 Hz. Here the
+    fundamental has 6 % of the power."""
     from stoch_pi.kmp.cycles import segment_cycles
 
     rng = np.random.default_rng(harmonic)
