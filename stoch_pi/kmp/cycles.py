@@ -22,7 +22,7 @@ from stoch_pi.kmp.log import JointLog
 
 MIN_CYCLES = 3
 DURATION_TOLERANCE = 0.25
-MAX_HARMONIC = 4  # the strongest line may be up to the fourth harmonic
+MAX_HARMONIC = 4  # the lowest strong line may be up to the fourth harmonic
 REPEAT_TOLERANCE = 0.02  # an autocorrelation this close to the best multiple's counts as repeating
 
 
@@ -54,15 +54,15 @@ def _fundamental_period_samples(q: np.ndarray) -> float:
         mid = q.shape[0] // 2
         q = q[mid - 4096 : mid + 4096]
     n = q.shape[0]
-    x = q - q.mean(axis=0)
-    power = (np.abs(np.fft.rfft(x, axis=0)) ** 2).sum(axis=1)
-    power[0] = 0.0
-    if power.max() <= 0.0:
+    # One spectrum zero-padded to 2n (no wrap-around in the autocorrelation); its even bins are the n-point one's.
+    power = (np.abs(np.fft.rfft(q - q.mean(axis=0), 2 * n, axis=0)) ** 2).sum(axis=1)
+    lines = power[::2].copy()
+    lines[0] = 0.0
+    if lines.max() <= 0.0:
         raise InputError("the joints do not move: no cycles to find")
-    line = n / int(np.flatnonzero(power >= 0.2 * power.max())[0])
-    # Autocorrelation by FFT (zero-padded: no wrap-around), unbiased: each lag divided by its overlap.
-    acf = np.fft.irfft((np.abs(np.fft.rfft(x, 2 * n, axis=0)) ** 2).sum(axis=1), 2 * n)[:n]
-    acf = acf / acf[0] * n / (n - np.arange(n))
+    line = n / int(np.flatnonzero(lines >= 0.2 * lines.max())[0])
+    acf = np.fft.irfft(power, 2 * n)[:n]
+    acf = acf / acf[0] * n / (n - np.arange(n))  # unbiased: each lag divided by its overlap
     peaks = []
     for m in range(1, MAX_HARMONIC + 1):
         lo, hi = int((m - 0.15) * line), int(np.ceil((m + 0.15) * line)) + 1
