@@ -163,8 +163,8 @@ class CourseDriver:
         self.done, self.abandoned = done, not done
 
     def _side(self, c, t: float) -> None:
-        if self.vx is None:
-            self.vx = c.library[c.gait].speed_curve.speed(1.0)
+        if self.vx is None:  # the gait's own cadence's speed, or the most vel takes (it picks among a grid of
+            self.vx = min(c.library[c.gait].speed_curve.speed(1.0), c.fastest_mps())  # cadences, 1.0 off it)
         self._leg_direction, distance = self.position.towards(self.course.waypoints[self.index])
         expected = c.request_velocity(self.vx, 0.0)["expected_vx_mps"]
         self._give_up = t + SIDE_TIME_FACTOR * distance / max(expected, 0.05) + SIDE_TIME_EXTRA_S

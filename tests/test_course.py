@@ -146,6 +146,24 @@ def test_a_robot_that_walks_as_measured_goes_round_the_square_and_back_to_its_st
     assert math.hypot(robot.x, robot.y) < 0.1 and math.degrees(robot.yaw) == pytest.approx(270.0, abs=20.0)
 
 
+def test_a_gait_whose_speed_peaks_at_its_own_cadence_walks_the_course_at_the_most_vel_takes(synthetic_library):
+    """Without VX a side is walked at the gait's speed at cadence 1.0; ``vel`` picks among a grid of cadences
+    that need not hold 1.0, so where the curve peaks there (a steered bound's did) that speed is more than
+    ``vel`` takes, and the course asked for it: a traceback, not a walk."""
+    from stoch_pi.control.controller import ControllerConfig
+    from stoch_pi.gait import SpeedCurve
+
+    lib = with_test_steering(synthetic_library)
+    lib["trot"].speed_curve = SpeedCurve([0.5, 1.0, 1.2], [0.2, 0.45, 0.3])
+    controller = Controller(lib, "trot", ControllerConfig(speed_range=(0.31, 1.5)))  # 1.0 between two cadences
+    assert controller.fastest_mps() < lib["trot"].speed_curve.speed(1.0)
+    course = CourseDriver(parse_course("square:2"))
+    rt = Runtime(ObedientRobot(controller), controller, observers=[course])
+    controller.request_mode(Mode.WALK)
+    rt.run(10.0, until=lambda r: controller.velocity is not None)  # the first side begun
+    assert controller.velocity == (pytest.approx(controller.fastest_mps()), 0.0) and not course.over
+
+
 def test_a_course_whose_waypoint_is_not_reached_is_given_up_and_the_robot_stands():
     """The null backend's IMU never sees a turn: after the first corner the robot (by its heading) never nears
     the next waypoint; the side is given up after 10x its time at VX, plus 10 s, and the run ends."""
