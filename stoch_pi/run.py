@@ -15,7 +15,7 @@ import time
 
 from stoch_pi.config import RunOptions
 from stoch_pi.console.tcp import TcpConsole, check_bind, parse_listen, read_token
-from stoch_pi.control.controller import Controller, Mode
+from stoch_pi.control.controller import Controller, Mode, limit_mps
 from stoch_pi.control.loop import Runtime
 from stoch_pi.control.odometry import TruthTracker
 from stoch_pi.control.safety import Safety
@@ -123,7 +123,7 @@ def run(options: RunOptions) -> dict:
         if not controller.require_steering().turning.max_yaw_rate_deg_s > 0.0:
             raise InputError(f"--course: {options.gait} cannot turn (its yaw rate is capped at 0 deg/s); walk another")
         if course.vx is not None and not course.vx <= v_max:
-            raise InputError(f"--course: VX must be at most {v_max:.2f} m/s for {options.gait}")
+            raise InputError(f"--course: VX must be at most {limit_mps(v_max)} m/s for {options.gait}")
     telemetry = None
     if options.telemetry:  # the path is checked (and the stream opened) before anything moves
         telemetry = Telemetry(options.telemetry, library.names(), max_bytes=options.telemetry_max_mb << 20)

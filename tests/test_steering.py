@@ -319,6 +319,23 @@ def test_vel_picks_a_cadence_from_the_speed_curve_and_vel_0_0_stands(steerable_l
     assert c.mode is Mode.STAND
 
 
+def test_a_refused_speed_never_reads_as_inside_the_limit_its_error_prints(synthetic_library):
+    """``vel`` takes at most the speed curve's best over a grid of cadences, here 0.4469 m/s (the curve's peak,
+    0.45, is between two of them): 0.4470 is refused, and its error must not say 0..0.45."""
+    from stoch_pi.control.controller import ControllerConfig
+    from stoch_pi.gait import SpeedCurve
+
+    lib = with_test_steering(synthetic_library)
+    lib["trot"].speed_curve = SpeedCurve([0.5, 1.0, 1.2], [0.2, 0.45, 0.3])
+    c = Controller(lib, "trot", ControllerConfig(speed_range=(0.31, 1.5)))
+    v_max = c.fastest_mps()
+    asked = round(v_max, 4) + 0.0001
+    assert v_max < asked < round(v_max, 2)  # the case: rounded to centimetres per second the limit takes it
+    with pytest.raises(InputError, match=r"must be in 0\.\.(\S+) m/s") as refused:
+        c.request_velocity(asked, 0.0)
+    assert float(refused.value.args[0].split("0..")[1].split()[0]) < asked
+
+
 def test_the_expected_forward_speed_follows_the_cadence_the_turning_and_the_fade(steerable_library):
     """Dead reckoning's input (a course): the speed curve at the cadence, times the turning response's slowdown at
     u (0.4 m/s at u = 0, 0.02 at full turns), times the amplitude; nothing during a soft start."""
@@ -353,7 +370,7 @@ def test_vel_reaches_the_speed_curve_s_peak_where_it_is_not_at_the_fastest_caden
     assert c.fastest_mps() == pytest.approx(0.5, abs=0.01)
     reply = c.request_velocity(0.5, 0.0)
     assert reply["speed"] == pytest.approx(0.8, abs=0.03) and reply["expected_vx_mps"] == pytest.approx(0.5, abs=0.01)
-    with pytest.raises(InputError, match=r"0\.\.0\.50 m/s"):
+    with pytest.raises(InputError, match=r"0\.\.0\.500 m/s"):
         c.request_velocity(0.51, 0.0)
 
 

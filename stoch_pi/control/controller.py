@@ -43,6 +43,11 @@ class Mode(StrEnum):
     FAULT = "fault"
 
 
+def limit_mps(v_max: float) -> str:
+    """A speed limit as an error prints it: rounded down, so that no speed it refuses reads as inside it."""
+    return f"{math.floor(v_max * 1000.0) / 1000.0:.3f}"
+
+
 @dataclass
 class ControllerConfig:
     blend_cycles: float = 1.0  # gait switch duration, in gait cycles (a mixture of two gaits is rarely a good
@@ -190,7 +195,7 @@ class Controller:
         curve, turning = gait.speed_curve, gait.turning
         v_max = self.require_forward_speed("vel")
         if isinstance(vx_mps, bool) or not (isinstance(vx_mps, (int, float)) and 0.0 <= vx_mps <= v_max):
-            raise InputError(f"vel: forward speed must be in 0..{v_max:.2f} m/s for {gait.name}, got {vx_mps}")
+            raise InputError(f"vel: forward speed must be in 0..{limit_mps(v_max)} m/s for {gait.name}, got {vx_mps}")
         if vx_mps == 0.0 and wz_deg_s == 0.0:
             if self.mode is Mode.WALK:
                 self.request_mode(Mode.STAND)
