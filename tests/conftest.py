@@ -98,6 +98,17 @@ def with_test_steering(library, response=(-12.0, -5.0, 0.0, 6.0, 13.0)):
     return lib
 
 
+def peaked_off_the_cadence_grid(library):
+    """A controller of a steerable copy of ``library`` whose trot's speed curve peaks at cadence 1.0 (0.45 m/s),
+    and whose cadence range puts 1.0 between two of the cadences ``vel`` picks among: it takes a little less."""
+    from stoch_pi.control.controller import Controller, ControllerConfig
+    from stoch_pi.gait import SpeedCurve
+
+    lib = with_test_steering(library)
+    lib["trot"].speed_curve = SpeedCurve([0.5, 1.0, 1.2], [0.2, 0.45, 0.3])
+    return Controller(lib, "trot", ControllerConfig(speed_range=(0.31, 1.5)))
+
+
 @pytest.fixture(scope="session")
 def steerable_library(synthetic_library):
     return with_test_steering(synthetic_library)

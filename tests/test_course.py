@@ -13,7 +13,7 @@ from stoch_pi.course import CourseDriver, DeadReckoning, near, parse_course
 from stoch_pi.errors import InputError
 from stoch_pi.hal.base import ImuSample
 from stoch_pi.hal.null import NullBackend
-from tests.conftest import needs_pybullet, stoch_pi, with_test_steering
+from tests.conftest import needs_pybullet, peaked_off_the_cadence_grid, stoch_pi, with_test_steering
 
 
 def test_a_square_is_four_waypoints_turning_left_back_to_the_start():
@@ -150,13 +150,8 @@ def test_a_gait_whose_speed_peaks_at_its_own_cadence_walks_the_course_at_the_mos
     """Without VX a side is walked at the gait's speed at cadence 1.0; ``vel`` picks among a grid of cadences
     that need not hold 1.0, so where the curve peaks there (a steered bound's did) that speed is more than
     ``vel`` takes, and the course asked for it: a traceback, not a walk."""
-    from stoch_pi.control.controller import ControllerConfig
-    from stoch_pi.gait import SpeedCurve
-
-    lib = with_test_steering(synthetic_library)
-    lib["trot"].speed_curve = SpeedCurve([0.5, 1.0, 1.2], [0.2, 0.45, 0.3])
-    controller = Controller(lib, "trot", ControllerConfig(speed_range=(0.31, 1.5)))  # 1.0 between two cadences
-    assert controller.fastest_mps() < lib["trot"].speed_curve.speed(1.0)
+    controller = peaked_off_the_cadence_grid(synthetic_library)
+    assert controller.fastest_mps() < controller.library["trot"].speed_curve.speed(1.0)
     course = CourseDriver(parse_course("square:2"))
     rt = Runtime(ObedientRobot(controller), controller, observers=[course])
     controller.request_mode(Mode.WALK)

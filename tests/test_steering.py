@@ -2,10 +2,11 @@
 the gait's own response, injected time), the yaw-rate and velocity commands, and their resets."""
 
 import math
+import re
 
 import numpy as np
 import pytest
-from conftest import needs_pybullet, with_test_steering
+from conftest import needs_pybullet, peaked_off_the_cadence_grid, with_test_steering
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -322,18 +323,13 @@ def test_vel_picks_a_cadence_from_the_speed_curve_and_vel_0_0_stands(steerable_l
 def test_a_refused_speed_never_reads_as_inside_the_limit_its_error_prints(synthetic_library):
     """``vel`` takes at most the speed curve's best over a grid of cadences, here 0.4469 m/s (the curve's peak,
     0.45, is between two of them): 0.4470 is refused, and its error must not say 0..0.45."""
-    from stoch_pi.control.controller import ControllerConfig
-    from stoch_pi.gait import SpeedCurve
-
-    lib = with_test_steering(synthetic_library)
-    lib["trot"].speed_curve = SpeedCurve([0.5, 1.0, 1.2], [0.2, 0.45, 0.3])
-    c = Controller(lib, "trot", ControllerConfig(speed_range=(0.31, 1.5)))
+    c = peaked_off_the_cadence_grid(synthetic_library)
     v_max = c.fastest_mps()
     asked = round(v_max, 4) + 0.0001
     assert v_max < asked < round(v_max, 2)  # the case: rounded to centimetres per second the limit takes it
-    with pytest.raises(InputError, match=r"must be in 0\.\.(\S+) m/s") as refused:
+    with pytest.raises(InputError) as refused:
         c.request_velocity(asked, 0.0)
-    assert float(refused.value.args[0].split("0..")[1].split()[0]) < asked
+    assert float(re.search(r"must be in 0\.\.(\S+) m/s", str(refused.value)).group(1)) < asked
 
 
 def test_the_expected_forward_speed_follows_the_cadence_the_turning_and_the_fade(steerable_library):
