@@ -252,3 +252,78 @@ def test_an_imu_sample_that_cannot_be_true_is_invalid_data(quaternion, gyro):
     fault = safety.check(_state(np.zeros(8), shared), 0.01)
     assert fault.kind == "sensor" and "IMU" in fault.detail and not fault.limp
     assert safety.check(_state(np.zeros(8), level_imu()), 0.02) is None and safety.blocking() is None
+
+
+def _walking_null_runtime(library):
+    from stoch_pi.control.controller import Controller, Mode
+    from stoch_pi.control.loop import Runtime
+    from stoch_pi.hal.null import NullBackend
+
+    backend = NullBackend(rate_hz=100.0)
+    rt = Runtime(backend, Controller(library, "trot"))
+    rt.request_mode(Mode.WALK)
+    rt.run(3.0)
+    return backend, rt
+
+
+def test_a_limp_fault_absorbs_every_later_fault(synthetic_library):
+    """Limp on its side after a tilt fault, then readings invalid for longer than ``stale_ticks`` and valid
+    again: the sensor fault's crouch must not power the servos (it did: a rest move from the measured pose on a
+    robot still lying down). Only an operator's command leaves the limp."""
+    from stoch_pi.control.controller import Mode
+
+    backend, rt = _walking_null_runtime(synthetic_library)
+    backend._imu = _tilted(70)
+    rt.run(0.1)
+    assert rt.controller.mode is Mode.FAULT and not backend.enabled
+    powered = []
+    rt.observers.append(lambda runtime, state, command: powered.append(command.enabled))
+    for _ in range(3):  # parity errors come and go: each burst is a sensor fault of its own
+        backend._valid = np.array([False] + [True] * 7)
+        rt.run(0.06)
+        backend._valid = np.ones(8, bool)
+        rt.run(0.5)
+    assert [f.kind for f in rt.safety.faults[-3:]] == ["sensor"] * 3
+    assert not any(powered) and rt.controller.mode is Mode.FAULT and "tilt" in rt.controller.fault_reason
+
+
+def test_late_ticks_during_a_limp_fault_do_not_power_it_and_overrun_is_latched(synthetic_library):
+    """A robot limp after a tilt fault whose loop then runs late (12 late ticks within a second, twice): the
+    overrun's crouch must not power it, and the overrun fires once until an operator's command."""
+    from stoch_pi.control.controller import Mode
+
+    backend, rt = _walking_null_runtime(synthetic_library)
+    backend._imu = _tilted(70)
+    rt.run(0.1)
+    backend._imu = level_imu()  # righted by hand; still limp until someone says otherwise
+    powered = []
+    rt.observers.append(lambda runtime, state, command: powered.append(command.enabled))
+    for _ in range(2):
+        rt.clock.stats.overruns += 12
+        rt.run(0.5)
+    assert [f.kind for f in rt.safety.faults].count("overrun") == 1
+    assert not any(powered) and rt.controller.mode is Mode.FAULT
+
+
+def test_a_tracking_fault_is_latched_until_an_operator_command_then_watched_again(synthetic_library):
+    """A blocked joint limps the robot once; after an operator stands it up again, a second block is a second
+    fault."""
+    from stoch_pi.control.controller import Mode
+
+    backend, rt = _walking_null_runtime(synthetic_library)
+    free = backend.write
+
+    def blocked(command):  # the LF knee is held 35 deg from where it is sent
+        free(command)
+        backend._q[1] = command.q[1] + math.radians(35.0 if command.q[1] < 0.0 else -35.0)
+
+    backend.write = blocked
+    rt.run(2.0)
+    assert rt.safety.faults[-1].kind == "tracking" and rt.controller.mode is Mode.FAULT
+    backend.write = free
+    rt.request_mode(Mode.WALK)
+    rt.run(3.0)
+    assert rt.controller.mode is Mode.WALK
+    backend.write = blocked
+    rt.run(2.0)
+    assert [f.kind for f in rt.safety.faults].count("tracking") == 2 and rt.controller.mode is Mode.FAULT

@@ -254,15 +254,26 @@ class Controller:
         else:
             self.mode = mode  # stand <-> walk: the amplitude fades
 
+    @property
+    def outputs_off(self) -> bool:
+        """The servos are unpowered now: limp, a limp fault, or a soft start still waiting for a pose."""
+        return not self._enabled or (self.mode is FAULT and self._fault_limp)
+
     def enter_fault(self, reason: str, limp: bool) -> None:
-        """The safety layer's call: crouch into the rest pose and hold it, or (``limp``) cut the outputs."""
+        """The safety layer's call: crouch into the rest pose and hold it, or (``limp``) cut the outputs.
+        A fault only ever moves the robot toward safer: with the outputs off it stays limp (a crouch would
+        power a robot that may lie on its side), and a crouch already under way is not started again."""
+        if self.mode is FAULT and self._fault_limp:
+            return  # limp absorbs every later fault; only an operator's command leaves it
+        limp = limp or self.outputs_off
+        resting = self.mode is FAULT and not limp
         self.fault_reason = reason
         self._fault_limp = limp
         self.steering.reset()
         self.speed_target, self.velocity = 1.0, None
         if limp:
             self.mode, self._move, self._pending = Mode.FAULT, None, None
-        else:
+        elif not resting:
             self._begin_move(self._rest, Mode.FAULT)
 
     def _begin_move(self, goal: np.ndarray, then: Mode, walk_after: bool = False) -> None:

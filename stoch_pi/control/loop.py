@@ -162,6 +162,7 @@ class Runtime:
         why = self.safety.blocking()
         if mode is not Mode.LIMP and why is not None:
             raise InputError(f"refused: {why} (limp is always accepted)")
+        self.safety.acknowledge()
         self.controller.request_mode(mode)
 
     def status(self) -> dict:

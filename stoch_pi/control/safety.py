@@ -27,7 +27,9 @@ its condition has cleared):
 * ``bus``: a bus failed twice in one tick -> the loop cuts the outputs in that tick and stops (loop.py).
 
 While a fault's cause is still present (``blocking()``: tilted, or readings invalid) no request may power the
-servos: a latched fault cannot be walked out of.
+servos: a latched fault cannot be walked out of. A fault only moves the robot toward safer (controller.py: limp
+absorbs every later fault, a crouch is never started from limp); ``tilt`` and ``sensor`` may fire again once
+their cause has cleared, the others once an operator has given a command (``acknowledge``).
 """
 
 from __future__ import annotations
@@ -180,7 +182,7 @@ class Safety:
                 if fault is None and tilt > cfg.tilt_limit_deg and "tilt" not in self._latched:
                     fault = Fault(t, "tilt", present["tilt"])
         moving = self._prev_enabled and self._prev is not None
-        if fault is None and "tracking" in self.checks and moving:
+        if fault is None and "tracking" in self.checks and moving and "tracking" not in latched:
             limit = self._tracking_limit
             if valid and max(map(abs, map(sub, self._last_read, self._prev_list))) <= limit:
                 self._tracking_since = None  # the usual tick: every joint close to its command
@@ -203,7 +205,7 @@ class Safety:
         if "wiring" in self.checks:
             if moving and valid:
                 problem = self._wiring.update(self._prev, state.q, dt)
-                if fault is None and problem is not None:
+                if fault is None and problem is not None and "wiring" not in latched:
                     fault = Fault(t, "wiring", problem)
             else:
                 self._wiring.reset()
@@ -212,7 +214,7 @@ class Safety:
                 self._overruns.extend([t] * overruns)
             while self._overruns and t - self._overruns[0] > 1.0:
                 self._overruns.popleft()
-            if len(self._overruns) >= cfg.overrun_limit:
+            if len(self._overruns) >= cfg.overrun_limit and "overrun" not in latched:
                 fault = Fault(t, "overrun", f"{len(self._overruns)} late ticks in 1 s")
                 self._overruns.clear()
         if fault is not None:
@@ -222,6 +224,14 @@ class Safety:
             self._invalid_ticks = 0
             self._wiring.reset()
         return fault
+
+    def acknowledge(self) -> None:
+        """An operator's command: faults without a cause that can be seen clearing (tracking, overrun, wiring)
+        may fire again from now on. Until then each is latched: it fired once and holds its action."""
+        self._latched -= {"tracking", "overrun", "wiring"}
+        self._tracking_since = None
+        self._overruns.clear()
+        self._wiring.reset()
 
     def blocking(self) -> str | None:
         """Why the servos may not be powered now (a fault's cause still present), or None."""
