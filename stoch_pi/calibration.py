@@ -34,7 +34,7 @@ import numpy as np
 from stoch_pi import robot
 from stoch_pi.errors import field_error
 from stoch_pi.fileio import load_yaml
-from stoch_pi.validate import number, one_of
+from stoch_pi.validate import known_keys, number, one_of
 
 FORMAT = "stoch-calibration/1"
 MIN_SAFE_PULSE_US = 500.0
@@ -42,6 +42,8 @@ MAX_PULSE_US = 3000.0
 ENCODER_COUNTS = 1024
 MIN_REACH_RAD = math.radians(35.0)  # every joint must reach +-35 deg inside its pulse range (shipped gaits: <= 31)
 REACH_TOLERANCE_US = 2.0
+TOP_KEYS = ("format", "units", "pwm", "joints", "provenance")
+PWM_KEYS = ("frequency_hz", "reference_clock_hz")
 
 
 @dataclass
@@ -53,6 +55,9 @@ class JointCalibration:
     max_us: float
     encoder_zero_count: int = 0
     encoder_direction: int = 1
+
+
+JOINT_KEYS = tuple(f.name for f in dataclasses.fields(JointCalibration))
 
 
 @dataclass
@@ -143,9 +148,11 @@ def load_calibration(path: str | os.PathLike) -> Calibration:
     data = load_yaml(path, "calibration")
     if data.get("format") != FORMAT:
         raise field_error(src, "format", f"expected {FORMAT!r}, got {data.get('format')!r}")
+    known_keys(src, "", data, TOP_KEYS)
     pwm = data.get("pwm")
     if not isinstance(pwm, dict):
         raise field_error(src, "pwm", "expected a mapping with frequency_hz and reference_clock_hz")
+    known_keys(src, "pwm", pwm, PWM_KEYS)
     freq = number(src, "pwm.frequency_hz", pwm.get("frequency_hz"), 24.0, 1526.0)
     ref = number(src, "pwm.reference_clock_hz", pwm.get("reference_clock_hz", 25e6), 20e6, 30e6)
     joints_raw = data.get("joints")
@@ -165,6 +172,7 @@ def load_calibration(path: str | os.PathLike) -> Calibration:
         where = f"joints.{name}"
         if not isinstance(raw, dict):
             raise field_error(src, where, "expected a mapping with channel, zero_us, us_per_rad, min_us, max_us")
+        known_keys(src, where, raw, JOINT_KEYS)
         channel = number(src, f"{where}.channel", raw.get("channel"), 0, 15, integer=True)
         if channel in seen:
             raise field_error(src, f"{where}.channel", f"channel {channel} is already used by {seen[channel]}")

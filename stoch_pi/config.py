@@ -36,7 +36,7 @@ from stoch_pi.control.controller import ControllerConfig
 from stoch_pi.control.safety import SafetyConfig
 from stoch_pi.errors import InputError, field_error
 from stoch_pi.fileio import load_yaml
-from stoch_pi.validate import number, one_of, text
+from stoch_pi.validate import known_keys, number, one_of, text
 
 
 @dataclass
@@ -125,17 +125,11 @@ def flag(key: str) -> Callable[[str], float]:
     return parse
 
 
-def _unknown(src: str, where: str, keys, known) -> None:
-    extra = sorted(map(str, set(keys) - set(known)))
-    if extra:
-        raise field_error(src, where or extra[0], f"unknown key(s) {', '.join(extra)}; known: {', '.join(known)}")
-
-
 def _section(src: str, data: dict, name: str, known: list[str]) -> dict:
     raw = data.get(name) or {}
     if not isinstance(raw, dict):
         raise field_error(src, name, "expected a mapping")
-    _unknown(src, name, raw, known)
+    known_keys(src, name, raw, known)
     return {k: checked(src, f"{name}.{k}", v) for k, v in raw.items()}
 
 
@@ -143,7 +137,7 @@ def load_config(path: str | os.PathLike, base: RunOptions | None = None) -> RunO
     src = str(path)
     data = load_yaml(path, "configuration")
     opts = dataclasses.replace(base or RunOptions())
-    _unknown(src, "", data, [*_FILE_KEYS, "safety", "controller"])
+    known_keys(src, "", data, [*_FILE_KEYS, "safety", "controller"])
     for key, kind in _FILE_KEYS.items():
         if key in data and data[key] is not None:
             setattr(opts, key, checked(src, key, data[key], kind))

@@ -4,6 +4,7 @@ every refusal one InputError that says where the value came from, which field, a
 from __future__ import annotations
 
 import argparse
+import difflib
 import math
 from collections.abc import Iterable
 from typing import Any
@@ -52,3 +53,18 @@ def text(src: str, where: str, raw: Any, max_len: int = 1000) -> str:
     if not isinstance(raw, str) or len(raw) > max_len:
         raise field_error(src, where, f"must be text of at most {max_len} characters, got {type(raw).__name__}")
     return raw
+
+
+def known_keys(src: str, where: str, mapping: dict, known: Iterable[str]) -> None:
+    """Refuse a key that is not in ``known``, naming it and the nearest known one: a misspelled key must never
+    fall back silently to a default (``encoder_directon`` had made ``calibrate --check`` say OK)."""
+    known = list(known)
+    extra = sorted(map(str, set(map(str, mapping)) - set(known)))
+    if not extra:
+        return
+    key = extra[0]
+    near = difflib.get_close_matches(key, known, n=1, cutoff=0.8)
+    hint = f"did you mean {near[0]!r}?" if near else f"known: {', '.join(known)}"
+    place = f"{where}.{key}" if where else key
+    more = f" (and {len(extra) - 1} more unknown)" if len(extra) > 1 else ""
+    raise field_error(src, place, f"unknown key{more}; {hint}")

@@ -48,7 +48,15 @@ BREAKAGES = {
     "encoder zero": (lambda d: d["joints"]["RF_hip"].update(encoder_zero_count=1024), "0..1023"),
     "frequency": (lambda d: d["pwm"].update(frequency_hz=5000), "pwm.frequency_hz"),
     "min above max": (lambda d: d["joints"]["LF_hip"].update(min_us=2000, max_us=1000), "below max_us"),
-}
+    # a misspelled key is refused with the nearest valid one (it had fallen back to the default silently)
+    "misspelled direction": (lambda d: d["joints"]["RF_knee"].update(encoder_directon=-1),
+                             "joints.RF_knee.encoder_directon: unknown key; did you mean 'encoder_direction'"),
+    "misspelled zero": (lambda d: d["joints"]["LF_hip"].update(encoder_zero_cnt=3),
+                        "did you mean 'encoder_zero_count'"),
+    "misspelled clock": (lambda d: d["pwm"].update(refrence_clock_hz=25e6),
+                         "pwm.refrence_clock_hz: unknown key; did you mean 'reference_clock_hz'"),
+    "extra top-level key": (lambda d: d.update(notes="hip re-glued"), "notes: unknown key; known: format"),
+}  # fmt: skip
 
 
 @pytest.mark.parametrize("kind", list(BREAKAGES))
