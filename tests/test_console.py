@@ -2,6 +2,7 @@
 
 import contextlib
 import itertools
+import json
 import os
 import shutil
 import socket
@@ -383,4 +384,117 @@ def test_a_stopped_loop_is_an_error_reply_not_a_hang(synthetic_library):
         assert not reply["ok"] and "did not answer" in reply["error"] and time.monotonic() - t0 < 2.5
         s.close()
     finally:
+        console.close()
+
+
+def _replies_until_closed(sock) -> list[dict]:
+    import json
+
+    data = b""
+    while chunk := sock.recv(65536):
+        data += chunk
+    return [json.loads(line) for line in data.splitlines()]
+
+
+@pytest.mark.parametrize(
+    ("sent", "commands"),
+    [(b"walk\nstop\n", ["walk", "stop"]), (b"gait walk\nspeed 1.2\nturn 0\n", ["gait", "speed", "turn"]),
+     (b"walk\nstop", ["walk", "stop"])],  # the last line without its newline is a line too
+)  # fmt: skip
+def test_lines_piped_before_end_of_input_are_all_applied_and_answered(loop, sent, commands):
+    """``printf 'walk\\nstop\\n' | nc -q1 HOST PORT``: the server had dropped the client at end of input with lines
+    still buffered, leaving the robot walking; now each is applied in order and answered, then it closes."""
+    from stoch_pi.console.tcp import TcpConsole
+
+    console = TcpConsole(loop, "127.0.0.1", 0).start()
+    try:
+        s = socket.create_connection(("127.0.0.1", console.address[1]), timeout=3)
+        s.sendall(sent)
+        s.shutdown(socket.SHUT_WR)
+        replies = _replies_until_closed(s)
+        s.close()
+        assert [r.get("command") for r in replies] == commands and all(r["ok"] for r in replies), replies
+        assert handle_line("status", loop)["mode"] == ("stand" if commands[-1] == "stop" else "limp")
+        if commands[0] == "gait":
+            assert handle_line("status", loop)["speed_target"] == 1.2
+    finally:
+        console.close()
+
+
+def test_a_request_the_loop_did_not_take_in_time_is_never_applied(synthetic_library):
+    """The loop stalls (a paused process); the asker gives up: the command must not be applied when the loop
+    comes back (it was: "did not answer in time", and a second later the robot walked)."""
+    from stoch_pi.control.controller import Controller, Mode
+    from stoch_pi.control.loop import Runtime
+    from stoch_pi.hal.null import NullBackend
+
+    rt = Runtime(NullBackend(rate_hz=100.0), Controller(synthetic_library, "trot"))
+    rt.run(0.1)
+    reply = rt.submit(lambda r: r.request_mode(Mode.WALK) or {"ok": True}, 0.05)
+    assert not reply["ok"] and "not applied" in reply["error"]
+    rt.run(1.0)
+    assert rt.controller.mode is Mode.LIMP
+
+
+def test_a_console_request_withdrawn_on_timeout_is_not_applied_later(synthetic_library, monkeypatch):
+    from stoch_pi.console import tcp
+    from stoch_pi.control.controller import Controller
+    from stoch_pi.control.loop import Runtime
+    from stoch_pi.hal.null import NullBackend
+
+    monkeypatch.setattr(tcp, "LOOP_TIMEOUT_S", 0.1)
+    rt = Runtime(NullBackend(rate_hz=100.0), Controller(synthetic_library, "trot"))  # not ticking: stalled
+    console = tcp.TcpConsole(rt, "127.0.0.1", 0).start()
+    try:
+        s, f = _client(console.address[1])
+        reply = _ask(f, b"walk")
+        assert not reply["ok"] and "not applied" in reply["error"]
+        rt.run(1.0)  # the loop comes back
+        assert str(rt.controller.mode) == "limp"
+        s.close()
+    finally:
+        console.close()
+
+
+def test_status_polls_do_not_feed_the_deadman(loop):
+    """The keyboard console polls ``status`` five times a second: that must not keep a walk alive."""
+    from stoch_pi.console.tcp import TcpConsole
+
+    console = TcpConsole(loop, "127.0.0.1", 0, deadman_s=0.3).start()
+    try:
+        s, f = _client(console.address[1])
+        assert _ask(f, b"walk")["ok"]
+        t_end = time.monotonic() + 2.5
+        while time.monotonic() < t_end and console.deadman_trips == 0:
+            assert _ask(f, b"status")["ok"]
+            time.sleep(0.05)
+        assert console.deadman_trips >= 1
+        s.close()
+    finally:
+        console.close()
+
+
+def test_a_newcomer_takes_the_slot_of_the_client_silent_longest(loop):
+    """Four phones whose Wi-Fi dropped (proven, then silent, no FIN): the operator had been locked out for up to
+    the idle timeout. A newcomer takes the slot of the one silent longest; the live ones keep theirs."""
+    from stoch_pi.console.tcp import SILENT_EVICT_S, TcpConsole
+
+    console = TcpConsole(loop, "127.0.0.1", 0, max_clients=4).start()
+    port = console.address[1]
+    gone = [_client(port) for _ in range(4)]
+    try:
+        for _, f in gone:
+            assert _ask(f, b"ping")["ok"]
+        time.sleep(SILENT_EVICT_S + 0.2)
+        s, f = _client(port)
+        assert _ask(f, b"ping")["ok"] and console.evicted == 1
+        evicted = json.loads(gone[0][1].readline())
+        assert not evicted["ok"] and "silent" in evicted["error"]
+        keepalive = s.getsockopt(socket.SOL_SOCKET, socket.SO_KEEPALIVE)
+        server_side = next(c.sock for c in console._clients.values() if c.sock.getpeername() == s.getsockname())
+        assert keepalive == 0 and server_side.getsockopt(socket.SOL_SOCKET, socket.SO_KEEPALIVE) == 1
+        s.close()
+    finally:
+        for sock, _ in gone:
+            sock.close()
         console.close()

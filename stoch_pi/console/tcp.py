@@ -3,8 +3,13 @@
 * Binds 127.0.0.1 by default. Any other address needs a token (read from a file only the service user can
   read); then every client's first line must be ``auth TOKEN``, within ``auth_timeout_s``, or it is dropped.
 * At most ``max_clients`` clients. A client is *proven* once it has authenticated (token) or sent one valid
-  command (loopback). When every slot is taken, a newcomer takes the slot of the oldest unproven client: silent
-  sockets cannot lock the operator out. Proven clients are never evicted; beyond them, a newcomer is refused.
+  command (loopback). When every slot is taken, a newcomer takes the slot of the oldest unproven client, else of
+  the proven client silent longest if it has been silent ``SILENT_EVICT_S`` or more (a phone whose Wi-Fi dropped
+  sends no FIN): silent sockets cannot lock the operator out. TCP keepalive finds such a peer gone within
+  ~11 s even when no slot is wanted. Beyond that, a newcomer is refused.
+* End of input is not the end of the conversation: every line received before it (a last one without its
+  newline included) is applied in order and answered, then the connection closes. So
+  ``printf 'walk\nstop\n' | nc -q1 HOST PORT`` walks, then stops.
 * Lines over ``MAX_LINE`` bytes are refused (the rest of that line is discarded). A client silent for
   ``idle_timeout_s`` is closed.
 * Fairness: one thread, non-blocking sockets, and never a wait on the loop. Each client has at most one
@@ -13,8 +18,12 @@
   and is applied at the next tick. The loop wakes this thread through a socket pair when a reply is ready.
 * A client that does not read its replies stops being served once ``MAX_OUTBOX`` bytes wait for it, and is
   dropped if they are still waiting ``write_timeout_s`` later (or at 4x that size at once).
-* Deadman: with ``deadman_s`` set, while walking, if no client has sent a *valid* command for that long, the
-  robot stops (stand). Empty lines, unknown commands and bad arguments do not feed it.
+* Deadman: with ``deadman_s`` set, while walking, if no client has sent a *valid* command that sets motion
+  (``FEEDS_DEADMAN``: ``ping`` is the explicit heartbeat) for that long, the robot stops (stand). ``status`` and
+  ``help`` do not feed it (a screen that polls its status would keep a robot walking with nobody at the keys),
+  nor do empty lines, unknown commands and bad arguments.
+* A request the loop has not taken within ``LOOP_TIMEOUT_S`` is withdrawn, never applied later: its reply
+  says it was not applied.
 """
 
 from __future__ import annotations
@@ -61,6 +70,9 @@ def parse_listen(text: str) -> tuple[str, int]:
     return host.strip("[]") or "127.0.0.1", int(port)
 
 
+FEEDS_DEADMAN = frozenset({"gait", "speed", "turn", "vel", "stand", "stop", "walk", "rest", "limp", "ping"})
+SILENT_EVICT_S = 1.0  # a proven client silent this long may give its slot to a newcomer
+KEEPALIVE = (5, 2, 3)  # TCP keepalive: idle s before the first probe, s between probes, probes before giving up
 MAX_OUTBOX = 1 << 14  # bytes of unread replies after which a client's further lines wait
 MAX_INBUF = 8 * MAX_LINE  # bytes of unprocessed input after which a client's socket is not read
 LOOP_TIMEOUT_S = 1.0  # a request the loop has not applied by then is answered with an error
@@ -76,10 +88,21 @@ class _Client:
     discarding: bool = False
     last_seen: float = 0.0
     closing: bool = False
+    eof: bool = False  # the peer has sent all it will: answer what it sent, then close
     pending: object | None = None  # the Request in the loop's inbox
     pending_since: float = 0.0
     blocked_since: float | None = None  # when the outbox first went over MAX_OUTBOX
     events: int = selectors.EVENT_READ  # what the selector watches for it (0: parked, not registered)
+
+
+def _keepalive(sock: socket.socket) -> None:
+    """Probe an idle peer, so that one gone without a FIN (Wi-Fi out of range) is found and dropped."""
+    with contextlib.suppress(OSError, AttributeError):  # the TCP_KEEP* names are Linux's
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_KEEPALIVE, 1)
+        idle, interval, count = KEEPALIVE
+        sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_KEEPIDLE, idle)
+        sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_KEEPINTVL, interval)
+        sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_KEEPCNT, count)
 
 
 class TcpConsole:
@@ -182,32 +205,46 @@ class TcpConsole:
         except OSError:
             return
         sock.setblocking(False)
+        now = time.monotonic()
         if len(self._clients) >= self.max_clients:
-            unproven = [c for c in self._clients.values() if not c.proven]
-            if not unproven:
+            victim = self._slot_for_newcomer(now)
+            if victim is None:
                 self.refused += 1
                 with contextlib.suppress(OSError):
                     sock.send(encode({"ok": False, "error": f"too many clients (max {self.max_clients})"}))
                 sock.close()
                 return
-            oldest = min(unproven, key=lambda c: c.since)
             self.evicted += 1
-            self._reply(oldest, {"ok": False, "error": "slot given to a newer client (authenticate sooner)"})
-            self._drop(oldest)
-        now = time.monotonic()
+            why = "authenticate sooner" if not victim.proven else f"silent for {now - victim.last_seen:.0f} s"
+            self._reply(victim, {"ok": False, "error": f"slot given to a newer client ({why})"})
+            self._drop(victim)
+        _keepalive(sock)
         client = _Client(sock, since=now, last_seen=now)
         self._clients[sock] = client
         self._selector.register(sock, selectors.EVENT_READ)
+
+    def _slot_for_newcomer(self, now: float) -> _Client | None:
+        """Whose slot a newcomer takes when all are in use: the oldest unproven client, else the proven one silent
+        longest if silent ``SILENT_EVICT_S`` or more, else nobody's."""
+        unproven = [c for c in self._clients.values() if not c.proven]
+        if unproven:
+            return min(unproven, key=lambda c: c.since)
+        silent = min(self._clients.values(), key=lambda c: c.last_seen)
+        return silent if now - silent.last_seen >= SILENT_EVICT_S and silent.pending is None else None
 
     def _receive(self, client: _Client) -> None:
         try:
             data = client.sock.recv(4096)
         except (BlockingIOError, InterruptedError):
             return
-        except OSError:
-            data = b""
-        if not data:
+        except OSError:  # reset, or keepalive gave up: nobody is there to answer
             self._drop(client)
+            return
+        if not data:  # end of input: what was sent is still answered (_advance closes it after)
+            client.eof = True
+            if client.buffer and not client.buffer.endswith(b"\n") and not client.discarding:
+                client.buffer += b"\n"  # a last line without its newline is a line
+            self._set_events(client)
             return
         client.last_seen = time.monotonic()
         client.buffer += data
@@ -231,9 +268,11 @@ class TcpConsole:
             return
         if client.pending is not None:
             if not client.pending.done.is_set():
-                if time.monotonic() - client.pending_since > LOOP_TIMEOUT_S:  # the loop stopped, or is stuck
+                late = time.monotonic() - client.pending_since > LOOP_TIMEOUT_S  # the loop stopped, or is stuck
+                if late and client.pending.withdraw():
                     client.pending = None
-                    self._reply(client, {"ok": False, "error": "the control loop did not answer in time"})
+                    self._reply(client, {"ok": False, "error": "the control loop did not answer in time; "
+                                                               "the command was not applied"})  # fmt: skip
                 return
             reply = {**(client.pending.reply or {}), "applied_tick": client.pending.applied_tick}
             client.pending = None
@@ -245,6 +284,8 @@ class TcpConsole:
             line = bytes(client.buffer[:newline]).rstrip(b"\r")
             del client.buffer[: newline + 1]
             self._line(client, line)
+        if client.eof and client.pending is None and not client.closing and b"\n" not in client.buffer:
+            self._close_after_reply(client)  # every line it sent has its answer
         if client.sock in self._clients:
             self._set_events(client)
 
@@ -265,7 +306,8 @@ class TcpConsole:
             self._reply(client, {"ok": False, "error": str(exc)})
             return
         client.proven = True
-        self._last_command = time.monotonic()  # only a valid command feeds the deadman
+        if request.command in FEEDS_DEADMAN:
+            self._last_command = time.monotonic()
         if request.command == "quit":
             self._reply(client, {"ok": True, "bye": True})
             self._close_after_reply(client)
@@ -301,7 +343,7 @@ class TcpConsole:
         self._set_events(client)
 
     def _set_events(self, client: _Client) -> None:
-        reading = client.pending is None or len(client.buffer) < MAX_INBUF  # else: TCP's own backpressure
+        reading = not client.eof and (client.pending is None or len(client.buffer) < MAX_INBUF)  # else: backpressure
         events = (selectors.EVENT_READ if reading else 0) | (selectors.EVENT_WRITE if client.outbox else 0)
         if events == client.events:
             return

@@ -39,6 +39,12 @@ class Request:
     reply: dict | None = None
     applied_tick: int | None = None
     on_done: Callable[[], None] | None = None  # called from the loop's thread once the reply is set; must not block
+    _claim: threading.Lock = field(default_factory=threading.Lock)  # taken once: by the loop, or by a withdrawal
+
+    def withdraw(self) -> bool:
+        """From the asker's thread, when it gave up waiting: True if the loop will now never apply it; False if
+        the loop has already taken it (its reply follows at once)."""
+        return self._claim.acquire(blocking=False)
 
 
 class Runtime:
@@ -101,6 +107,8 @@ class Runtime:
     def _drain_inbox(self) -> None:
         while not self.inbox.empty():  # only this thread takes from it: not empty means a request is there
             request = self.inbox.get_nowait()  # (asking first: an empty get_nowait raises, a microsecond a tick)
+            if not request._claim.acquire(blocking=False):
+                continue  # withdrawn: its asker stopped waiting and said it was not applied
             try:
                 request.reply = request.apply(self)
             except Exception as exc:  # a bad request must never stop the loop
@@ -120,8 +128,10 @@ class Runtime:
     def submit(self, apply: Callable[[Runtime], dict], timeout: float = 1.0) -> dict:
         """From another thread: run ``apply`` at the next tick and wait for its reply."""
         request = self.submit_nowait(apply)
-        if not request.done.wait(timeout):
-            return {"ok": False, "error": "the control loop did not answer in time"}
+        if not request.done.wait(timeout) and request.withdraw():
+            return {"ok": False, "error": "the control loop did not answer in time; the command was not applied"}
+        if not request.done.wait(timeout):  # taken by the loop just now: its reply is a moment away
+            return {"ok": False, "error": "the control loop took the command but did not finish it"}
         return {**(request.reply or {}), "applied_tick": request.applied_tick}
 
     # ------------------------------------------------------------------------------------------- run
