@@ -506,7 +506,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--backend", help="where to run: sim, emulated, hardware, null (default sim; see below)")
     r.add_argument("--gait", help="gait to walk (default trot; the shipped ones are listed below)")
     r.add_argument("--seconds", type=flag("seconds"), help="stop after this long (default: until SIGTERM or Ctrl-C)")
-    r.add_argument("--mode", choices=["walk", "stand", "rest"], help="what to do after soft start (default walk)")
+    r.add_argument(
+        "--mode",
+        choices=["walk", "stand", "rest", "limp"],
+        help="what to do after soft start (default: stand on hardware, walk on sim/emulated/null)",
+    )
     r.add_argument(
         "--realtime",
         action="store_true",
@@ -522,7 +526,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--listen", help="serve the TCP console on HOST:PORT (127.0.0.1 unless --token-file)")
     r.add_argument("--token-file", type=Path, help="console token (owner-only file); required off loopback")
     r.add_argument(
-        "--deadman", dest="deadman_s", type=flag("deadman_s"), help="stop walking after S s without a command"
+        "--deadman",
+        dest="deadman_s",
+        type=flag("deadman_s"),
+        help="with --listen, stand after S s without a motion command (default 2; 0 turns it off)",
     )
     r.add_argument("--keyboard", action="store_true", help="drive the robot from this terminal")
     r.add_argument("--speed", type=flag("speed"), help="initial frequency scale, 0.3..1.5 (default 1)")

@@ -2,7 +2,8 @@
 
     backend: hardware          # sim, emulated, hardware, null
     gait: trot
-    mode: walk                 # what to do after the soft start: walk, stand, rest
+    mode: stand                # after the soft start: walk, stand, rest, or limp (default: stand on hardware,
+                               # walk on the simulated backends)
     rate_hz: 100
     library: /etc/stoch-pi/gaits.yaml        # default: the shipped gaits/stoch.yaml
     calibration: /etc/stoch-pi/calibration.yaml
@@ -11,7 +12,8 @@
     telemetry_max_mb: 64       # the stream keeps the run's last 64 MB (about 30 min at 100 Hz)
     listen: 127.0.0.1:7600     # the TCP console; another address needs token_file
     token_file: /etc/stoch-pi/token
-    deadman_s: 2.0             # in walk, stop if no console command for this long
+    deadman_s: 2.0             # in walk, stop if no console command for this long (the default with listen;
+                               # 0 turns it off)
     safety: {tilt_limit_deg: 40, tracking_limit_deg: 30, tracking_window_s: 0.5, stale_ticks: 5, overrun_limit: 10}
     controller: {blend_cycles: 1, soft_start_speed_deg_s: 60, heading_gain: 3.0, yaw_feedback_max_deg_s: 25}
                                # and hold_heading: true (walk straight on the IMU; false: open loop until a turn)
@@ -43,7 +45,7 @@ from stoch_pi.validate import known_keys, number, one_of, text
 class RunOptions:
     backend: str = "sim"
     gait: str = "trot"
-    mode: str = "walk"
+    mode: str | None = None  # None: start_mode() chooses by backend
     seconds: float | None = None
     realtime: bool = False
     gui: bool = False
@@ -65,15 +67,27 @@ class RunOptions:
     safety: SafetyConfig = field(default_factory=SafetyConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
 
+    def start_mode(self) -> str:
+        """A real robot does not walk the moment it starts: it stands until told; a simulated one walks."""
+        return self.mode or ("stand" if self.backend == "hardware" else "walk")
+
+    def console_deadman_s(self) -> float | None:
+        """A listening console has a deadman unless it is turned off explicitly (``deadman_s: 0``): a console
+        that quit (Ctrl-C, a dropped link) must not leave the robot walking."""
+        if self.deadman_s is None:
+            return DEFAULT_DEADMAN_S
+        return self.deadman_s or None
+
     def summary(self) -> dict[str, Any]:
         return {k: (str(v) if isinstance(v, Path) else v) for k, v in dataclasses.asdict(self).items()}
 
 
-MODES = ("walk", "stand", "rest")
+MODES = ("walk", "stand", "rest", "limp")
+DEFAULT_DEADMAN_S = 2.0
 
 # Every number a run takes, from the file or a flag: (lo, hi, integer). One table, so both are checked alike.
 RANGES: dict[str, tuple[float, float, bool]] = {
-    "rate_hz": (1.0, 1000.0, False), "seconds": (1e-3, 1e7, False), "deadman_s": (0.05, 3600.0, False),
+    "rate_hz": (1.0, 1000.0, False), "seconds": (1e-3, 1e7, False), "deadman_s": (0.0, 3600.0, False),
     "telemetry_max_mb": (1, 4096, True), "output_enable_gpio": (0, 27, True),
     "seed": (0, 2**32 - 1, True), "calibrate.pace": (0.1, 20.0, False),
     "safety.tilt_limit_deg": (5.0, 80.0, False), "safety.tracking_limit_deg": (2.0, 90.0, False),

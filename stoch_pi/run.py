@@ -1,17 +1,26 @@
 """``stoch-pi run``: put a gait library on a backend and walk, from soft start to an orderly rest.
 
 Order of events: load and check everything (library, calibration, config) before any output is enabled;
-open the backend; soft start from the measured pose; serve the console; tick until the time is up or a stop signal
-(TERM, INT, HUP, QUIT); then crouch into the rest pose, cut the outputs, flush the telemetry, and report.
+open the backend; one limp tick, so the safety layer has looked at the robot; then the start mode, refused as on
+the console while a fault's cause is present (a tilted robot stays limp); serve the console; tick until the time
+is up or a stop signal (TERM, INT, HUP, QUIT); then crouch into the rest pose, cut the outputs, flush the
+telemetry, and report.
+
+After a run that ended on a fault, under systemd (``$STATE_DIRECTORY``), a marker stays behind: the next start
+comes up limp, whatever its configured mode, until an operator's command powers the robot (``FaultMarker``).
+A service restarted after a fault must not stand the robot up with nobody beside it.
 """
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
+import os
 import signal
 import threading
 import time
+from pathlib import Path
 
 from stoch_pi.config import RunOptions
 from stoch_pi.console.tcp import TcpConsole, check_bind, parse_listen, read_token
@@ -71,6 +80,37 @@ class WalkTimer:
         return self.yaw_rate_sum / self._walk_ticks if self._walk_ticks else 0.0
 
 
+class FaultMarker:
+    """The state directory's record of a run that ended on a fault. ``pending`` while it exists; the observer
+    removes it once the robot is powered again, which from a limp start only an operator's command does."""
+
+    NAME = "fault-exit"
+
+    def __init__(self, state_dir: str | None):
+        self.path = Path(state_dir) / self.NAME if state_dir else None
+        self.pending = self.path is not None and self.path.exists()
+
+    def reason(self) -> str:
+        with contextlib.suppress(OSError, UnicodeDecodeError):
+            return self.path.read_text(encoding="utf-8").strip()[:200]
+        return "unknown"
+
+    def leave(self, why: str) -> None:
+        if self.path is None:
+            return
+        try:
+            self.path.write_text(why + "\n", encoding="utf-8")
+        except OSError as exc:
+            log.error("cannot leave the fault marker %s: %s", self.path, exc.strerror or exc)
+
+    def __call__(self, runtime: Runtime, state, command) -> None:
+        if self.pending and command.enabled:
+            self.pending = False
+            with contextlib.suppress(OSError):
+                self.path.unlink()
+            log.info("fault marker cleared: an operator powered the robot")
+
+
 class FaultLogger:
     """Observer: one log line per new fault, and per mode change (never per tick)."""
 
@@ -128,20 +168,36 @@ def run(options: RunOptions) -> dict:
     if options.telemetry:  # the path is checked (and the stream opened) before anything moves
         telemetry = Telemetry(options.telemetry, library.names(), max_bytes=options.telemetry_max_mb << 20)
     notifier = Notifier()
+    marker = FaultMarker(os.environ.get("STATE_DIRECTORY", "").split(":")[0])
+    mode = options.start_mode()
+    if marker.pending and mode != "limp":
+        log.warning("the last run ended on a fault (%s): starting limp, not %s, until an operator's command",
+                    marker.reason(), mode)  # fmt: skip
+        mode = "limp"
     log.info("starting: %s", options.summary())
     try:
-        return _run(options, library, controller, notifier, telemetry, console_args, course)
+        summary = _run(options, library, controller, notifier, telemetry, console_args, course, mode, marker)
+    except BaseException as exc:
+        if not isinstance(exc, InputError):
+            marker.leave(f"{type(exc).__name__}: {exc}")
+        raise
     finally:
         if telemetry is not None:
             telemetry.close()  # after the backend is closed; a run with no ticks leaves the old file alone
+    if summary["faults"]:
+        last = summary["faults"][-1]
+        marker.leave(f"{last['kind']}: {last['detail']}")
+    return summary
 
 
-def _run(options: RunOptions, library, controller, notifier, telemetry, console_args, course) -> dict:
+def _run(options: RunOptions, library, controller, notifier, telemetry, console_args, course, mode, marker) -> dict:
     console = None
     with open_backend(options.backend, **_backend_options(options)) as backend:
         truth = TruthTracker(backend) if backend.ground_truth() is not None else None
         timer = WalkTimer(truth)
         observers = [timer, FaultLogger(), notifier] + [o for o in (course, telemetry) if o is not None]
+        if marker.pending:
+            observers.append(marker)
         runtime = Runtime(backend, controller, Safety(options.safety), observers=observers)
         stop = runtime.stop_requested
         previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in STOP_SIGNALS}
@@ -149,9 +205,10 @@ def _run(options: RunOptions, library, controller, notifier, telemetry, console_
         try:
             if console_args is not None:
                 host, port, token = console_args
-                console = TcpConsole(runtime, host, port, token=token, deadman_s=options.deadman_s).start()
-                log.info("console on %s:%d", *console.address)
-            controller.request_mode(options.mode)
+                deadman = options.console_deadman_s()
+                console = TcpConsole(runtime, host, port, token=token, deadman_s=deadman).start()
+                log.info("console on %s:%d (deadman %s)", *console.address, f"{deadman:g} s" if deadman else "off")
+            _start(runtime, mode)
             notifier.ready(f"{backend.name}: {options.gait}")
             if options.keyboard:
                 from stoch_pi.console.keyboard import run_in_process
@@ -202,6 +259,16 @@ def _run(options: RunOptions, library, controller, notifier, telemetry, console_
                 round(closing_error(truth.start_xy, truth.last.position[:2]), 4) if truth is not None else None
             )
         return summary
+
+
+def _start(runtime: Runtime, mode: str) -> None:
+    """The start mode, under the console's rules: one limp tick first, so the safety layer has seen the robot
+    (before, a robot tilted 37 deg was powered for 17 ticks by a start that bypassed the refusal)."""
+    runtime.tick()
+    try:
+        runtime.request_mode(mode)
+    except InputError as exc:
+        log.warning("start mode %s %s; staying limp until a console command", mode, exc)
 
 
 def _course_over(course: CourseDriver):
