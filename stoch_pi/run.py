@@ -112,11 +112,12 @@ class FaultMarker:
 
 
 class FaultLogger:
-    """Observer: one log line per new fault, and per mode change (never per tick)."""
+    """Observer: one log line per new fault, per pause of the loop, and per mode change (never per tick)."""
 
     def __init__(self):
         self._faults = 0
         self._mode = None
+        self._pauses = 0
 
     def __call__(self, runtime: Runtime, state, command) -> None:
         safety = runtime.safety
@@ -124,6 +125,11 @@ class FaultLogger:
         for f in safety.faults[-new:] if new > 0 else ():
             log.warning("fault %s at t=%.2f s: %s", f.kind, f.t, f.detail)
         self._faults = safety.fault_count
+        stats = runtime.clock.stats
+        if stats.pauses != self._pauses:
+            self._pauses = stats.pauses
+            log.warning("the loop was paused (%d so far, %.1f s in all): resumed where it was held",
+                        stats.pauses, stats.paused_s)  # fmt: skip
         mode = runtime.controller.mode
         if mode is not self._mode:
             log.info("mode %s (gait %s)", mode, runtime.controller.gait)

@@ -3,8 +3,12 @@
 Unlike a rate limiter (sleep a period after each tick, so every tick's compute time adds drift), the real-time
 clock keeps absolute deadlines t0 + k·period on time.monotonic(). A tick that starts late by more than half a
 period is an *overrun*: it is counted, and the schedule re-phases from now instead of firing the missed ticks
-back to back (a burst of catch-up ticks would send a burst of servo commands). Both clocks keep the same
-statistics: period, compute time, slack (time left before the next deadline), and overruns.
+back to back (a burst of catch-up ticks would send a burst of servo commands). A tick late by more than
+``PAUSE_PERIODS`` periods (the process was stopped, the Pi stalled) is a *pause*, counted apart: the loop's time
+does not advance over it (``wait_next`` returns real time less every pause), so whatever was under way, a gait's
+phase, a soft start, a fault's window, resumes one period on from where it was held, and no tick computes a
+step from a 3 s dt. Both clocks keep the same statistics: period, compute time, slack (time left before the
+next deadline), overruns and pauses.
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 STATS_WINDOW = 4096
+PAUSE_PERIODS = 5.0  # a tick later than this many periods is a pause, not an overrun
 
 
 class TickStats:
@@ -29,6 +34,8 @@ class TickStats:
         self.last_compute_s = 0.0
         self.ticks = 0
         self.overruns = 0
+        self.pauses = 0
+        self.paused_s = 0.0
 
     def add_period(self, seconds: float) -> None:
         self.periods[self._n_period % self.periods.size] = seconds
@@ -45,6 +52,7 @@ class TickStats:
         return StatsSnapshot(
             self.ticks,
             self.overruns,
+            self.pauses,
             self.periods[: min(self._n_period, self.periods.size)].copy(),
             self.compute[: min(self._n_compute, self.compute.size)].copy(),
         )
@@ -57,11 +65,12 @@ class TickStats:
 class StatsSnapshot:
     ticks: int
     overruns: int
+    pauses: int
     periods: np.ndarray
     compute: np.ndarray
 
     def summary(self) -> dict[str, float]:
-        out: dict[str, float] = {"ticks": self.ticks, "overruns": self.overruns}
+        out: dict[str, float] = {"ticks": self.ticks, "overruns": self.overruns, "pauses": self.pauses}
         for label, data in (("period", self.periods), ("compute", self.compute)):
             if data.size:
                 p50, p99 = np.percentile(data, [50, 99])
@@ -114,13 +123,17 @@ class RealtimeClock:
         self._last_start: float | None = None
 
     def wait_next(self) -> float:
-        """Block until the next deadline; returns the tick's start time (s since the first tick)."""
+        """Block until the next deadline; returns the tick's start time (s since the first tick, pauses left out)."""
         now = self._time()
         if self._t0 is None:
             self._t0 = self._deadline = now
         else:
             self._deadline += self.period
-            if now > self._deadline + 0.5 * self.period:  # late: count it and re-phase, never burst
+            if now > self._deadline + PAUSE_PERIODS * self.period:  # a pause: the loop's time stood still
+                self.stats.pauses += 1
+                self.stats.paused_s += now - self._deadline
+                self._deadline = now
+            elif now > self._deadline + 0.5 * self.period:  # late: count it and re-phase, never burst
                 self.stats.overruns += 1
                 self._deadline = now
             else:
@@ -134,10 +147,10 @@ class RealtimeClock:
             self.stats.add_period(now - self._last_start)
         self._last_start = now
         self.stats.ticks += 1
-        return now - self._t0
+        return now - self._t0 - self.stats.paused_s
 
     def now(self) -> float:
-        return 0.0 if self._t0 is None else self._time() - self._t0
+        return 0.0 if self._t0 is None else self._time() - self._t0 - self.stats.paused_s
 
     def slack(self) -> float:
         """Time left before the next deadline (negative: already late)."""

@@ -1,6 +1,7 @@
 """The fixed-rate loop. One tick, in this order (the numbers mark the code below):
 
-1. clock.wait_next()            absolute deadline; overruns counted, never caught up in a burst
+1. clock.wait_next()            absolute deadline; overruns counted, never caught up in a burst; a pause
+                                (stopped process) counted apart, the loop's time held over it
 2. state = backend.read()       joint angles, IMU, fault flags
 3. inbox                        console commands, applied here and only here (thread-safe queue)
 4. safety.check(state)          a new fault hands the controller its safe action
@@ -94,7 +95,8 @@ class Runtime:
         if fault is not None:
             self.controller.enter_fault(f"{fault.kind}: {fault.detail}", limp=fault.limp)
         command = self.controller.update(state, self.t)  # 5
-        dt = self.backend.period if self._last_t is None else self.t - self._last_t
+        period = self.backend.period  # a late tick's step is still one period's: the limit holds per tick
+        dt = period if self._last_t is None or self.t - self._last_t > period else self.t - self._last_t
         self._last_t = self.t
         command = self.safety.limit(command, state, dt)  # 6
         self.backend.write(command)  # 7
