@@ -55,6 +55,7 @@ def true_mounting(seed: int = 2018) -> Calibration:
 
 class EmulatedBackend(Backend):
     name = "emulated"
+    drives_robot = True
 
     def __init__(
         self,

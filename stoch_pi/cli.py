@@ -346,11 +346,13 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 def cmd_doctor(args: argparse.Namespace) -> int:
     from stoch_pi.data import emulated_calibration
     from stoch_pi.doctor import all_passed, run_doctor
+    from stoch_pi.robot_lock import lock_if_robot
 
     calibration = args.calibration
     if calibration is None:
         calibration = emulated_calibration() if args.backend == "emulated" else Path("/etc/stoch-pi/calibration.yaml")
-    checks = run_doctor(args.backend, calibration)
+    with lock_if_robot(args.backend):  # its chip probes are refused while a runtime drives the robot
+        checks = run_doctor(args.backend, calibration)
     for check in checks:
         print(check.line())
     ok = all_passed(checks)

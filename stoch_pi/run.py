@@ -23,7 +23,7 @@ import time
 from pathlib import Path
 
 from stoch_pi.config import RunOptions
-from stoch_pi.console.tcp import TcpConsole, check_bind, parse_listen, read_token
+from stoch_pi.console.tcp import TcpConsole, check_bind, listen_socket, parse_listen, read_token
 from stoch_pi.control.controller import Controller, Mode, limit_mps
 from stoch_pi.control.loop import Runtime
 from stoch_pi.control.odometry import TruthTracker
@@ -34,6 +34,7 @@ from stoch_pi.data import default_gait_library
 from stoch_pi.errors import InputError
 from stoch_pi.gait import load_library
 from stoch_pi.hal.registry import open_backend
+from stoch_pi.robot_lock import lock_if_robot
 from stoch_pi.service import Notifier
 
 log = logging.getLogger("stoch_pi.run")
@@ -170,26 +171,29 @@ def run(options: RunOptions) -> dict:
             raise InputError(f"--course: {options.gait} cannot turn (its yaw rate is capped at 0 deg/s); walk another")
         if course.vx is not None and not course.vx <= v_max:
             raise InputError(f"--course: VX must be at most {limit_mps(v_max)} m/s for {options.gait}")
-    telemetry = None
-    if options.telemetry:  # the path is checked (and the stream opened) before anything moves
-        telemetry = Telemetry(options.telemetry, library.names(), max_bytes=options.telemetry_max_mb << 20)
-    notifier = Notifier()
-    marker = FaultMarker(os.environ.get("STATE_DIRECTORY", "").split(":")[0])
-    mode = options.start_mode()
-    if marker.pending and mode != "limp":
-        log.warning("the last run ended on a fault (%s): starting limp, not %s, until an operator's command",
-                    marker.reason(), mode)  # fmt: skip
-        mode = "limp"
-    log.info("starting: %s", options.summary())
-    try:
-        summary = _run(options, library, controller, notifier, telemetry, console_args, course, mode, marker)
-    except BaseException as exc:
-        if not isinstance(exc, InputError):
-            marker.leave(f"{type(exc).__name__}: {exc}")
-        raise
-    finally:
-        if telemetry is not None:
-            telemetry.close()  # after the backend is closed; a run with no ticks leaves the old file alone
+    with contextlib.ExitStack() as claims:  # released in reverse: the lock last
+        claims.enter_context(lock_if_robot(options.backend))  # first of all: one runtime per robot
+        telemetry = None
+        if options.telemetry:  # the path is claimed (the stream opened) before anything moves
+            telemetry = Telemetry(options.telemetry, library.names(), max_bytes=options.telemetry_max_mb << 20)
+            claims.callback(telemetry.close)  # after the backend is closed; no ticks: the old file stays
+        if console_args is not None:  # bound before the backend opens: a port in use touches nothing
+            host, port, token = console_args
+            console_args = (claims.enter_context(listen_socket(host, port)), token)
+        notifier = Notifier()
+        marker = FaultMarker(os.environ.get("STATE_DIRECTORY", "").split(":")[0])
+        mode = options.start_mode()
+        if marker.pending and mode != "limp":
+            log.warning("the last run ended on a fault (%s): starting limp, not %s, until an operator's command",
+                        marker.reason(), mode)  # fmt: skip
+            mode = "limp"
+        log.info("starting: %s", options.summary())
+        try:
+            summary = _run(options, library, controller, notifier, telemetry, console_args, course, mode, marker)
+        except BaseException as exc:
+            if not isinstance(exc, InputError):
+                marker.leave(f"{type(exc).__name__}: {exc}")
+            raise
     if summary["faults"]:
         last = summary["faults"][-1]
         marker.leave(f"{last['kind']}: {last['detail']}")
@@ -210,9 +214,9 @@ def _run(options: RunOptions, library, controller, notifier, telemetry, console_
         keyboard = None
         try:
             if console_args is not None:
-                host, port, token = console_args
+                listener, token = console_args
                 deadman = options.console_deadman_s()
-                console = TcpConsole(runtime, host, port, token=token, deadman_s=deadman).start()
+                console = TcpConsole(runtime, token=token, deadman_s=deadman, listener=listener).start()
                 log.info("console on %s:%d (deadman %s)", *console.address, f"{deadman:g} s" if deadman else "off")
             _start(runtime, mode)
             notifier.ready(f"{backend.name}: {options.gait}")

@@ -51,6 +51,13 @@ def stoch_pi_process(*args, timeout=60, **kwargs) -> subprocess.CompletedProcess
                           timeout=timeout, **kwargs)  # fmt: skip
 
 
+@pytest.fixture(autouse=True)
+def own_robot_lock(tmp_path_factory, monkeypatch):
+    """Each test its own robot lock (robot_lock.py): tests on the emulated robot run side by side, each with
+    its own emulated robot; a test of the lock shares one directory between its processes on purpose."""
+    monkeypatch.setenv("STOCH_PI_LOCK_DIR", str(tmp_path_factory.mktemp("lock")))
+
+
 @pytest.fixture
 def synth():
     return synthetic_log(steps=4800, rate_hz=100.0, seed=3)

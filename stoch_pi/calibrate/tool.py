@@ -13,6 +13,7 @@ from stoch_pi.calibrate.session import Session
 from stoch_pi.calibration import Calibration, load_calibration, save_calibration
 from stoch_pi.errors import InputError
 from stoch_pi.fileio import invoked_command, provenance
+from stoch_pi.robot_lock import lock_if_robot
 
 
 def check_table(cal: Calibration) -> list[str]:
@@ -90,20 +91,21 @@ def calibrate(
     start = load_calibration(start_file or shipped_dir("calibration") / "template.yaml")
     if pace != 1.0 and backend != "emulated":
         raise InputError("--pace applies to --backend emulated only: a real robot moves in real time")
-    if not (sys.stdin.isatty() and sys.stdout.isatty()):  # curses needs one; checked before a servo moves
-        raise InputError("calibrate is interactive and needs a terminal (ssh -t, or run it in one); "
-                         "to validate a file without one: stoch-pi calibrate --check FILE")  # fmt: skip
-    rig = open_rig(backend, start, mounting)
-    try:
-        session = Session(
-            rig,
-            auto=auto,
-            start_us=[start.joints[j].zero_us for j in robot.JOINTS],
-            channels=start.channels,
-        )
-        curses.wrapper(_loop, session, pace)
-    finally:
-        rig.close()
+    with lock_if_robot(backend):  # a running service is not calibrated under: refused before a chip is touched
+        if not (sys.stdin.isatty() and sys.stdout.isatty()):  # curses needs one; checked before a servo moves
+            raise InputError("calibrate is interactive and needs a terminal (ssh -t, or run it in one); "
+                             "to validate a file without one: stoch-pi calibrate --check FILE")  # fmt: skip
+        rig = open_rig(backend, start, mounting)
+        try:
+            session = Session(
+                rig,
+                auto=auto,
+                start_us=[start.joints[j].zero_us for j in robot.JOINTS],
+                channels=start.channels,
+            )
+            curses.wrapper(_loop, session, pace)
+        finally:
+            rig.close()
     cal = session.calibration(start.frequency_hz, start.reference_clock_hz)  # raises if unfinished
     residuals = {j: round(r, 3) for j, r in session.residuals().items() if r is not None}
     mode = "encoder-assisted" if auto else "two poses"

@@ -95,6 +95,22 @@ class _Client:
     events: int = selectors.EVENT_READ  # what the selector watches for it (0: parked, not registered)
 
 
+def listen_socket(host: str, port: int) -> socket.socket:
+    """The console's socket, bound and listening: done before the backend opens, so a port in use is refused
+    before anything on the robot is touched."""
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    listener = socket.socket(family, socket.SOCK_STREAM)
+    listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        listener.bind((host, port))
+    except OSError as exc:
+        listener.close()
+        raise InputError(f"cannot listen on {host}:{port}: {exc.strerror}") from None
+    listener.listen(8)
+    listener.setblocking(False)
+    return listener
+
+
 def _keepalive(sock: socket.socket) -> None:
     """Probe an idle peer, so that one gone without a FIN (Wi-Fi out of range) is found and dropped."""
     with contextlib.suppress(OSError, AttributeError):  # the TCP_KEEP* names are Linux's
@@ -117,7 +133,10 @@ class TcpConsole:
         deadman_s: float | None = None,
         auth_timeout_s: float = 2.0,
         write_timeout_s: float = 2.0,
+        listener: socket.socket | None = None,
     ):
+        if listener is not None:
+            host = listener.getsockname()[0]
         check_bind(host, token)
         self.runtime = runtime
         self.token = token
@@ -126,16 +145,7 @@ class TcpConsole:
         self.deadman_s = deadman_s
         self.auth_timeout_s = auth_timeout_s
         self.write_timeout_s = write_timeout_s
-        family = socket.AF_INET6 if ":" in host else socket.AF_INET
-        self.listener = socket.socket(family, socket.SOCK_STREAM)
-        self.listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        try:
-            self.listener.bind((host, port))
-        except OSError as exc:
-            self.listener.close()
-            raise InputError(f"cannot listen on {host}:{port}: {exc.strerror}") from None
-        self.listener.listen(8)
-        self.listener.setblocking(False)
+        self.listener = listener or listen_socket(host, port)
         self.address = self.listener.getsockname()[:2]
         self._wake_r, self._wake_w = socket.socketpair()
         self._wake_r.setblocking(False)

@@ -63,6 +63,7 @@ def level_imu() -> ImuSample:
 class Backend(abc.ABC):
     name: str = "?"
     simulated_clock: bool = False
+    drives_robot: bool = False  # stands for the one robot: one process at a time (robot_lock.py)
 
     def __init__(self, rate_hz: float):
         if not 1.0 <= rate_hz <= 1000.0:

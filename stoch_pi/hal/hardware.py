@@ -96,6 +96,7 @@ def gpio_output_enable(pin: int) -> Callable[[bool], None]:
 class HardwareBackend(Backend):
     name = "hardware"
     simulated_clock = False
+    drives_robot = True
 
     def __init__(
         self,
