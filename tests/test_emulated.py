@@ -246,3 +246,21 @@ def test_a_gyro_offset_that_could_not_be_measured_leaves_the_heading_unsteered(c
     assert state.imu.valid and not state.imu.heading_valid
     assert rt.controller.mode is Mode.WALK and rt.safety.faults == [] and rt.controller.steering.u == 0.0
     assert rt.controller.status()["heading_feedback"] is False  # and the status says so
+
+
+def test_a_bus_fault_is_the_telemetrys_last_row_with_the_outputs_off(tmp_path):
+    """The last row had said the servos were on: the failing tick never reached the observers."""
+    from stoch_pi.control.telemetry import Telemetry, read_telemetry
+    from stoch_pi.errors import BusError
+
+    rt = _runtime()
+    tel = Telemetry(tmp_path / "run.npz", rt.controller.library.names())
+    rt.observers.append(tel)
+    with rt.backend:
+        rt.run(0.5)
+        rt.backend.i2c.fail_writes = 10**9
+        with pytest.raises(BusError):
+            rt.tick()
+    data = read_telemetry(tel.close())
+    assert data["enabled"][-2] == 1 and data["enabled"][-1] == 0
+    assert data["fault_kinds"][data["fault"][-1] - 1] == "bus"

@@ -155,3 +155,80 @@ def test_a_conversion_killed_half_way_leaves_no_temp_file_after_the_next_start(t
     stale.write_bytes(b"")  # what a kill -9 during the final .npz write leaves
     Telemetry(tmp_path / "run.npz", ["trot"]).close()
     assert not stale.exists()
+
+
+def _recorded(path, rows=50, **kwargs):
+    tel = Telemetry(path, ["trot"], flush_s=60, **kwargs)
+    rt = _FakeRuntime()
+    for k in range(rows):
+        rt.t = 0.01 * k
+        tel(rt, rt.state, rt.command)
+    tel.flush()
+    return tel
+
+
+def _disk_full(*args, **kwargs):
+    import errno
+
+    raise OSError(errno.ENOSPC, "No space left on device")
+
+
+def test_a_disk_that_fills_mid_run_keeps_the_rows_so_far_and_close_does_not_raise(tmp_path, monkeypatch, caplog):
+    """The stream's writes start failing (the kernel's /dev/full gives ENOSPC), then the conversion at the end
+    has no room either: close() had ended the run in a traceback. Now one log line, and the stream stays."""
+    path = tmp_path / "run.npz"
+    tel = _recorded(path)
+    tel._file = open("/dev/full", "wb")  # noqa: SIM115 - from here on, every write finds the disk full
+    rt = _FakeRuntime()
+    for _ in range(20):
+        tel(rt, rt.state, rt.command)
+    tel.flush()
+    monkeypatch.setattr(np, "savez_compressed", _disk_full)
+    assert tel.close() is None and tel.dropped == 20
+    assert read_telemetry(partial_path(path))["t"].size == 50 and not path.exists()
+    assert any("telemetry kept as" in r.getMessage() for r in caplog.records)
+
+
+def test_a_leftover_stream_on_a_full_disk_is_renamed_not_a_traceback(tmp_path, monkeypatch):
+    path = tmp_path / "run.npz"
+    _recorded(path)._file.close()  # killed
+    monkeypatch.setattr(np, "savez_compressed", _disk_full)
+    Telemetry(path, ["trot"]).close()
+    kept = list(tmp_path.glob("run.crashed-*.partial"))
+    assert len(kept) == 1 and read_telemetry(kept[0])["t"].size == 50
+
+
+def test_a_second_run_on_a_live_stream_is_refused_and_the_stream_kept(tmp_path):
+    """It had taken the live stream for a crashed run's, converted and deleted it under the first run."""
+    path = tmp_path / "run.npz"
+    live = _recorded(path)
+    with pytest.raises(ValueError, match="a running stoch-pi is writing this telemetry"):
+        Telemetry(path, ["trot"])
+    assert read_telemetry(partial_path(path))["t"].size == 50 and not list(tmp_path.glob("*.crashed-*"))
+    assert live.close() == path and read_telemetry(path)["t"].size == 50
+
+
+def test_a_dangling_symlink_for_the_stream_is_refused_and_its_target_not_made(tmp_path):
+    path = tmp_path / "run.npz"
+    partial_path(path).symlink_to(tmp_path / "elsewhere")
+    proc = stoch_pi("run", "--backend", "null", "--seconds", "0.1", "--telemetry", path)
+    assert proc.returncode == 2 and "symbolic link" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "elsewhere").exists()
+
+
+def test_a_read_only_file_system_is_one_line(tmp_path):
+    """A real read-only mount (a private mount namespace; skipped where one cannot be made)."""
+    import shutil
+
+    if shutil.which("unshare") is None:
+        pytest.skip("unshare (util-linux) is not installed")
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    probe = subprocess.run(["unshare", "-rm", "true"], capture_output=True)
+    if probe.returncode:
+        pytest.skip(f"no mount namespace here: {probe.stderr.decode().strip()}")
+    run = f"mount -t tmpfs -o ro none {ro} && exec {sys.executable} -m stoch_pi run --backend null --seconds 0.1 " \
+          f"--telemetry {ro}/run.npz"  # fmt: skip
+    proc = subprocess.run(["unshare", "-rm", "sh", "-c", run], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2 and "Read-only file system" in proc.stderr, proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1 and "Traceback" not in proc.stderr

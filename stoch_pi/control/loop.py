@@ -69,6 +69,7 @@ class Runtime:
         self.t = 0.0
         self._last_t: float | None = None
         self._overruns_seen = 0
+        self._last_state: State | None = None
         self.started = time.monotonic()
         self.stop_requested = threading.Event()
 
@@ -82,12 +83,24 @@ class Runtime:
             self.stop_outputs()
             if isinstance(exc, BusError):
                 self.safety.record("bus", str(exc), self.t)
+                self._observe_cut()
             raise
+
+    def _observe_cut(self) -> None:
+        """The observers' last row after a bus fault: the outputs off, the fault named (the telemetry's last row
+        had said the servos were on). From the last state read: this tick's read may be what failed."""
+        state = self._last_state
+        if state is None:
+            return
+        cut = Command(q=state.q, enabled=False)
+        for observe in self.observers:
+            with contextlib.suppress(Exception):  # the loop is ending on the fault: record what can be recorded
+                observe(self, state, cut)
 
     def _tick(self) -> None:
         self.t = self.clock.wait_next()  # 1
         t0 = time.perf_counter()
-        state = self.backend.read()  # 2
+        state = self._last_state = self.backend.read()  # 2
         self._drain_inbox()  # 3
         overruns = self.clock.stats.overruns - self._overruns_seen
         self._overruns_seen = self.clock.stats.overruns

@@ -9,9 +9,13 @@ that runs for days keeps its last ``max_bytes``. At the end of the run (``close`
 (``.npz``) atomically, and only if the run recorded anything: a run that failed to start never replaces the
 previous file.
 
-The path is checked when the telemetry is made, before anything moves: a directory that cannot be written or a
-disk with less than ``MIN_FREE_BYTES`` free is bad input. A write that fails later (a full disk) is logged once and
-recording stops; the robot does not. A stream left by a killed run is kept, as ``<stem>.crashed-<time>.npz``.
+The path is checked when the telemetry is made, before anything moves: a directory that cannot be written (a
+read-only file system included), a disk with less than ``MIN_FREE_BYTES`` free, or a stream that is a symbolic
+link is bad input. The live stream is claimed (``flock``): a second run on the same path is refused instead of
+taking the live stream for a crashed one. A write that fails later (a full disk) is logged once and recording
+stops; the robot does not; at the end, a stream that cannot become the ``.npz`` stays as it is, readable. A
+stream left by a killed run is kept, as ``<stem>.crashed-<time>.npz`` (or renamed ``.crashed-<time>.partial``
+where the disk has no room for the conversion).
 
 The stream (``stoch-telemetry/1``): ``MAGIC``, a 4-byte little-endian header length, a JSON header (the columns
 and their widths, the label arrays), then float64 rows; a torn last row is ignored. ``read_telemetry`` reads it
@@ -27,7 +31,9 @@ measured, low-passed IMU rate), ``heading_error`` (deg), ``turn_u`` (the turning
 
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
+import fcntl
 import json
 import logging
 import math
@@ -76,11 +82,14 @@ class Telemetry:
         self.gaits = list(gaits)
         self.stream = partial_path(self.path)
         self.older = self.stream.with_name(self.stream.name + ".1")
-        self._check_path()
-        self._recover_leftover()
         self._header = self._make_header()
-        self._file = self._open_stream()
-        self._check_free_space()
+        try:
+            self._check_path()
+            self._recover_leftover()
+            self._file = self._open_stream()
+            self._check_free_space()
+        except OSError as exc:  # a read-only file system, a permission: one line, before anything moves
+            raise InputError(f"{self.path}: cannot write telemetry there: {exc.strerror or exc}") from None
         self._gait_index = {g: i for i, g in enumerate(self.gaits)}
         self._mode_index = {m: i for i, m in enumerate(Mode)}  # by member: an enum's .value costs ~190 ns
         self._ring: list[tuple | None] = [None] * capacity  # rows as the tick made them; numbers in the writer
@@ -123,9 +132,18 @@ class Telemetry:
             raise InputError(f"{self.path}: only {free >> 20} MB free there; telemetry needs {MIN_FREE_BYTES >> 20} MB")
 
     def _recover_leftover(self) -> None:
+        """A stream already there is a live run's (refused) or a killed run's (kept under another name)."""
+        if self.stream.is_symlink():
+            raise InputError(f"{self.stream}: is a symbolic link; telemetry is not written through one")
         if not self.stream.exists():
             self.older.unlink(missing_ok=True)
             return
+        with open(self.stream, "rb") as f:
+            try:
+                fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                busy = f"{self.path}: a running stoch-pi is writing this telemetry; give another path"
+                raise InputError(busy) from None
         when = _dt.datetime.fromtimestamp(self.stream.stat().st_mtime).strftime("%Y%m%d-%H%M%S")
         kept = self.path.with_name(f"{self.path.stem}.crashed-{when}.npz")
         try:
@@ -134,6 +152,10 @@ class Telemetry:
             log.warning("telemetry of an interrupted run kept as %s", kept)
         except InputError as exc:
             log.warning("an interrupted run's telemetry could not be read (%s); discarded", exc)
+        except OSError as exc:  # no room to convert it (a full disk): keep it as it is, under another name
+            kept = kept.with_suffix(".partial")
+            os.replace(self.stream, kept)
+            log.warning("telemetry of an interrupted run kept as %s (not converted: %s)", kept, exc.strerror or exc)
         self.stream.unlink(missing_ok=True)
         self.older.unlink(missing_ok=True)
 
@@ -150,13 +172,18 @@ class Telemetry:
         return MAGIC + struct.pack("<I", len(text)) + text
 
     def _open_stream(self):
+        """A new stream, made here (never through a link, never over a file) and claimed for this run."""
+        flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | os.O_CLOEXEC
+        f = os.fdopen(os.open(self.stream, flags, 0o644), "wb")
         try:
-            f = open(self.stream, "wb")  # noqa: SIM115 - held open for the run; closed in close()
+            fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
             f.write(self._header)
             f.flush()
             os.fsync(f.fileno())
-        except OSError as exc:
-            raise InputError(f"{self.stream}: cannot write telemetry: {exc.strerror or exc}") from None
+        except BaseException:
+            f.close()
+            self.stream.unlink(missing_ok=True)
+            raise
         return f
 
     # ------------------------------------------------------------------------------------------ the tick
@@ -216,10 +243,10 @@ class Telemetry:
                 log.error("telemetry stopped: cannot write %s: %s", self.stream, exc.strerror or exc)
 
     def _rotate(self) -> None:
-        self._file.close()
-        os.replace(self.stream, self.older)
-        self._file = open(self.stream, "wb")  # noqa: SIM115
-        self._file.write(self._header)
+        old = self._file
+        os.replace(self.stream, self.older)  # the older half; the claim moves to the new stream below
+        self._file = self._open_stream()
+        old.close()
         self._stream_bytes = len(self._header)
 
     def _writer(self) -> None:
@@ -233,21 +260,29 @@ class Telemetry:
         self._append()
 
     def close(self) -> Path | None:
-        """End of the run: the stream becomes the ``.npz`` if anything was recorded; returns its path or None."""
+        """End of the run: the stream becomes the ``.npz`` if anything was recorded; returns its path, or None.
+        Never raises for the disk: a stream that cannot be converted (a full disk) stays, readable, and is
+        named in one log line (the rows so far are kept)."""
         self._stop.set()
         self._flush_now.set()
         self._thread.join(timeout=5.0)
         self._append()
         with self._lock:
-            self._file.close()
+            with contextlib.suppress(OSError):  # a full disk's last flush: the rows already written stand
+                self._file.close()
             if self._written == 0:  # nothing to keep: the previous file, if any, stays as it was
                 self.stream.unlink(missing_ok=True)
                 self.older.unlink(missing_ok=True)
                 return None
-            data = read_telemetry(self.stream)
-            data["lapped"] = np.array(self.lapped)
-            data["dropped"] = np.array(self.dropped)
-            _save_npz(self.path, data)
+            try:
+                data = read_telemetry(self.stream)
+                data["lapped"] = np.array(self.lapped)
+                data["dropped"] = np.array(self.dropped)
+                _save_npz(self.path, data)
+            except OSError as exc:
+                log.error("telemetry kept as %s: it could not become %s (%s)", self.stream, self.path,
+                          exc.strerror or exc)  # fmt: skip
+                return None
             self.stream.unlink(missing_ok=True)
             self.older.unlink(missing_ok=True)
         return self.path
