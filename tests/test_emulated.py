@@ -264,3 +264,28 @@ def test_a_bus_fault_is_the_telemetrys_last_row_with_the_outputs_off(tmp_path):
     data = read_telemetry(tel.close())
     assert data["enabled"][-2] == 1 and data["enabled"][-1] == 0
     assert data["fault_kinds"][data["fault"][-1] - 1] == "bus"
+
+
+def test_a_brownout_reset_of_the_pca9685_is_found_within_0_1_s_and_a_stand_sets_it_up_again():
+    """The servos pull the supply down and the PCA9685 resets (MODE1 asleep, prescale default, outputs off): the
+    loop had gone on writing into the sleeping chip, caught 0.6-0.95 s later as a tracking fault, and after
+    limp -> stand wrote into the still sleeping chip again."""
+    from sim_backend.chips.pca9685 import MODE1, PRE_SCALE, SLEEP
+    from stoch_pi.control.controller import Mode
+
+    rt = _runtime(walk_s=2.0)
+    with rt.backend:
+        t_reset = rt.t
+        rt.backend.pca.power_on_reset()
+        rt.run(0.5)
+        power = [f for f in rt.safety.faults if f.kind == "power"]
+        assert len(power) == 1 and power[0].t - t_reset <= 0.1 and "PCA9685 reset" in power[0].detail
+        assert not [f for f in rt.safety.faults if f.kind == "tracking"]
+        assert rt.controller.mode is Mode.FAULT and _outputs_off(rt.backend)
+        assert rt.backend.pca.regs[MODE1] & SLEEP  # nothing has woken it: the outputs count as off
+        rt.request_mode(Mode.STAND)
+        rt.run(3.0)
+        assert not rt.backend.pca.regs[MODE1] & SLEEP and not _outputs_off(rt.backend)
+        assert rt.backend.pca.regs[PRE_SCALE] == rt.backend.hardware.calibration.prescale
+        assert rt.controller.mode is Mode.STAND and [f.kind for f in rt.safety.faults] == ["power"]
+        assert rt.backend.hardware.servos.resets == 1

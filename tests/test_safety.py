@@ -134,7 +134,7 @@ def test_every_fault_kind_is_known_to_the_telemetry_and_its_action_is_declared()
     from stoch_pi.control.safety import FAULT_KINDS, LIMP_FAULTS
 
     assert set(LIMP_FAULTS) <= set(FAULT_KINDS)
-    assert {"tilt", "tracking", "sensor", "overrun", "wiring", "bus"} == set(FAULT_KINDS)
+    assert {"tilt", "tracking", "sensor", "overrun", "wiring", "bus", "power"} == set(FAULT_KINDS)
 
 
 def _gait_like(t):

@@ -39,6 +39,13 @@ class PCA9685Chip:
     def __init__(self, address: int = 0x40, oscillator_hz: float = 25_000_000.0):
         self.address = address
         self.oscillator_hz = oscillator_hz
+        self.prescale_writes_ignored = 0
+        self.oe_high = False  # /OE pin: pulled high = outputs disabled
+        self.power_on_reset()
+
+    def power_on_reset(self) -> None:
+        """What the chip does when its supply dips below its reset level (servos pulling a battery down): every
+        register back to its power-on value, so MODE1 reads SLEEP and every output is off."""
         self.regs = bytearray(256)
         self.regs[MODE1] = SLEEP | ALLCALL
         self.regs[MODE2] = 0x04
@@ -48,8 +55,6 @@ class PCA9685Chip:
         self.pointer = 0
         self._pwm_was_active = False
         self.outputs = self._snapshot()
-        self.prescale_writes_ignored = 0
-        self.oe_high = False  # /OE pin: pulled high = outputs disabled
 
     def set_output_enable(self, enabled: bool) -> None:
         """The /OE pin, as a GPIO drives it: enabled = pulled low."""

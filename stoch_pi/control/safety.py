@@ -24,7 +24,9 @@ its condition has cleared):
 * ``sensor``: joint or IMU readings invalid for ``stale_ticks`` ticks in a row -> rest (crouch and hold), or
   stay limp if the outputs were off (a move needs a pose to start from);
 * ``overrun``: ``overrun_limit`` late ticks within one second -> rest (the loop cannot keep its rate);
-* ``bus``: a bus failed twice in one tick -> the loop cuts the outputs in that tick and stops (loop.py).
+* ``bus``: a bus failed twice in one tick -> the loop cuts the outputs in that tick and stops (loop.py);
+* ``power``: the backend found the servo driver reset (a brownout: hardware.py) -> limp; the driver's outputs are
+  off already, and the next powered command sets it up again.
 
 While a fault's cause is still present (``blocking()``: tilted, or readings invalid) no request may power the
 servos: a latched fault cannot be walked out of. A fault only moves the robot toward safer (controller.py: limp
@@ -46,8 +48,9 @@ from stoch_pi import robot
 from stoch_pi.control.wiring import WiringCheck
 from stoch_pi.hal.base import Command, ImuSample, State
 
-LIMP_FAULTS = ("tilt", "tracking", "wiring", "bus")
-FAULT_KINDS = ("tilt", "tracking", "sensor", "overrun", "wiring", "bus")
+LIMP_FAULTS = ("tilt", "tracking", "wiring", "bus", "power")
+FAULT_KINDS = ("tilt", "tracking", "sensor", "overrun", "wiring", "bus", "power")
+ACKNOWLEDGED = {"tracking", "overrun", "wiring", "power"}  # latched until an operator's command
 TILT_HYSTERESIS_DEG = 5.0
 KEEP_FAULTS = 100
 QUATERNION_NORM_TOL = 0.1  # |q|^2 within 1 +- this: every backend's orientation is normalised
@@ -182,6 +185,8 @@ class Safety:
                 if fault is None and tilt > cfg.tilt_limit_deg and "tilt" not in self._latched:
                     fault = Fault(t, "tilt", present["tilt"])
         moving = self._prev_enabled and self._prev is not None
+        if state.faults and fault is None and "power" not in latched:
+            fault = Fault(t, "power", state.faults[0])
         if fault is None and "tracking" in self.checks and moving and "tracking" not in latched:
             limit = self._tracking_limit
             if valid and max(map(abs, map(sub, self._last_read, self._prev_list))) <= limit:
@@ -227,8 +232,9 @@ class Safety:
 
     def acknowledge(self) -> None:
         """An operator's command: faults without a cause that can be seen clearing (tracking, overrun, wiring)
-        may fire again from now on. Until then each is latched: it fired once and holds its action."""
-        self._latched -= {"tracking", "overrun", "wiring"}
+        may fire again from now on. Until then each is latched: it fired once and holds its action. ``power``
+        too: its cause is cured by the powered command that follows."""
+        self._latched -= ACKNOWLEDGED
         self._tracking_since = None
         self._overruns.clear()
         self._wiring.reset()

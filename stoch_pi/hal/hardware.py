@@ -6,7 +6,8 @@ On a Pi the buses are Blinka's ``busio.I2C`` (PCA9685), ``spidev.SpiDev`` on SPI
 
 At open, half a second of IMU samples measures the gyro's zero-rate offset (the robot starts limp and still).
 read():  one SPI transfer (8 encoders) -> calibration -> joint angles; one 14-byte I2C burst -> gyro offset
-         taken out -> Madgwick filter
+         taken out -> Madgwick filter; every RESET_CHECK_S, the PCA9685's MODE1 read back (one byte): a chip
+         reset by a brownout is the state's fault ``power``
 write(): calibration -> pulse (us, clamped to each servo's safe range) -> counts -> one I2C block write
 """
 
@@ -30,6 +31,7 @@ from stoch_pi.hal.pca9685 import ServoBank
 
 log = logging.getLogger("stoch_pi.hardware")
 GYRO_BIAS_SAMPLES = 50  # half a second at 100 Hz, before the first tick
+RESET_CHECK_S = 0.05  # how often MODE1 is read back: a brownout is found within 0.1 s, at ~1 I2C byte per 5 ticks
 GYRO_STILL_DPS = 0.5  # sample spread (std) above which the robot was moving: the datasheet's noise is ~0.05
 
 
@@ -147,6 +149,8 @@ class HardwareBackend(Backend):
         self.heading_valid = not why  # unmeasured: the samples say the heading is not to be steered by
         if why:
             log.warning("gyro offset not measured (%s): steering open loop", why)
+        self._check_every = max(1, round(RESET_CHECK_S * rate_hz))
+        self._reads = 0
         self._read_encoders()
 
     def _read_encoders(self) -> np.ndarray:
@@ -169,7 +173,12 @@ class HardwareBackend(Backend):
             gyro = gyro - self.gyro_bias
             imu = ImuSample(self.filter.update(gyro, accel, dt), gyro, accel, heading_valid=self.heading_valid)
             self._imu_last = imu
-        return State(t=t, q=self._q.copy(), q_valid=valid, imu=imu)
+        self._reads += 1
+        faults = ()
+        if self._reads % self._check_every == 0 and self.servos.was_reset():
+            faults = ("PCA9685 reset (MODE1 reads its power-on value: a brownout?); its outputs are off until a "
+                      "stand sets it up again",)  # fmt: skip
+        return State(t=t, q=self._q.copy(), q_valid=valid, imu=imu, faults=faults)
 
     def write(self, command: Command) -> None:
         if command.enabled:

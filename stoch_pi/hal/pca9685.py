@@ -9,6 +9,11 @@ the span that no servo uses keep the value we last wrote (full off at start).
 Faults: a failed write is retried once within the tick; a second failure raises BusError. The loop's stop path
 then calls ``cut()``: /OE high through the output-enable callback where the pin is wired (the only cut that works
 when the bus itself is dead), then an all-off write.
+
+A brownout (servos pulling the supply below the chip's reset level) resets the chip silently: every later write
+is ACKed and does nothing, the outputs are off and the oscillator asleep. ``was_reset`` reads MODE1 back (one
+byte; the backend asks every ``RESET_CHECK_S``): SLEEP set or auto-increment clear means the setup is gone. The
+bank then counts as not set up, and the next enabled write sets the chip up again before it sends a pulse.
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ from stoch_pi.hal.bus import retry_once
 
 LED0_ON_L = 0x06
 FULL_OFF = 0x1000
+MODE1_SLEEP, MODE1_AI = 0x10, 0x20
 
 
 class ServoBank:
@@ -41,8 +47,11 @@ class ServoBank:
         if len(set(self.channels.tolist())) != self.channels.size or not all(0 <= c <= 15 for c in self.channels):
             raise ValueError(f"servo channels must be distinct outputs 0..15, got {self.channels.tolist()}")
         self.pca = PCA9685(i2c, address=address, reference_clock_speed=int(reference_clock_hz))
+        self.frequency_hz = frequency_hz
         self.pca.frequency = frequency_hz  # sets PRE_SCALE, then RESTART + auto-increment
         self.prescale = int(self.pca.prescale_reg)  # read back: the pulse widths follow what the chip has
+        self.needs_setup = False
+        self.resets = 0
         self._first = int(self.channels.min())
         span = int(self.channels.max()) - self._first + 1
         self._shadow = np.zeros((span, 2), dtype=np.int64)  # (ON, OFF) per channel in the span
@@ -68,8 +77,29 @@ class ServoBank:
     def _count_failure(self) -> None:
         self.write_failures += 1
 
+    def was_reset(self) -> bool:
+        """True once per reset: MODE1 says the chip lost its setup (a brownout). From then on the outputs are off
+        (they are, on the chip) until the next enabled write sets it up again."""
+        if self.needs_setup:
+            return False
+        mode1 = retry_once(lambda: self.pca.mode1_reg, "PCA9685 MODE1 read", self._count_failure)
+        if mode1 & MODE1_SLEEP or not mode1 & MODE1_AI:
+            self.needs_setup = True
+            self.resets += 1
+            return True
+        return False
+
+    def _set_up_again(self) -> None:
+        """After a reset: the driver's reset (MODE1 awake) and frequency sequence, all outputs off, then /OE."""
+        self.pca.reset()
+        self.pca.frequency = self.frequency_hz
+        self.needs_setup = False
+        self.limp()
+
     def write_counts(self, counts: np.ndarray, enabled: np.ndarray | None = None) -> None:
         """OFF counts (1..4095) per servo, in servo order; ON at 0. Servos not ``enabled`` get full off."""
+        if self.needs_setup and (enabled is None or np.any(enabled)):
+            self._set_up_again()
         off = np.clip(counts, 1, 4095)
         if enabled is not None:
             off = np.where(enabled, off, FULL_OFF)
