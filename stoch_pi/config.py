@@ -93,6 +93,7 @@ RANGES: dict[str, tuple[float, float, bool]] = {
     "safety.tilt_limit_deg": (5.0, 80.0, False), "safety.tracking_limit_deg": (2.0, 90.0, False),
     "safety.tracking_window_s": (0.02, 5.0, False), "safety.stale_ticks": (1, 100, True),
     "safety.overrun_limit": (1, 100, True), "safety.frozen_travel_deg": (2.0, 45.0, False),
+    "safety.start_tracking_deg": (2.0, 45.0, False), "safety.offset_limit_deg": (2.0, 45.0, False),
     "controller.blend_cycles": (0.1, 10.0, False), "controller.soft_start_speed_deg_s": (5.0, 200.0, False),
     "controller.speed_rate": (0.01, 5.0, False), "controller.heading_gain": (0.0, 10.0, False),
     "controller.yaw_feedback_max_deg_s": (0.0, 60.0, False), "controller.heading_error_max_deg": (1.0, 90.0, False),

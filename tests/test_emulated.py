@@ -26,15 +26,16 @@ def test_emulated_walks_like_sim_through_a_non_trivial_calibration():
     assert emulated["walk_speed_mps"] == pytest.approx(sim["walk_speed_mps"], rel=0.2), (emulated, sim)
 
 
-def _runtime(calibration=None, walk_s=1.5, gait="trot"):
+def _runtime(calibration=None, walk_s=1.5, gait="trot", safety=None, **backend_options):
     from sim_backend.emulated import EmulatedBackend
     from stoch_pi.control.controller import Controller, Mode
     from stoch_pi.control.loop import Runtime
+    from stoch_pi.control.safety import Safety
     from stoch_pi.data import default_gait_library
     from stoch_pi.gait import load_library
 
-    backend = EmulatedBackend(calibration=calibration)
-    rt = Runtime(backend, Controller(load_library(default_gait_library()), gait))
+    backend = EmulatedBackend(calibration=calibration, **backend_options)
+    rt = Runtime(backend, Controller(load_library(default_gait_library()), gait), Safety(safety))
     rt.controller.request_mode(Mode.WALK)
     rt.run(walk_s)
     return rt
@@ -89,7 +90,9 @@ def test_an_encoder_zero_off_by_half_a_turn_never_powers_up_and_walk_is_refused(
         assert _outputs_off(rt.backend)
 
 
-def test_a_servo_zero_35_deg_off_is_a_tracking_fault():
+def test_a_servo_zero_35_deg_off_is_caught_in_the_soft_start():
+    """The servo jumps toward its true pulse at power-on; the reading shows it at the next tick and the outputs
+    are cut (it had walked on to a tracking fault)."""
     from stoch_pi.control.controller import Mode
 
     cal = _edited_calibration()
@@ -97,11 +100,65 @@ def test_a_servo_zero_35_deg_off_is_a_tracking_fault():
     rt = _runtime(_edited_calibration(RF_knee={"zero_us": knee.zero_us + knee.us_per_rad * np.radians(35)}), 3.0)
     with rt.backend:
         first = rt.safety.faults[0]  # (a limp robot may then tip over: a tilt fault after it is right too)
-        assert first.kind == "tracking" and "RF_knee" in first.detail
+        assert first.kind == "calibration" and "RF_knee" in first.detail and first.t <= 0.05, first
         assert rt.controller.mode is Mode.FAULT and _outputs_off(rt.backend)
 
 
-def test_swapped_hip_and_knee_channels_are_a_wiring_fault():
+BENT = np.radians([5.0, -30.0, -5.0, 30.0, 5.0, -30.0, -5.0, 30.0])  # a limp robot's legs, folded
+ENCODER_FAULTS = {  # the encoder mounted wrong (-25 deg had walked with no fault): joint, edit, start pose, by
+    "LF_knee 25 deg off": ("LF_knee", {"encoder_zero_count": -71}, None, 0.05),  # at power-on: the servo's jump
+    "LF_hip 25 deg off": ("LF_hip", {"encoder_zero_count": -71}, None, 0.05),
+    "LF_knee 12 deg off": ("LF_knee", {"encoder_zero_count": 34}, None, 0.15),  # (under 10 deg: a jump that small)
+    "LH_knee mirrored, folded": ("LH_knee", {"encoder_direction": -1}, BENT, 0.05),  # reads -30 for 30: jumps 60
+    "RF_knee mirrored, folded": ("RF_knee", {"encoder_direction": -1}, BENT, 0.05),
+    "RF_knee mirrored": ("RF_knee", {"encoder_direction": -1}, None, 2.5),  # reads right at the zero pose: no
+    "RF_hip mirrored": ("RF_hip", {"encoder_direction": -1}, None, 2.5),  # jump; walking, it reads against
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("case", list(ENCODER_FAULTS))
+@pytest.mark.parametrize("on_stand", [False, True])
+def test_an_encoder_off_or_mirrored_is_a_calibration_fault(case, on_stand):
+    """A pose read wrong shows at power-on, in the soft start, as the servo's jump toward its true pulse (each
+    reading is held within 10 deg of its command there): cut at the next tick. A mirrored encoder that reads right
+    at the pose it starts in is found walking, as a reading that moves against its command."""
+    from stoch_pi.calibration import ENCODER_COUNTS
+    from stoch_pi.control.controller import Mode
+
+    joint, edit, start, by = ENCODER_FAULTS[case]
+    j = _edited_calibration().joints[joint]
+    change = {"encoder_zero_count": (j.encoder_zero_count + edit.get("encoder_zero_count", 0)) % ENCODER_COUNTS,
+              "encoder_direction": j.encoder_direction * edit.get("encoder_direction", 1)}  # fmt: skip
+    options = {} if start is None else {"initial_q": start}
+    rt = _runtime(_edited_calibration(**{joint: change}), walk_s=by + 0.5, on_stand=on_stand, **options)
+    with rt.backend:
+        first = rt.safety.faults[0] if rt.safety.faults else None
+        assert first is not None and first.kind == "calibration" and joint in first.detail, rt.safety.faults
+        assert first.t <= by and rt.controller.mode is Mode.FAULT and _outputs_off(rt.backend), first
+
+
+def test_a_sound_robot_passes_the_soft_start_on_the_ground_on_the_stand_and_folded():
+    from stoch_pi.control.controller import Mode
+
+    for options in ({}, {"on_stand": True}, {"initial_q": BENT}):
+        rt = _runtime(walk_s=4.0, **options)
+        with rt.backend:
+            assert rt.safety.faults == [] and rt.controller.mode is Mode.WALK
+
+
+def test_swapped_hip_and_knee_channels_are_caught_in_the_soft_start():
+    from sim_backend.emulated import true_mounting
+
+    m = true_mounting().joints
+    swapped = {"LH_hip": {"channel": m["LH_knee"].channel}, "LH_knee": {"channel": m["LH_hip"].channel}}
+    rt = _runtime(_edited_calibration(**swapped), walk_s=1.0)
+    with rt.backend:
+        first = rt.safety.faults[0] if rt.safety.faults else None
+        assert first is not None and first.kind == "calibration" and "LH_" in first.detail, rt.safety.faults
+        assert _outputs_off(rt.backend)
+
+
+def test_swapped_hip_and_knee_channels_are_a_wiring_fault_when_walking():
     """The LH pair, in the gallop. In most legs of every shipped gait hip and knee commands move nearly together
     (the learned trot's r ~0.85, the gallop's front legs 0.9), so a swapped pair follows either command almost
     equally well and the correlation check stays silent rather than guess (it does, for LF in the trot, the
@@ -109,10 +166,12 @@ def test_swapped_hip_and_knee_channels_are_a_wiring_fault():
     until its synergy was searched: at r = -0.29 its LH swap went unreported over 10 s (its RH swap is found)."""
     from sim_backend.emulated import true_mounting
     from stoch_pi.control.controller import Mode
+    from stoch_pi.control.safety import SafetyConfig
 
     m = true_mounting().joints
     swapped = {"LH_hip": {"channel": m["LH_knee"].channel}, "LH_knee": {"channel": m["LH_hip"].channel}}
-    rt = _runtime(_edited_calibration(**swapped), walk_s=6.0, gait="gallop")
+    past_start = SafetyConfig(start_tracking_deg=45.0, offset_limit_deg=45.0)  # (these would catch it first)
+    rt = _runtime(_edited_calibration(**swapped), walk_s=6.0, gait="gallop", safety=past_start)
     with rt.backend:
         first = rt.safety.faults[0] if rt.safety.faults else None
         assert first is not None and first.kind == "wiring" and "LH_" in first.detail, rt.safety.faults

@@ -134,7 +134,7 @@ def test_every_fault_kind_is_known_to_the_telemetry_and_its_action_is_declared()
     from stoch_pi.control.safety import FAULT_KINDS, LIMP_FAULTS
 
     assert set(LIMP_FAULTS) <= set(FAULT_KINDS)
-    assert {"tilt", "tracking", "sensor", "overrun", "wiring", "bus", "power"} == set(FAULT_KINDS)
+    assert {"tilt", "tracking", "sensor", "overrun", "wiring", "bus", "power", "calibration"} == set(FAULT_KINDS)
 
 
 def _gait_like(t):
@@ -160,7 +160,10 @@ def test_the_wiring_check_finds_a_swapped_pair_and_not_identical_commands(swap):
     found = [p for p in problems if p]
     assert bool(found) == swap, found[:1]
     if swap:
-        assert "LF_hip follows LF_knee's command" in found[0] or "LF_knee follows LF_hip's" in found[0]
+        kind, detail = found[0]
+        assert kind == "wiring" and (
+            "LF_hip follows LF_knee's command" in detail or "LF_knee follows LF_hip's" in detail
+        )
 
 
 @settings(max_examples=30, deadline=None)

@@ -17,7 +17,10 @@ q(t) = Z_mix + a(t) · (Q_mix(phase, u) - Z_mix), with
 
 Modes: ``limp`` (outputs off), ``stand``, ``walk``, ``rest`` (crouched, powered), ``fault`` (the safety layer's
 action). Leaving ``limp`` (power-on included) is a *soft start*: from the measured pose the joints move to the
-stand pose along a smoothstep whose peak speed is ``soft_start_speed``: servos never jump.
+stand pose along a smoothstep whose peak speed is ``soft_start_speed``. In its first ``POWER_ON_S``
+(``starting``) the safety layer holds each reading to its command tightly: a pose read wrong (an encoder off, or
+mirrored away from the zero pose, a servo zero off) shows at power-on as the servo's jump toward its true pulse,
+and is cut.
 """
 
 from __future__ import annotations
@@ -90,6 +93,8 @@ def rest_pose(r: float) -> np.ndarray:
 
 # The tick compares modes often: an enum's class attribute costs ~140 ns a lookup here, a module global ~10.
 LIMP, STAND, WALK, REST, FAULT = Mode.LIMP, Mode.STAND, Mode.WALK, Mode.REST, Mode.FAULT
+POWER_ON_S = 0.15  # a soft start's first moments: its command has barely left the measured pose (a smoothstep
+# starts flat), so a reading that leaves it then is a pose read wrong, not a loaded servo's lag
 MAX_TURN_DEG_S = 360.0  # a yaw-rate command beyond this is a typo, not a request (gaits cap far lower)
 
 
@@ -111,6 +116,7 @@ class Controller:
         self.steering = Steering(self.config.steering)
         self.velocity: tuple[float, float] | None = None  # the last `vel` command, while it stands
         self._move: PoseMove | None = None
+        self.starting = False  # the first POWER_ON_S of a soft start from the measured pose
         self._pending: np.ndarray | None = None  # goal of a move that starts on the next tick
         self._walk_after_move = False
         self._fault_limp = False
@@ -244,7 +250,7 @@ class Controller:
             self.steering.reset()
             self.speed_target, self.velocity = 1.0, None
         if mode is Mode.LIMP:
-            self.mode, self._move, self._pending = Mode.LIMP, None, None
+            self.mode, self._move, self._pending, self.starting = Mode.LIMP, None, None, False
         elif mode is Mode.REST:
             self._begin_move(self._rest, Mode.REST)
         elif self.mode in (Mode.LIMP, Mode.REST, Mode.FAULT):  # stand or walk: soft start first
@@ -272,7 +278,7 @@ class Controller:
         self.steering.reset()
         self.speed_target, self.velocity = 1.0, None
         if limp:
-            self.mode, self._move, self._pending = Mode.FAULT, None, None
+            self.mode, self._move, self._pending, self.starting = Mode.FAULT, None, None, False
         elif not resting:
             self._begin_move(self._rest, Mode.FAULT)
 
@@ -336,12 +342,13 @@ class Controller:
         cfg = self.config
         if self._pending is not None:  # a move starts where the joints are: last command, or measured if limp
             if self._enabled and self.last_q is not None:
-                start = self.last_q
+                start, measured = self.last_q, False
             elif state.q_valid.all():
-                start = state.q
+                start, measured = state.q, True
             else:  # no pose to start from: the outputs stay off, and the move waits for valid readings
                 return self._out(state.q.copy(), False)
             self._move = PoseMove(start, self._pending, t, cfg.soft_start_speed)
+            self.starting = measured  # from the measured pose, just powered: the encoders have yet to prove it
             self._pending = None
         mix = self._mix if self._blend_from is None else self._weights()
         if self._speed_cap is None:  # once per mix of gaits, not every tick of a blend
@@ -368,8 +375,11 @@ class Controller:
 
         if self._move is not None:
             q = self._move.at(t)
+            if self.starting and t - self._move.t0 >= POWER_ON_S:
+                self.starting = False
             if self._move.done(t):
                 self._move = None
+                self.starting = False
                 if mode is STAND:
                     self._amp_u = 0.0
                     if self._walk_after_move:

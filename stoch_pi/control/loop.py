@@ -104,7 +104,7 @@ class Runtime:
         self._drain_inbox()  # 3
         overruns = self.clock.stats.overruns - self._overruns_seen
         self._overruns_seen = self.clock.stats.overruns
-        fault = self.safety.check(state, self.t, overruns)  # 4
+        fault = self.safety.check(state, self.t, overruns, self.controller.starting)  # 4
         if fault is not None:
             self.controller.enter_fault(f"{fault.kind}: {fault.detail}", limp=fault.limp)
         command = self.controller.update(state, self.t)  # 5

@@ -21,6 +21,13 @@ its condition has cleared):
 * ``tracking``: a joint more than ``tracking_limit_deg`` from its command for ``tracking_window_s`` -> limp
   (a blocked or stalled joint);
 * ``wiring``: a joint that follows another joint's command better than its own -> limp (control/wiring.py);
+* ``calibration``: a joint whose reading does not follow its command as a true calibration would -> limp: in a
+  soft start's first moments (``starting``), a reading more than ``start_tracking_deg`` from its command for
+  START_TICKS ticks
+  (the soft start moves from the *measured* pose: with an encoder 25 deg off or mirrored, or a servo zero off, the
+  servo jumps toward its pulse at power-on and the reading shows it at once; the outputs are cut two ticks into
+  the jump); while powered, a mean reading ``offset_limit_deg`` from the mean command, or a reading moving
+  against its command (control/wiring.py);
 * ``sensor``: joint or IMU readings invalid for ``stale_ticks`` ticks in a row -> rest (crouch and hold), or
   stay limp if the outputs were off (a move needs a pose to start from);
 * ``overrun``: ``overrun_limit`` late ticks within one second -> rest (the loop cannot keep its rate);
@@ -48,9 +55,10 @@ from stoch_pi import robot
 from stoch_pi.control.wiring import WiringCheck
 from stoch_pi.hal.base import Command, ImuSample, State
 
-LIMP_FAULTS = ("tilt", "tracking", "wiring", "bus", "power")
-FAULT_KINDS = ("tilt", "tracking", "sensor", "overrun", "wiring", "bus", "power")
-ACKNOWLEDGED = {"tracking", "overrun", "wiring", "power"}  # latched until an operator's command
+LIMP_FAULTS = ("tilt", "tracking", "wiring", "bus", "power", "calibration")
+FAULT_KINDS = ("tilt", "tracking", "sensor", "overrun", "wiring", "bus", "power", "calibration")
+ACKNOWLEDGED = {"tracking", "overrun", "wiring", "power", "calibration"}  # latched until an operator's command
+START_TICKS = 1  # ticks in a row over the soft start's bound: one reading's glitch is not a fault
 TILT_HYSTERESIS_DEG = 5.0
 KEEP_FAULTS = 100
 QUATERNION_NORM_TOL = 0.1  # |q|^2 within 1 +- this: every backend's orientation is normalised
@@ -65,6 +73,10 @@ class SafetyConfig:
     tilt_limit_deg: float = 40.0
     tracking_limit_deg: float = 30.0
     tracking_window_s: float = 0.5
+    start_tracking_deg: float = 10.0  # in a soft start (simulated, a whole one: 3.5 nominal, 7.8 randomised)
+    offset_limit_deg: float = (
+        15.0  # 1 s mean reading - mean command (simulated, the bound: 6.5 nominal, 10.5 randomised)
+    )
     stale_ticks: int = 5
     overrun_limit: int = 10
     frozen_travel_deg: float = 8.0
@@ -99,7 +111,9 @@ class Safety:
         self._last_read: list[float] | None = None
         self._cmd_at_change: list[float] | None = None  # per joint: the command when its reading last changed
         self._frozen_travel = math.radians(self.config.frozen_travel_deg)
-        self._wiring = WiringCheck()
+        self._wiring = WiringCheck(offset_limit_deg=self.config.offset_limit_deg)
+        self._start_limit = math.radians(self.config.start_tracking_deg)
+        self._start_over = 0  # ticks in a row over the soft start's bound
         self._t_prev: float | None = None
         self._n = 0
         self._frozen: np.ndarray | None = None
@@ -152,8 +166,9 @@ class Safety:
             self._frozen = None
         self._changed = [False] * robot.N_JOINTS
 
-    def check(self, state: State, t: float, overruns: int = 0) -> Fault | None:
-        """Look for a new fault in this tick's state; returns it (once) so the loop can act on it."""
+    def check(self, state: State, t: float, overruns: int = 0, starting: bool = False) -> Fault | None:
+        """Look for a new fault in this tick's state; returns it (once) so the loop can act on it. ``starting``:
+        the first moments of a soft start from limp (controller.POWER_ON_S), when the encoders must prove the pose."""
         cfg = self.config
         fault = None
         dt = 0.0 if self._t_prev is None else t - self._t_prev
@@ -187,16 +202,23 @@ class Safety:
         moving = self._prev_enabled and self._prev is not None
         if state.faults and fault is None and "power" not in latched:
             fault = Fault(t, "power", state.faults[0])
-        if fault is None and "tracking" in self.checks and moving and "tracking" not in latched:
-            limit = self._tracking_limit
+        if fault is None and "tracking" in self.checks and moving and (starting or "tracking" not in latched):
+            limit = self._start_limit if starting else self._tracking_limit
             if valid and max(map(abs, map(sub, self._last_read, self._prev_list))) <= limit:
                 self._tracking_since = None  # the usual tick: every joint close to its command
+                self._start_over = 0
             else:
                 err = np.abs(state.q - self._prev)
                 if not valid:
                     err[~state.q_valid] = 0.0
-                if err.max() > limit:
-                    worst = int(np.argmax(err))
+                worst = int(np.argmax(err))
+                if starting:
+                    self._start_over = self._start_over + 1 if err[worst] > limit else 0
+                    if self._start_over >= START_TICKS and "calibration" not in latched:
+                        seen = f"{robot.JOINTS[worst]} reads {math.degrees(err[worst]):.0f} deg from its command"
+                        fault = Fault(t, "calibration", f"{seen} in the soft start: its encoder or servo calibration "
+                                      "(zero, direction) is wrong (stoch-pi calibrate)")  # fmt: skip
+                elif err[worst] > limit:
                     self._tracking_since = t if self._tracking_since is None else self._tracking_since
                     if t - self._tracking_since >= cfg.tracking_window_s:
                         fault = Fault(
@@ -210,8 +232,8 @@ class Safety:
         if "wiring" in self.checks:
             if moving and valid:
                 problem = self._wiring.update(self._prev, state.q, dt)
-                if fault is None and problem is not None and "wiring" not in latched:
-                    fault = Fault(t, "wiring", problem)
+                if fault is None and problem is not None and problem[0] not in latched:
+                    fault = Fault(t, *problem)
             else:
                 self._wiring.reset()
         if fault is None and "overrun" in self.checks:
@@ -227,6 +249,7 @@ class Safety:
             self._add(fault)
             self._tracking_since = None
             self._invalid_ticks = 0
+            self._start_over = 0
             self._wiring.reset()
         return fault
 

@@ -1,4 +1,5 @@
-"""Does each joint follow its own command? A check for swapped servo channels and crossed wiring.
+"""Does each joint follow its own command? A check for swapped servo channels, crossed wiring, and encoders
+mounted off or the wrong way round.
 
 A hip and knee whose channels are swapped each follow the *other* joint's command: the tracking error stays
 moderate (10 deg RMS in simulation, under the tracking limit), the robot walks badly and nothing else notices.
@@ -10,6 +11,12 @@ shipped gait, nominal and with 15 % payload, the margin never exceeded 0.12; a s
 and 0.73 (measured before the bound and the gallop from learned gaits' cycles, which raised no fault over 60 s
 nominal and 20 randomised robots each). On randomised robots (servo gains down 33 %) a struggling bound's hind
 hip briefly reached a margin of 0.32 with r = 0.59 to another command: hence the last two conditions.
+
+The same weighted means tell two encoder faults apart from a servo's lag: a joint whose mean reading stays more
+than ``offset_limit_deg`` from its mean command for ``persist_s`` (an encoder glued on 25 deg off: the joint goes
+where it is sent, the encoder reads it 25 deg away, below the tracking limit; the shipped gaits' worst 1 s mean in
+simulation is 6.5 deg, the bound's), and a joint whose reading is anti-correlated with its own moving command
+(``r <= reversed_r``: a mirrored encoder, or a servo direction with the wrong sign), for ``persist_s``.
 
 Joints with identical commands (a trot's diagonal pairs) tie, and a tie is not a fault. Commands that hardly
 move (standing) say nothing, so joints whose command moves less than ``min_std_rad`` are not judged. It samples
@@ -39,8 +46,11 @@ class WiringCheck:
         settle_s: float = 1.5,
         sample_s: float = 0.04,
         judge_s: float = 0.5,
+        offset_limit_deg: float = 15.0,
+        reversed_r: float = -0.5,
     ):
         self.tau_s, self.margin, self.min_std, self.settle_s = tau_s, margin, min_std_rad, settle_s
+        self.offset_limit, self.reversed_r = math.radians(offset_limit_deg), reversed_r
         self.min_other_r, self.persist_s = min_other_r, persist_s
         self.sample_s, self.judge_s = sample_s, judge_s
         self.reset()
@@ -53,13 +63,16 @@ class WiringCheck:
         self._since_sample = 0.0
         self._since_judge = 0.0
         self._suspect_s = np.zeros(n)  # per joint: how long it has looked swapped, without a break
+        self._offset_s = np.zeros(n)  # ... its mean reading far from its mean command
+        self._reversed_s = np.zeros(n)  # ... its reading against its own command
         rows = int(self.judge_s / self.sample_s) + 2  # samples between two judgements, and a spare
         self._rows_xy = np.empty((rows, 4 * n))  # a sample's [x, y] now, its squares when folded in
         self._a = np.empty(rows)
         self._rows = 0
 
-    def update(self, command: np.ndarray, measured: np.ndarray, dt: float) -> str | None:
-        """Feed one tick (the command that was sent last tick, this tick's measurement); a problem, or None."""
+    def update(self, command: np.ndarray, measured: np.ndarray, dt: float) -> tuple[str, str] | None:
+        """Feed one tick (the command that was sent last tick, this tick's measurement); a problem, as (fault
+        kind, detail), or None."""
         self._since_sample += dt
         if self._since_sample < self.sample_s:
             return None
@@ -93,16 +106,22 @@ class WiringCheck:
         self._xy = keep[0] * self._xy + (z[:, n : 2 * n].T * w) @ z[:, :n]
         self._rows = 0
 
-    def _judge(self) -> str | None:
+    def _judge(self) -> tuple[str, str] | None:
         n = robot.N_JOINTS
         mx, my, xx, yy = self._m[:n], self._m[n : 2 * n], self._m[2 * n : 3 * n], self._m[3 * n :]
         vx = xx - mx * mx
         vy = yy - my * my
-        judged = vx > self.min_std * self.min_std
-        if not judged.any():
-            return None
+        judged = vx > self.min_std * self.min_std  # joints whose command moves enough to correlate
         r = (self._xy - np.multiply.outer(my, mx)) / np.sqrt(np.maximum(np.multiply.outer(vy, vx), 1e-18))
         own = np.diagonal(r).copy()
+        self._reversed_s = np.where(judged & (own <= self.reversed_r), self._reversed_s + self.judge_s, 0.0)
+        bad = np.flatnonzero(self._reversed_s >= self.persist_s)
+        if bad.size:  # before the offset: a mirrored joint's mean reading is far from its command too
+            j = int(bad[np.argmin(own[bad])])
+            return "calibration", (
+                f"{robot.JOINTS[j]} moves against its command (r={own[j]:.2f}): its encoder (or servo) direction "
+                "is reversed (recalibrate: stoch-pi calibrate)"
+            )
         r[:, ~judged] = -np.inf
         np.fill_diagonal(r, -np.inf)
         best = r.argmax(axis=1)
@@ -111,11 +130,20 @@ class WiringCheck:
         suspect = judged & (gap > self.margin) & (other >= self.min_other_r)
         self._suspect_s = np.where(suspect, self._suspect_s + self.judge_s, 0.0)
         bad = np.flatnonzero(self._suspect_s >= self.persist_s)
-        if not bad.size:
-            return None
-        j = int(bad[np.argmax(gap[bad])])
-        k = int(best[j])
-        return (
-            f"{robot.JOINTS[j]} follows {robot.JOINTS[k]}'s command (r={r[j, k]:.2f}) better than its own "
-            f"(r={own[j]:.2f}): swapped servo channels or a wrong calibration"
-        )
+        if bad.size:  # before the offset: a swapped joint's mean reading is another joint's mean command
+            j = int(bad[np.argmax(gap[bad])])
+            k = int(best[j])
+            return "wiring", (
+                f"{robot.JOINTS[j]} follows {robot.JOINTS[k]}'s command (r={r[j, k]:.2f}) better than its own "
+                f"(r={own[j]:.2f}): swapped servo channels or a wrong calibration"
+            )
+        offset = my - mx
+        self._offset_s = np.where(np.abs(offset) > self.offset_limit, self._offset_s + self.judge_s, 0.0)
+        bad = np.flatnonzero(self._offset_s >= self.persist_s)
+        if bad.size:
+            j = int(bad[np.argmax(np.abs(offset[bad]))])
+            return "calibration", (
+                f"{robot.JOINTS[j]} reads {math.degrees(offset[j]):+.0f} deg from its command on average: its "
+                "encoder zero is off, or its servo is on another joint's channel (recalibrate: stoch-pi calibrate)"
+            )
+        return None
