@@ -223,6 +223,33 @@ def bench_tick(library: Path | None, repeats: int, ticks: int = 10_000, rate_hz:
     }
 
 
+def bench_switch_storm(library: Path | None, repeats: int, ticks: int = 2000, rate_hz: float = 100.0) -> dict:
+    """``tick_switch_storm_us_p50``: the whole tick (null backend, lockstep, walking) while a console asks for a
+    gait switch in 72 % of ticks (723 requests in 10 s, a client repeating ``gait X``), beside
+    ``tick_no_switch_us_p50``, the same run's runtime with no requests, interleaved a chunk at a time."""
+    rng = np.random.default_rng(0)
+    runs = {storm: _walking_runtime(library, rate_hz, realtime=False) for storm in (True, False)}
+    for rt in runs.values():
+        rt.run(3.0)
+    names = runs[True].controller.library.names()
+    asks = [lambda r, g=g: r.controller.request_gait(g) for g in names]  # what the console's `gait g` runs
+    p50 = {True: [], False: []}
+    for _ in range(repeats):
+        samples = {True: np.empty(ticks), False: np.empty(ticks)}
+        for start in range(0, ticks, TICK_CHUNK):
+            for storm, rt in runs.items():
+                for k in range(start, min(start + TICK_CHUNK, ticks)):
+                    if storm and rng.random() < 0.723:
+                        rt.submit_nowait(asks[int(rng.integers(len(asks)))])
+                    t0 = time.perf_counter()
+                    rt.tick()
+                    samples[storm][k] = time.perf_counter() - t0
+        for storm in runs:
+            p50[storm].append(np.median(samples[storm]) * 1e6)
+    return {"tick_switch_storm_us_p50": round(float(statistics.median(p50[True])), 2),
+            "tick_no_switch_us_p50": round(float(statistics.median(p50[False])), 2)}  # fmt: skip
+
+
 def bench_jitter(library: Path | None, rate_hz: float, seconds: float) -> dict[str, Any]:
     """The real-time loop on the null backend: how far each period strays from 1/rate."""
     rt = _walking_runtime(library, rate_hz, realtime=True)
@@ -368,6 +395,7 @@ def run_bench(
     print("bench: gait evaluation and the tick...", file=sys.stderr, flush=True)
     result.update(bench_gait_eval(library, repeats))
     result.update(bench_tick(library, repeats, rate_hz=rate_hz))
+    result.update(bench_switch_storm(library, repeats, rate_hz=rate_hz))
     print("bench: start-up, loop jitter, servo writes...", file=sys.stderr, flush=True)
     result.update(bench_startup(library, repeats))
     result.update(bench_jitter(library, rate_hz, jitter_seconds))

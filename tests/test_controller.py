@@ -155,3 +155,57 @@ def test_a_switch_between_far_apart_gaits_never_outruns_the_servos():
     v, _ = _max_rates(asked)
     assert v <= robot.MAX_JOINT_SPEED_RAD_S * (1 + 1e-9)
     assert max(lengths) > rt.controller.config.blend_cycles  # some switch did need longer
+
+
+def _clipped_by_the_limiter(rt):
+    """Wrap the runtime's limiter: the ticks at which it had to change what the controller asked for."""
+    clipped, limit = [], rt.safety.limit
+
+    def watching(command, state, dt):
+        asked = command.q.copy()
+        out = limit(command, state, dt)
+        if out.enabled and np.abs(out.q - asked).max() > 1e-9:
+            clipped.append((rt.ticks, math.degrees(float(np.abs(out.q - asked).max()))))
+        return out
+
+    rt.safety.limit = watching
+    return clipped
+
+
+@pytest.mark.parametrize("after_ticks", [1, 20, 60])
+def test_a_gait_switch_during_the_soft_start_moves_the_soft_start_to_the_new_stand(after_ticks):
+    """A switch sent during the soft start had blended on top of it: when the move ended, the mix's pose was
+    17-23 deg from where it had gone, and the limiter clipped the jump. Now the move is turned to the new gait's
+    stand pose: the limiter never has to step in. (The shipped gaits: their stand poses differ.)"""
+    from stoch_pi.data import default_gait_library
+    from stoch_pi.gait import load_library
+
+    folded = np.radians([10.0, -40.0, -10.0, 40.0, 10.0, -40.0, -10.0, 40.0])
+    rt, cmds = _runtime(load_library(default_gait_library()), initial_q=folded)
+    clipped = _clipped_by_the_limiter(rt)
+    rt.controller.request_mode(Mode.WALK)
+    rt.run(after_ticks / RATE)
+    assert rt.controller.status()["pose_move"]
+    rt.controller.request_gait("bound")
+    rt.run(4.0)
+    assert clipped == [] and rt.controller.gait == "bound" and rt.controller.mode is Mode.WALK
+    assert np.abs(np.diff(np.array(cmds), axis=0)).max() <= robot.MAX_JOINT_SPEED_RAD_S / RATE
+
+
+def test_a_storm_of_gait_switches_blends_two_gaits_at_most_and_ends_on_the_last_asked(synthetic_library):
+    """723 switches in 10 s (a client repeating `gait X`): each had started a switch from the present mix, so the
+    mix grew to every gait and each switch's length was worked out anew (the tick's median 19 -> 584 us). Now a
+    request during a switch waits for it to end, the latest replacing any before it."""
+    rt, _ = _walking(synthetic_library)
+    names = synthetic_library.names()
+    rng = np.random.default_rng(3)
+    widest = 0
+    for _ in range(int(10 * RATE)):
+        if rng.random() < 723 / (10 * RATE):
+            last = str(rng.choice(names))
+            rt.controller.request_gait(last)
+        rt.tick()
+        widest = max(widest, len(rt.controller._mix))
+    assert widest <= 2 and rt.controller.gait == last
+    rt.run(3.0)
+    assert rt.controller.status()["gait"] == last and not rt.controller.status()["blending"]

@@ -107,12 +107,14 @@ class Controller:
         self._mix: dict[str, float] = {library[gait].name: 1.0}
         self._blend_from: dict[str, float] | None = None
         self._blend_to = gait
+        self._next_gait: str | None = None  # asked for during a switch: starts when that one ends
         self._blend_c0 = 0.0
         self._blend_cycles = self.config.blend_cycles  # this switch's length
         self.cycles = 0.0  # unwrapped phase: gait cycles since start
         self._amp_u = 0.0  # 0 = stand, 1 = walk (a = smoothstep(u))
         self.speed = self.speed_target = 1.0
         self._speed_cap: float | None = None  # the mix's servo-speed cap; None: its gaits changed, recompute
+        self._switch_need: dict[tuple[str, str, float], float] = {}  # _pair_cycles, per gait pair and cadence
         self.steering = Steering(self.config.steering)
         self.velocity: tuple[float, float] | None = None  # the last `vel` command, while it stands
         self._move: PoseMove | None = None
@@ -130,17 +132,41 @@ class Controller:
 
     @property
     def gait(self) -> str:
-        return self._blend_to
+        """The gait asked for last (a switch may still be under way, or queued behind one)."""
+        return self._next_gait or self._blend_to
 
     def request_gait(self, name: str) -> None:
+        """Switch gait: blended while a gait plays; at once while none does (limp, rest, a move to a pose: a move
+        to the stand pose is turned toward the new gait's). A request during a switch is queued behind it, the
+        latest replacing any queued before: a storm of requests costs the tick no more than one switch does
+        (mixes of up to seven gaits, each switch's length worked out anew, had raised it from 19 to 584 us)."""
         gait = self.library[name]
-        if name == self._blend_to:
-            return
+        if self._move is not None or self._pending is not None or self.mode not in (STAND, WALK):
+            self._switch_now(gait)
+        elif self._blend_from is not None:
+            self._next_gait = None if gait.name == self._blend_to else gait.name
+        elif gait.name != self._blend_to:
+            self._start_switch(gait)
+
+    def _start_switch(self, gait: Gait) -> None:
         self._blend_from = dict(self._mix)
         self._blend_to = gait.name
         self._blend_c0 = self.cycles
         self._blend_cycles = self.switch_cycles(gait)
         self._speed_cap = None
+        self._next_gait = None
+
+    def _switch_now(self, gait: Gait) -> None:
+        """No gait is playing: the new one replaces the mix; a move toward the stand pose goes to the new one's
+        (a switch during the soft start had blended on top of it: a 17-23 deg jump when the move ended)."""
+        self._mix, self._blend_from, self._blend_to, self._next_gait = {gait.name: 1.0}, None, gait.name, None
+        self._speed_cap = None
+        if self.mode is not STAND:
+            return  # rest and fault moves go to the rest pose, whatever the gait
+        if self._pending is not None:
+            self._pending = gait.Z.copy()
+        elif self._move is not None and self._t is not None:
+            self._move = PoseMove(self._move.at(self._t), gait.Z, self._t, self.config.soft_start_speed)
 
     def request_speed(self, scale: float) -> None:
         lo, hi = self.config.speed_range
@@ -150,7 +176,7 @@ class Controller:
         self.velocity = None
 
     def require_steering(self) -> Gait:
-        gait = self.library[self._blend_to]
+        gait = self.library[self.gait]
         if gait.turning is None or gait.speed_curve is None:
             raise InputError(
                 f"gait {gait.name!r} has no turning synergies or speed curve (an old library?); "
@@ -302,6 +328,10 @@ class Controller:
             self._blend_from = None
             mix = {self._blend_to: 1.0}
             self._speed_cap = None  # the new gait's alone, from this tick
+            self._mix = mix
+            if self._next_gait is not None:  # a request that came during this switch: its turn now
+                self._start_switch(self.library[self._next_gait])
+            return mix
         self._mix = mix
         return mix
 
@@ -311,22 +341,28 @@ class Controller:
         asked 1.1 % more than 461 deg/s). At points x along the switch, with weight w(x) and cadence f(x), the
         joints move at f·((1-w)·q_a' + w·q_b') + f·w'(x)/cycles·(q_b - q_a), checked at every phase; at most 4x
         (the limiter takes what remains)."""
-        gaits, cycles = self.library.gaits, self.config.blend_cycles
-        need, top = cycles, robot.MAX_JOINT_SPEED_RAD_S
-        x = np.linspace(0.05, 0.95, 10)[:, None, None]
-        w, dw = x * x * (3.0 - 2.0 * x), 6.0 * x * (1.0 - x)
-        for g in self._mix:
-            if g == to.name:
-                continue
-            a = gaits[g]
-            f = ((1.0 - w) * a.frequency_hz + w * to.frequency_hz) * self.speed
-            own = f * ((1.0 - w) * a.table.knot_slopes()[::4] + w * to.table.knot_slopes()[::4])
-            moving = f * dw * (to.table.knots()[::4] - a.table.knots()[::4])
+        cycles = self.config.blend_cycles
+        speed = math.ceil(self.speed * 100.0) / 100.0  # cached per 0.01 of cadence, rounded up (the safe side)
+        need = max((self._pair_cycles(g, to.name, speed) for g in self._mix if g != to.name), default=cycles)
+        return min(max(need, cycles), 4.0 * cycles)
+
+    def _pair_cycles(self, a_name: str, b_name: str, speed: float) -> float:
+        """``switch_cycles``'s need from one gait to another at one cadence: computed once (~80 us), then looked
+        up, so a storm of switch requests costs the tick lookups, not this (it had raised the median tick from 19
+        to 584 us)."""
+        key = (a_name, b_name, speed)
+        need = self._switch_need.get(key)
+        if need is None:
+            a, b, top = self.library.gaits[a_name], self.library.gaits[b_name], robot.MAX_JOINT_SPEED_RAD_S
+            x = np.linspace(0.05, 0.95, 10)[:, None, None]
+            w, dw = x * x * (3.0 - 2.0 * x), 6.0 * x * (1.0 - x)
+            f = ((1.0 - w) * a.frequency_hz + w * b.frequency_hz) * speed
+            own = f * ((1.0 - w) * a.table.knot_slopes()[::4] + w * b.table.knot_slopes()[::4])
+            moving = f * dw * (b.table.knots()[::4] - a.table.knots()[::4])
             room = np.where(moving > 0.0, top - own, top + own)  # what the weights' motion may add, its way
-            if not (room > 0.0).all():
-                return 4.0 * cycles
-            need = max(need, float((np.abs(moving) / room).max()))
-        return min(need, 4.0 * cycles)
+            need = float((np.abs(moving) / room).max()) if (room > 0.0).all() else math.inf
+            self._switch_need[key] = need
+        return need
 
     def max_speed_scale(self) -> float:
         """The frequency scale at which the mixed gait reaches the servo speed limit, turning synergies included
@@ -414,7 +450,7 @@ class Controller:
     def status(self) -> dict:
         return {
             "mode": str(self.mode),
-            "gait": self._blend_to,
+            "gait": self.gait,
             "blending": self._blend_from is not None,
             "phase": round(self.phase, 4),
             "speed": round(self.speed, 3),
