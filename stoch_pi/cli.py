@@ -520,7 +520,7 @@ def build_parser() -> argparse.ArgumentParser:
         "otherwise sim and emulated run lockstep, as fast as they can",
     )
     r.add_argument("--gui", action="store_true", help="open the PyBullet window (sim)")
-    r.add_argument("--rate", dest="rate_hz", type=flag("rate_hz"), help="control rate, Hz (default 100)")
+    r.add_argument("--rate", dest="rate_hz", type=flag("rate_hz"), help="control rate, 50..250 Hz (default 100)")
     r.add_argument("--seed", type=flag("seed"), help="simulation seed (sim, emulated; default 0)")
     r.add_argument("--record", type=Path, help="render the run headless to a .gif (sim)")
     r.add_argument("--telemetry", type=Path, help="write every tick to this .npz (readable by kmp extract)")

@@ -86,8 +86,10 @@ MODES = ("walk", "stand", "rest", "limp")
 DEFAULT_DEADMAN_S = 2.0
 
 # Every number a run takes, from the file or a flag: (lo, hi, integer). One table, so both are checked alike.
+# The rate: what the gaits (sampled at 100 Hz), the limiter (a step of max_speed / rate) and the servos' 100 Hz
+# pulses are made for; at 2 Hz each tick stepped 33 deg and the robot fell with no fault.
 RANGES: dict[str, tuple[float, float, bool]] = {
-    "rate_hz": (1.0, 1000.0, False), "seconds": (1e-3, 1e7, False), "deadman_s": (0.0, 3600.0, False),
+    "rate_hz": (50.0, 250.0, False), "seconds": (1e-3, 1e7, False), "deadman_s": (0.0, 3600.0, False),
     "telemetry_max_mb": (1, 4096, True), "output_enable_gpio": (0, 27, True),
     "seed": (0, 2**32 - 1, True), "calibrate.pace": (0.1, 20.0, False),
     "safety.tilt_limit_deg": (5.0, 80.0, False), "safety.tracking_limit_deg": (2.0, 90.0, False),

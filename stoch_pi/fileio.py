@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import datetime as _dt
+import glob
 import os
 import platform
 import shutil
@@ -151,6 +152,7 @@ def replaced_atomically(path: str | os.PathLike, backup: bool = False) -> Iterat
     ``<name>.bak``."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    clear_leftovers(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as f:
@@ -164,6 +166,17 @@ def replaced_atomically(path: str | os.PathLike, backup: bool = False) -> Iterat
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def clear_leftovers(path: Path) -> None:
+    """Remove what interrupted writes of ``path`` left beside it (a kill -9 between the temporary file and its
+    rename): ``.<name>.*.tmp`` and ``.<name>.bak.*``. Writers of one file do not run side by side here (one
+    runtime per robot; a tool writes its own output), so any such file is a leftover."""
+    name = glob.escape(path.name)
+    for pattern in (f".{name}.*.tmp", f".{name}.bak.*"):
+        for stale in path.parent.glob(pattern):
+            with contextlib.suppress(OSError):
+                stale.unlink()
 
 
 def write_atomic(path: str | os.PathLike, text: str, header: str = "", backup: bool = False) -> Path:

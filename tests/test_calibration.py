@@ -299,3 +299,31 @@ def test_the_backup_never_leaves_the_target_missing(tmp_path, monkeypatch):
     write_atomic(target, "new\n", backup=True)
     assert seen and all(seen) and target.read_text() == "new\n"
     assert (tmp_path / "robot.yaml.bak").read_text() == "old\n"
+
+
+def test_saves_killed_midway_leave_nothing_behind_the_next_save(tmp_path):
+    """SIGKILL at random moments of a calibration save, 20 times (the issue counted 162 stray temporary and
+    backup files after 150): the next save clears what they left, and the file is whole throughout."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from stoch_pi.calibration import save_calibration
+
+    out = tmp_path / "robot.yaml"
+    cal = load_calibration(shipped_dir("calibration") / "emulated.yaml")
+    save_calibration(cal, out)
+    code = ("import sys\nfrom stoch_pi.calibration import load_calibration, save_calibration\n"
+            f"cal = load_calibration({str(shipped_dir('calibration') / 'emulated.yaml')!r})\n"
+            "print('ready', flush=True)\nwhile True:\n    save_calibration(cal, sys.argv[1])\n")  # fmt: skip
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        proc = subprocess.Popen([sys.executable, "-c", code, str(out)], stdout=subprocess.PIPE, text=True)
+        assert proc.stdout.readline().strip() == "ready"
+        time.sleep(float(rng.uniform(0.0, 0.05)))
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+        load_calibration(out)  # never half a file
+    save_calibration(cal, out)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["robot.yaml", "robot.yaml.bak"]

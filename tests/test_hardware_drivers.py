@@ -11,11 +11,12 @@ from sim_backend.chips.mpu9150 import FakeSMBus, MPU9150Chip
 from sim_backend.chips.pca9685 import AI, FakeI2C, PCA9685Chip
 from stoch_pi import robot
 from stoch_pi.calibration import Calibration, JointCalibration
-from stoch_pi.errors import FaultError
+from stoch_pi.errors import FaultError, InputError
 from stoch_pi.hal.base import Command
 from stoch_pi.hal.ems22a import EncoderChain, frame_problem
 from stoch_pi.hal.mpu9150 import Mpu9150
 from stoch_pi.hal.pca9685 import ServoBank
+from tests.conftest import stoch_pi
 
 
 def _calibration(frequency_hz, channels=range(8)):
@@ -321,3 +322,42 @@ def test_the_output_enable_gpio_starts_high_and_follows_the_servo_bank(monkeypat
 
     with pytest.raises(InputError, match="no GPIO 40"):
         gpio_output_enable(40)
+
+
+def test_a_bus_that_cannot_be_opened_is_one_line_naming_the_device_the_group_and_the_fix(tmp_path):
+    """Through the real smbus2 (the Pi's I2C library): a missing device node (I2C not enabled) and a device the
+    user may not open (not in the i2c group; made here as a file with no permissions, opened as nobody where
+    the test runs as root) had been a FileNotFoundError or PermissionError traceback."""
+    import os
+
+    import smbus2
+
+    from stoch_pi.hal.hardware import open_bus
+
+    with pytest.raises(InputError, match=r"/dev/i2c-1 does not exist: I2C .* is not enabled \(sudo raspi-config"):
+        open_bus("i2c", lambda: smbus2.SMBus(str(tmp_path / "i2c-1")))
+    locked = tmp_path / "i2c-1"
+    locked.write_bytes(b"")
+    locked.chmod(0)
+    root = os.geteuid() == 0
+    try:
+        if root:
+            os.seteuid(65534)  # nobody: root opens any file
+        with pytest.raises(InputError, match=r"/dev/i2c-1 .* permission denied; add this user to the 'i2c' group"):
+            open_bus("i2c", lambda: smbus2.SMBus(str(locked)))
+    finally:
+        if root:
+            os.seteuid(0)
+
+    def blinka_without_i2c():  # what Blinka's busio.I2C raises on a Pi whose I2C is off
+        raise ValueError("No Hardware I2C on (scl,sda)=(3, 2)\nValid I2C ports: ...")
+
+    with pytest.raises(InputError, match=r"/dev/i2c-1 .*: No Hardware I2C on .*; is it enabled\? \(sudo raspi"):
+        open_bus("i2c", blinka_without_i2c)
+
+
+def test_a_control_rate_the_gaits_are_not_made_for_is_refused():
+    """--rate 2 had been accepted: 33.5 deg steps, and the robot fell with no fault."""
+    for rate in ("2", "1000", "nan"):
+        proc = stoch_pi("run", "--backend", "null", "--seconds", "0.1", "--rate", rate)
+        assert proc.returncode == 2 and "50..250" in proc.stderr and "Traceback" not in proc.stderr, proc.stderr

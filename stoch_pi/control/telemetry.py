@@ -49,7 +49,7 @@ from stoch_pi import robot
 from stoch_pi.control.controller import Mode
 from stoch_pi.control.safety import FAULT_KINDS
 from stoch_pi.errors import InputError
-from stoch_pi.fileio import replaced_atomically
+from stoch_pi.fileio import clear_leftovers, replaced_atomically
 
 log = logging.getLogger("stoch_pi.telemetry")
 MODES = tuple(m.value for m in Mode)
@@ -121,8 +121,7 @@ class Telemetry:
             where.parent.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise InputError(f"{where}: cannot write telemetry there: {exc.strerror or exc}") from None
-        for stale in where.parent.glob(f".{where.name}.*.tmp"):  # a conversion a kill -9 interrupted
-            stale.unlink(missing_ok=True)
+        clear_leftovers(where)  # a conversion a kill -9 interrupted
 
     def _check_free_space(self) -> None:
         free = shutil.disk_usage(self.stream.parent).free

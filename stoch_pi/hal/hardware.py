@@ -54,6 +54,30 @@ def measure_gyro_offset(imu: Mpu9150, sleep: Callable[[float], None], rate_hz: f
     return g.mean(axis=0), ""
 
 
+BUSES = {  # what each bus is, its device, the group that may open it, and how it is turned on
+    "i2c": ("I2C (PCA9685, MPU-9150)", "/dev/i2c-1", "i2c", "sudo raspi-config nonint do_i2c 0"),
+    "spi": ("SPI (EMS22A encoders)", "/dev/spidev0.0", "spi", "sudo raspi-config nonint do_spi 0"),
+}
+
+
+def open_bus(bus: str, opener: Callable[[], object]):
+    """``opener()``, its failures one line that names the device, the cause and the fix: a missing group
+    (PermissionError), a bus not enabled (no device node; Blinka's ValueError when it finds no I2C)."""
+    what, device, group, enable = BUSES[bus]
+    try:
+        return opener()
+    except PermissionError:
+        raise InputError(f"cannot open {device} ({what}): permission denied; add this user to the {group!r} group "
+                         f"(sudo usermod -aG {group} $USER, then log in again)") from None  # fmt: skip
+    except FileNotFoundError:
+        raise InputError(f"{device} does not exist: {what} is not enabled ({enable}, then reboot)") from None
+    except ValueError as exc:  # Blinka: "No Hardware I2C on (scl,sda)=..."
+        raise InputError(f"cannot open {device} ({what}): {str(exc).splitlines()[0]}; is it enabled? "
+                         f"({enable}, then reboot)") from None  # fmt: skip
+    except OSError as exc:
+        raise InputError(f"cannot open {device} ({what}): {exc.strerror or exc}") from None
+
+
 def pi_buses():
     """The Raspberry Pi's buses (imported here: a PC has none of these)."""
     try:
@@ -66,13 +90,11 @@ def pi_buses():
             f"the hardware backend needs a Raspberry Pi with the pi extra (pip install 'stoch-pi[pi]'): {exc}"
         ) from None
     spi = spidev.SpiDev()
-    try:
-        spi.open(0, 0)
-    except OSError as exc:
-        raise InputError(f"cannot open SPI0 CE0 (/dev/spidev0.0): {exc.strerror}; is SPI enabled?") from None
+    open_bus("spi", lambda: spi.open(0, 0))
     spi.mode = 2
     spi.max_speed_hz = 500_000
-    return busio.I2C(board.SCL, board.SDA), spi, smbus2.SMBus(1)
+    i2c = open_bus("i2c", lambda: busio.I2C(board.SCL, board.SDA))
+    return i2c, spi, open_bus("i2c", lambda: smbus2.SMBus(1))
 
 
 def gpio_output_enable(pin: int) -> Callable[[bool], None]:
