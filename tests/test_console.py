@@ -243,6 +243,27 @@ def test_the_unit_file_passes_systemd_analyze_verify(tmp_path):
         assert needed in text
 
 
+@pytest.mark.skipif(shutil.which("systemd-analyze") is None, reason="systemd-analyze not installed")
+def test_the_units_exposure_is_at_most_3_5(tmp_path):
+    """``systemd-analyze security`` had rated the unit 7.7 EXPOSED; the service keeps the devices it needs."""
+    import re
+
+    from stoch_pi.install import unit_text
+
+    unit = tmp_path / "stoch-pi.service"
+    unit.write_text(unit_text(sys.executable))
+    proc = subprocess.run(["systemd-analyze", "security", "--offline=yes", str(unit)], capture_output=True, text=True)
+    if "--offline" in proc.stderr:
+        pytest.skip(f"this systemd-analyze cannot rate a unit file offline: {proc.stderr.strip()}")
+    found = re.search(r"Overall exposure level for stoch-pi.service: ([0-9.]+)", proc.stdout)
+    assert found is not None, proc.stdout + proc.stderr
+    assert float(found.group(1)) <= 3.5, proc.stdout
+    text = unit.read_text()
+    for device in ("/dev/i2c-1", "/dev/spidev0.0", "/dev/gpiomem"):
+        assert f"DeviceAllow={device} rw" in text
+    assert "ReadWritePaths=/run/lock" in text  # the robot's lock (robot_lock.py)
+
+
 def test_install_service_writes_the_unit_and_config_under_a_root(tmp_path):
     from stoch_pi.install import install_service
 
