@@ -4,6 +4,8 @@
     up/down forward speed +-0.05 m/s   left/right yaw rate +-5 deg/s   c straight on (yaw rate 0)
 
 The arrows send ``vel VX WZ`` (a velocity command, from the last one); the gait picks its cadence and turning.
+A listening console's deadman (2 s by default) stands the robot after the last motion key: the status this
+screen polls does not feed it, so hold a key (``w``, an arrow: the terminal repeats it) to keep walking.
 
 ``stoch-pi console HOST:PORT`` drives a running service over TCP; ``stoch-pi run ... --keyboard`` drives the
 loop in the same process. Either way every key becomes one protocol line, so the keyboard can do nothing the
@@ -19,6 +21,7 @@ from collections.abc import Callable
 
 from stoch_pi.errors import InputError
 
+HOLD_HINT = "hold w or an arrow to keep walking: the deadman stands the robot after the last key"
 VX_STEP_MPS = 0.05
 WZ_STEP_DEG_S = 5.0
 
@@ -92,6 +95,7 @@ def _screen(stdscr, send: Callable[[str], dict]) -> None:
         stdscr.erase()
         stdscr.addstr(0, 0, "stoch-pi  w walk  s stop  r rest  l limp  arrows vel/turn  c straight  q quit")
         stdscr.addstr(1, 0, "gaits: " + "  ".join(f"{i + 1} {g}" for i, g in enumerate(gaits)))
+        stdscr.addstr(2, 0, HOLD_HINT[: curses.COLS - 1])
         stdscr.addstr(3, 0, _status_line(status)[: curses.COLS - 1])
         stdscr.addstr(4, 0, last[: curses.COLS - 1])
         stdscr.refresh()
