@@ -108,6 +108,7 @@ class Controller:
         self._blend_from: dict[str, float] | None = None
         self._blend_to = gait
         self._next_gait: str | None = None  # asked for during a switch: starts when that one ends
+        self.gait = self._blend_to  # the gait asked for last (a switch to it may be under way, or queued)
         self._blend_c0 = 0.0
         self._blend_cycles = self.config.blend_cycles  # this switch's length
         self.cycles = 0.0  # unwrapped phase: gait cycles since start
@@ -130,11 +131,6 @@ class Controller:
 
     # ------------------------------------------------------------------------------------ requests
 
-    @property
-    def gait(self) -> str:
-        """The gait asked for last (a switch may still be under way, or queued behind one)."""
-        return self._next_gait or self._blend_to
-
     def request_gait(self, name: str) -> None:
         """Switch gait: blended while a gait plays; at once while none does (limp, rest, a move to a pose: a move
         to the stand pose is turned toward the new gait's). A request during a switch is queued behind it, the
@@ -145,6 +141,7 @@ class Controller:
             self._switch_now(gait)
         elif self._blend_from is not None:
             self._next_gait = None if gait.name == self._blend_to else gait.name
+            self.gait = gait.name
         elif gait.name != self._blend_to:
             self._start_switch(gait)
 
@@ -155,11 +152,13 @@ class Controller:
         self._blend_cycles = self.switch_cycles(gait)
         self._speed_cap = None
         self._next_gait = None
+        self.gait = gait.name
 
     def _switch_now(self, gait: Gait) -> None:
         """No gait is playing: the new one replaces the mix; a move toward the stand pose goes to the new one's
         (a switch during the soft start had blended on top of it: a 17-23 deg jump when the move ended)."""
         self._mix, self._blend_from, self._blend_to, self._next_gait = {gait.name: 1.0}, None, gait.name, None
+        self.gait = gait.name
         self._speed_cap = None
         if self.mode is not STAND:
             return  # rest and fault moves go to the rest pose, whatever the gait

@@ -22,11 +22,14 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+import numpy as np
+
+from stoch_pi import robot
 from stoch_pi.control.clock import RealtimeClock, SimulatedClock
 from stoch_pi.control.controller import Controller, Mode
 from stoch_pi.control.safety import Safety
 from stoch_pi.errors import BusError, InputError
-from stoch_pi.hal.base import Backend, Command, State
+from stoch_pi.hal.base import Backend, Command, ImuSample, State
 
 Observer = Callable[["Runtime", State, Command], None]
 
@@ -69,7 +72,6 @@ class Runtime:
         self.t = 0.0
         self._last_t: float | None = None
         self._overruns_seen = 0
-        self._last_state: State | None = None
         self.started = time.monotonic()
         self.stop_requested = threading.Event()
 
@@ -83,15 +85,16 @@ class Runtime:
             self.stop_outputs()
             if isinstance(exc, BusError):
                 self.safety.record("bus", str(exc), self.t)
-                self._observe_cut()
+                self._observe_cut(getattr(exc, "state", None))
             raise
 
-    def _observe_cut(self) -> None:
+    def _observe_cut(self, state: State | None) -> None:
         """The observers' last row after a bus fault: the outputs off, the fault named (the telemetry's last row
-        had said the servos were on). From the last state read: this tick's read may be what failed."""
-        state = self._last_state
+        had said the servos were on). The state is this tick's, or, when its read is what failed, unknown (NaN)."""
         if state is None:
-            return
+            q = np.full(robot.N_JOINTS, np.nan)
+            imu = ImuSample(np.full(4, np.nan), np.full(3, np.nan), np.full(3, np.nan), valid=False)
+            state = State(t=self.t, q=q, q_valid=np.zeros(robot.N_JOINTS, bool), imu=imu)
         cut = Command(q=state.q, enabled=False)
         for observe in self.observers:
             with contextlib.suppress(Exception):  # the loop is ending on the fault: record what can be recorded
@@ -100,19 +103,23 @@ class Runtime:
     def _tick(self) -> None:
         self.t = self.clock.wait_next()  # 1
         t0 = time.perf_counter()
-        state = self._last_state = self.backend.read()  # 2
-        self._drain_inbox()  # 3
-        overruns = self.clock.stats.overruns - self._overruns_seen
-        self._overruns_seen = self.clock.stats.overruns
-        fault = self.safety.check(state, self.t, overruns, self.controller.starting)  # 4
-        if fault is not None:
-            self.controller.enter_fault(f"{fault.kind}: {fault.detail}", limp=fault.limp)
-        command = self.controller.update(state, self.t)  # 5
-        period = self.backend.period  # a late tick's step is still one period's: the limit holds per tick
-        dt = period if self._last_t is None or self.t - self._last_t > period else self.t - self._last_t
-        self._last_t = self.t
-        command = self.safety.limit(command, state, dt)  # 6
-        self.backend.write(command)  # 7
+        state = self.backend.read()  # 2
+        try:
+            self._drain_inbox()  # 3
+            overruns = self.clock.stats.overruns - self._overruns_seen
+            self._overruns_seen = self.clock.stats.overruns
+            fault = self.safety.check(state, self.t, overruns, self.controller.starting)  # 4
+            if fault is not None:
+                self.controller.enter_fault(f"{fault.kind}: {fault.detail}", limp=fault.limp)
+            command = self.controller.update(state, self.t)  # 5
+            period = self.backend.period  # a late tick's step is still one period's: the limit holds per tick
+            gap = period if self._last_t is None else self.t - self._last_t
+            self._last_t = self.t
+            command = self.safety.limit(command, state, gap if gap < period else period)  # 6
+            self.backend.write(command)  # 7
+        except BusError as exc:  # (free until raised) the cut's telemetry row wants this tick's state
+            exc.state = state
+            raise
         self.clock.stats.add_compute(time.perf_counter() - t0)
         self.ticks += 1
         self.backend.after_tick()

@@ -202,33 +202,14 @@ class Safety:
         moving = self._prev_enabled and self._prev is not None
         if state.faults and fault is None and "power" not in latched:
             fault = Fault(t, "power", state.faults[0])
-        if fault is None and "tracking" in self.checks and moving and (starting or "tracking" not in latched):
-            limit = self._start_limit if starting else self._tracking_limit
-            if valid and max(map(abs, map(sub, self._last_read, self._prev_list))) <= limit:
-                self._tracking_since = None  # the usual tick: every joint close to its command
-                self._start_over = 0
-            else:
-                err = np.abs(state.q - self._prev)
-                if not valid:
-                    err[~state.q_valid] = 0.0
-                worst = int(np.argmax(err))
-                if starting:
-                    self._start_over = self._start_over + 1 if err[worst] > limit else 0
-                    if self._start_over >= START_TICKS and "calibration" not in latched:
-                        seen = f"{robot.JOINTS[worst]} reads {math.degrees(err[worst]):.0f} deg from its command"
-                        fault = Fault(t, "calibration", f"{seen} in the soft start: its encoder or servo calibration "
-                                      "(zero, direction) is wrong (stoch-pi calibrate)")  # fmt: skip
-                elif err[worst] > limit:
-                    self._tracking_since = t if self._tracking_since is None else self._tracking_since
-                    if t - self._tracking_since >= cfg.tracking_window_s:
-                        fault = Fault(
-                            t,
-                            "tracking",
-                            f"{robot.JOINTS[worst]} {math.degrees(err[worst]):.0f} deg from its command "
-                            f"for {t - self._tracking_since:.2f} s",
-                        )
+        if fault is None and "tracking" in self.checks and moving:
+            if starting:
+                fault = self._check_start(state, valid, t)
+            elif "tracking" not in latched:
+                if valid and max(map(abs, map(sub, self._last_read, self._prev_list))) <= self._tracking_limit:
+                    self._tracking_since = None  # the usual tick: every joint close to its command
                 else:
-                    self._tracking_since = None
+                    fault = self._check_tracking(state, valid, t)
         if "wiring" in self.checks:
             if moving and valid:
                 problem = self._wiring.update(self._prev, state.q, dt)
@@ -252,6 +233,35 @@ class Safety:
             self._start_over = 0
             self._wiring.reset()
         return fault
+
+    def _check_tracking(self, state: State, valid: bool, t: float) -> Fault | None:
+        """A joint off its command (or a reading invalid): a fault once one has been off for the window."""
+        limit = self._tracking_limit
+        err = np.abs(state.q - self._prev)
+        if not valid:
+            err[~state.q_valid] = 0.0
+        worst = int(np.argmax(err))
+        if err[worst] <= limit:
+            self._tracking_since = None
+            return None
+        self._tracking_since = t if self._tracking_since is None else self._tracking_since
+        if t - self._tracking_since < self.config.tracking_window_s:
+            return None
+        return Fault(t, "tracking", f"{robot.JOINTS[worst]} {math.degrees(err[worst]):.0f} deg from its command "
+                     f"for {t - self._tracking_since:.2f} s")  # fmt: skip
+
+    def _check_start(self, state: State, valid: bool, t: float) -> Fault | None:
+        """A soft start's first moments: every reading within ``start_tracking_deg`` of its command."""
+        err = np.abs(state.q - self._prev)
+        if not valid:
+            err[~state.q_valid] = 0.0
+        worst = int(np.argmax(err))
+        self._start_over = self._start_over + 1 if err[worst] > self._start_limit else 0
+        if self._start_over < START_TICKS or "calibration" in self._latched:
+            return None
+        return Fault(t, "calibration", f"{robot.JOINTS[worst]} reads {math.degrees(err[worst]):.0f} deg from its "
+                     "command in the soft start: its encoder or servo calibration (zero, direction) is wrong "
+                     "(stoch-pi calibrate)")  # fmt: skip
 
     def acknowledge(self) -> None:
         """An operator's command: faults without a cause that can be seen clearing (tracking, overrun, wiring)

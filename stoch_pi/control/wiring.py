@@ -63,8 +63,8 @@ class WiringCheck:
         self._since_sample = 0.0
         self._since_judge = 0.0
         self._suspect_s = np.zeros(n)  # per joint: how long it has looked swapped, without a break
-        self._offset_s = np.zeros(n)  # ... its mean reading far from its mean command
-        self._reversed_s = np.zeros(n)  # ... its reading against its own command
+        self._offset_s = [0.0] * n  # ... its mean reading far from its mean command
+        self._reversed_s = [0.0] * n  # ... its reading against its own command
         rows = int(self.judge_s / self.sample_s) + 2  # samples between two judgements, and a spare
         self._rows_xy = np.empty((rows, 4 * n))  # a sample's [x, y] now, its squares when folded in
         self._a = np.empty(rows)
@@ -106,6 +106,22 @@ class WiringCheck:
         self._xy = keep[0] * self._xy + (z[:, n : 2 * n].T * w) @ z[:, :n]
         self._rows = 0
 
+    def _encoder_persistence(self, own: list, judged: list, offsets: list) -> tuple[int | None, int | None, list]:
+        """One judgement more of how long each joint has read against its command (``own`` r) and how long its mean
+        reading has been off its mean command; the joint that has done either for ``persist_s``, worst first (or
+        None). Plain floats: a judgement runs inside a tick, and each numpy call on 8 values costs ~1 us."""
+        step, persist, rr, lim = self.judge_s, self.persist_s, self.reversed_r, self.offset_limit
+        rev, off = self._reversed_s, self._offset_s
+        reversed_j = off_j = None
+        for j in range(robot.N_JOINTS):
+            rev[j] = rev[j] + step if judged[j] and own[j] <= rr else 0.0
+            off[j] = off[j] + step if abs(offsets[j]) > lim else 0.0
+            if rev[j] >= persist and (reversed_j is None or own[j] < own[reversed_j]):
+                reversed_j = j
+            if off[j] >= persist and (off_j is None or abs(offsets[j]) > abs(offsets[off_j])):
+                off_j = j
+        return reversed_j, off_j, offsets
+
     def _judge(self) -> tuple[str, str] | None:
         n = robot.N_JOINTS
         mx, my, xx, yy = self._m[:n], self._m[n : 2 * n], self._m[2 * n : 3 * n], self._m[3 * n :]
@@ -114,13 +130,11 @@ class WiringCheck:
         judged = vx > self.min_std * self.min_std  # joints whose command moves enough to correlate
         r = (self._xy - np.multiply.outer(my, mx)) / np.sqrt(np.maximum(np.multiply.outer(vy, vx), 1e-18))
         own = np.diagonal(r).copy()
-        self._reversed_s = np.where(judged & (own <= self.reversed_r), self._reversed_s + self.judge_s, 0.0)
-        bad = np.flatnonzero(self._reversed_s >= self.persist_s)
-        if bad.size:  # before the offset: a mirrored joint's mean reading is far from its command too
-            j = int(bad[np.argmin(own[bad])])
+        reversed_j, off_j, offsets = self._encoder_persistence(own.tolist(), judged.tolist(), (my - mx).tolist())
+        if reversed_j is not None:  # before the offset: a mirrored joint's mean reading is far from its command too
             return "calibration", (
-                f"{robot.JOINTS[j]} moves against its command (r={own[j]:.2f}): its encoder (or servo) direction "
-                "is reversed (recalibrate: stoch-pi calibrate)"
+                f"{robot.JOINTS[reversed_j]} moves against its command (r={own[reversed_j]:.2f}): its encoder (or "
+                "servo) direction is reversed (recalibrate: stoch-pi calibrate)"
             )
         r[:, ~judged] = -np.inf
         np.fill_diagonal(r, -np.inf)
@@ -137,13 +151,9 @@ class WiringCheck:
                 f"{robot.JOINTS[j]} follows {robot.JOINTS[k]}'s command (r={r[j, k]:.2f}) better than its own "
                 f"(r={own[j]:.2f}): swapped servo channels or a wrong calibration"
             )
-        offset = my - mx
-        self._offset_s = np.where(np.abs(offset) > self.offset_limit, self._offset_s + self.judge_s, 0.0)
-        bad = np.flatnonzero(self._offset_s >= self.persist_s)
-        if bad.size:
-            j = int(bad[np.argmax(np.abs(offset[bad]))])
+        if off_j is not None:
             return "calibration", (
-                f"{robot.JOINTS[j]} reads {math.degrees(offset[j]):+.0f} deg from its command on average: its "
-                "encoder zero is off, or its servo is on another joint's channel (recalibrate: stoch-pi calibrate)"
+                f"{robot.JOINTS[off_j]} reads {math.degrees(offsets[off_j]):+.0f} deg from its command on average: "
+                "its encoder zero is off, or its servo is on another joint's channel (recalibrate: stoch-pi calibrate)"
             )
         return None
