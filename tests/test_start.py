@@ -102,3 +102,26 @@ def test_the_marker_is_cleared_once_an_operator_powers_the_robot(tmp_path, synth
     rt.request_mode(Mode.STAND)  # what the console's `stand` does
     rt.run(0.5)
     assert not marker.pending and not (tmp_path / FaultMarker.NAME).exists()
+
+
+@pytest.mark.parametrize(("result", "marked"), [("watchdog", True), ("signal", True), ("exit-code", True),
+                                                ("success", False)])  # fmt: skip
+def test_the_unit_marks_every_unclean_end_for_a_limp_restart(tmp_path, result, marked):
+    """What the run cannot record itself (the watchdog's kill, a crash) the unit's ExecStopPost does: its shell
+    line, as systemd would run it ($$ is systemd's escape for $), with the variables systemd gives it."""
+    import re
+    import subprocess
+
+    from stoch_pi.data import shipped_dir
+
+    unit = (shipped_dir("systemd") / "stoch-pi.service").read_text()
+    line = re.search(r"^ExecStopPost=/bin/sh -c '(.*)'$", unit, re.M).group(1).replace("$$", "$")
+    env = {"SERVICE_RESULT": result, "EXIT_CODE": "killed", "EXIT_STATUS": "ABRT", "STATE_DIRECTORY": str(tmp_path)}
+    subprocess.run(["/bin/sh", "-c", line], env=env, check=True)
+    marker = tmp_path / "fault-exit"
+    assert marker.exists() == marked
+    if marked:
+        assert f"service {result} (killed ABRT)" in marker.read_text()
+        marker.write_text("tilt: body tilted 70 deg\n")  # the run's own reason is kept, not overwritten
+        subprocess.run(["/bin/sh", "-c", line], env=env, check=True)
+        assert marker.read_text() == "tilt: body tilted 70 deg\n"
