@@ -437,7 +437,9 @@ def _console_description() -> str:
     )
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The whole command line; a lab command's own arguments only when ``command`` is that one (its module
+    imports the simulator: ``stoch-pi run`` on the robot must not)."""
     from stoch_pi.config import flag
 
     p = _Parser(prog="stoch-pi", description="On-robot runtime for Stoch-class quadrupeds (kMP gaits).")
@@ -587,10 +589,15 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--out", type=Path, required=True)
     t.set_defaults(func=cmd_telemetry_plot)
 
-    from sim_backend.learn import add_arguments
-
     le = sub.add_parser("learn", help="learn a gait in simulation (ARS), log it and extract its kMPs")
-    add_arguments(le)
+    if command == "learn":
+        try:
+            from sim_backend.learn import add_arguments
+        except ImportError as exc:
+            raise InputError(
+                f"learn needs the sim and learn extras (pip install 'stoch-pi[sim,learn]'): {exc}"
+            ) from None
+        add_arguments(le)
     le.set_defaults(func=cmd_learn)
 
     b = sub.add_parser("bench", help="the runtime's own figures on this machine")
@@ -613,8 +620,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
     try:
-        args = build_parser().parse_args(argv)
+        args = build_parser(argv[0] if argv else None).parse_args(argv)
         return args.func(args)
     except InputError as exc:
         print(f"stoch-pi: error: {exc}", file=sys.stderr)

@@ -14,6 +14,10 @@ from stoch_pi.kmp.synthetic import synthetic_log
 
 HAVE_PYBULLET = importlib.util.find_spec("pybullet") is not None
 needs_pybullet = pytest.mark.skipif(not HAVE_PYBULLET, reason="pybullet not installed (the sim extra)")
+# The lab's parts: the runtime's own tests run without them, on the robot's packages (.ci/run does so)
+needs_scipy = pytest.mark.skipif(importlib.util.find_spec("scipy") is None, reason="scipy not installed (the kMP "
+                                 "pipeline: the analysis extra)")  # fmt: skip
+needs_hatchling = pytest.mark.skipif(importlib.util.find_spec("hatchling") is None, reason="hatchling not installed")
 
 
 def stoch_pi(*args) -> subprocess.CompletedProcess:
@@ -72,15 +76,12 @@ def synth_npz(tmp_path, synth):
 
 @pytest.fixture(scope="session")
 def synthetic_library():
-    """A gait library made by the pipeline from a synthetic log: trot plus derived walk and bound."""
-    from stoch_pi.kmp.derive import DeriveSpec
-    from stoch_pi.kmp.extract import extract_library
-    from stoch_pi.kmp.log import check_log
+    """A gait library made by the pipeline from a synthetic log: trot plus derived walk and bound, loaded from the
+    shipped file (tests/fixture_library.py makes it), so no test needs scipy to have one."""
+    from stoch_pi.gait import load_library
+    from tests.fixture_library import PATH
 
-    s = synthetic_log(steps=4800, rate_hz=100.0, seed=11)
-    log = check_log(s.t, s.q, list(robot.JOINTS), "synthetic")
-    derive = [DeriveSpec.canonical(g) for g in ("walk", "bound")]
-    return extract_library(log, derive=derive).library
+    return load_library(PATH)
 
 
 def with_test_steering(library, response=(-12.0, -5.0, 0.0, 6.0, 13.0)):

@@ -54,7 +54,8 @@ def test_the_hardware_backend_off_a_pi_is_one_clear_line():
         timeout=60,
     )
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
-    assert "needs a Raspberry Pi with the pi extra" in proc.stderr.strip().splitlines()[-1]
+    why = proc.stderr.strip().splitlines()[-1]  # without the pi extra, or with it (Blinka) on a machine with no SPI
+    assert "needs a Raspberry Pi with the pi extra" in why or "/dev/spidev0.0 does not exist" in why, why
 
 
 BLOCKED = "import sys; sys.modules[{mod!r}] = None; from stoch_pi.cli import main; sys.exit(main({argv!r}))"

@@ -11,7 +11,9 @@ import sys
 from pathlib import Path
 
 from sim_backend.build_gaits import Ledger
+from tests.conftest import needs_pybullet, needs_scipy
 
+pytestmark = [needs_pybullet, needs_scipy]  # the lab
 ROOT = Path(__file__).resolve().parents[1]
 
 

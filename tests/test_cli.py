@@ -21,6 +21,7 @@ def run(*args, check=True):
 def extracted(tmp_path_factory):
     from stoch_pi.kmp.synthetic import synthetic_log
 
+    pytest.importorskip("scipy", reason="kmp extract needs the analysis extra")
     d = tmp_path_factory.mktemp("cli")
     s = synthetic_log(seed=5)
     np.savez(d / "log.npz", t=s.t, q=s.q, joints=np.array(robot.JOINTS))

@@ -7,22 +7,17 @@ import yaml
 from stoch_pi import robot
 from stoch_pi.errors import InputError
 from stoch_pi.gait import load_library
-from stoch_pi.kmp.derive import DeriveSpec
-from stoch_pi.kmp.extract import extract_library
-from stoch_pi.kmp.log import check_log
 
 
 @pytest.fixture
-def lib_file(tmp_path, synth):
-    log = check_log(synth.t, synth.q, list(robot.JOINTS), "synthetic")
-    lib = extract_library(log, derive=[DeriveSpec.canonical("walk")]).library
-    return lib, lib.save(tmp_path / "lib.yaml")
+def lib_file(tmp_path, synthetic_library):
+    return synthetic_library, synthetic_library.save(tmp_path / "lib.yaml")
 
 
 def test_save_then_load_gives_the_same_gaits(lib_file):
     lib, path = lib_file
     back = load_library(path)
-    assert back.names() == ["trot", "walk"]
+    assert back.names() == ["trot", "walk", "bound"]
     for name in back.names():
         x = np.linspace(0, 1, 57)
         assert np.allclose(back[name].q_many(x), lib[name].q_many(x), atol=1e-7)

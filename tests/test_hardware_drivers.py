@@ -16,7 +16,7 @@ from stoch_pi.hal.base import Command
 from stoch_pi.hal.ems22a import EncoderChain, frame_problem
 from stoch_pi.hal.mpu9150 import Mpu9150
 from stoch_pi.hal.pca9685 import ServoBank
-from tests.conftest import stoch_pi
+from tests.conftest import needs_pybullet, stoch_pi
 
 
 def _calibration(frequency_hz, channels=range(8)):
@@ -259,6 +259,7 @@ def test_the_orientation_filter_converges_to_the_tilt():
     assert math.degrees(roll) == pytest.approx(20.0, abs=0.5)
 
 
+@needs_pybullet
 def test_pulse_widths_follow_the_prescale_the_driver_really_wrote(monkeypatch):
     """Drivers before 3.4.14 rounded PRE_SCALE one higher (1525 us on the wire for 1500 at 100 Hz); the backend
     reads the register back and computes counts from it, whatever the driver version did."""

@@ -11,6 +11,9 @@ from stoch_pi.kmp.derive import CANONICAL_PHASE_OFFSETS, DeriveSpec, rephase, sh
 from stoch_pi.kmp.extract import extract_library
 from stoch_pi.kmp.log import check_log
 from stoch_pi.kmp.synthetic import synthetic_log, true_kmps
+from tests.conftest import needs_scipy
+
+pytestmark = needs_scipy  # the kMP pipeline: the analysis extra
 
 
 def _log(s):
@@ -498,3 +501,19 @@ def test_reshape_refuses_a_bad_refinement_in_one_line(args, tmp_path, capsys):
         main(["gaits/sources/phase_shifted.yaml", "--gait", "walk", *args, "--out", str(out)])
     err = capsys.readouterr().err.strip().splitlines()
     assert stop.value.code == 2 and "error:" in err[-1] and not out.exists(), err
+
+
+def test_the_shipped_fixture_library_is_what_the_pipeline_makes():
+    """tests/data/synthetic-library.yaml (the unit tests' library, so the runtime's tests need no scipy) is the
+    pipeline's output to the precision the file keeps: if the pipeline changes it, regenerate it with
+    ``python -m tests.fixture_library``."""
+    from stoch_pi.gait import load_library
+    from tests.fixture_library import PATH, build
+
+    shipped, made = load_library(PATH), build()
+    np.testing.assert_allclose(shipped.kmps.P, made.kmps.P, rtol=1e-7, atol=1e-8)
+    assert shipped.names() == made.names()
+    for name in made.names():
+        np.testing.assert_allclose(shipped[name].S, made[name].S, rtol=1e-7, atol=1e-8)
+        np.testing.assert_allclose(shipped[name].Z, made[name].Z, rtol=1e-7, atol=1e-8)
+        assert shipped[name].frequency_hz == pytest.approx(made[name].frequency_hz, rel=1e-7)

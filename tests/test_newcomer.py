@@ -25,6 +25,7 @@ def test_usage_errors_name_the_program_once_and_the_choices():
     _one_line(stoch_pi("run", "--seconds", "x"), "run: argument --seconds")
 
 
+@needs_pybullet
 def test_calibrate_without_a_terminal_says_so_before_anything_moves():
     _one_line(stoch_pi_process("calibrate", "--backend", "emulated", "--out", "x.yaml"), "needs a terminal", "--check")
 

@@ -9,7 +9,12 @@ from pathlib import Path
 
 import pytest
 
+from tests.conftest import needs_hatchling
+
 ROOT = Path(__file__).resolve().parents[1]
+
+
+pytestmark = needs_hatchling  # the packaging tests build the wheel with it
 
 
 @pytest.fixture(scope="module")

@@ -125,3 +125,22 @@ def test_the_unit_marks_every_unclean_end_for_a_limp_restart(tmp_path, result, m
         marker.write_text("tilt: body tilted 70 deg\n")  # the run's own reason is kept, not overwritten
         subprocess.run(["/bin/sh", "-c", line], env=env, check=True)
         assert marker.read_text() == "tilt: body tilted 70 deg\n"
+
+
+LAB_AND_SIMULATOR = ("sim_backend", "scipy", "matplotlib", "pybullet", "gymnasium", "torch")
+
+
+@pytest.mark.parametrize("backend", ["null", "hardware"])
+def test_what_the_robot_runs_loads_neither_the_simulator_nor_the_lab(backend):
+    """``stoch-pi run`` on the robot: building the command line had imported sim_backend.learn (and with it the
+    simulator's modules). The hardware run ends at once off a Pi, after the imports it makes on one."""
+    import subprocess
+    import sys
+
+    args = ["run", "--backend", backend, "--seconds", "0.1"]
+    if backend == "hardware":
+        args += ["--calibration", str(emulated_calibration())]
+    code = (f"import sys\nfrom stoch_pi.cli import main\ncode = main({args!r})\n"
+            f"print(sorted(m for m in sys.modules if m.split('.')[0] in {LAB_AND_SIMULATOR!r}))\n")  # fmt: skip
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert proc.stdout.strip().splitlines()[-1] == "[]", proc.stdout + proc.stderr

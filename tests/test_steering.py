@@ -435,6 +435,7 @@ def test_a_gait_given_turning_keeps_everything_else_and_saves(tmp_path):
     assert back.turning is not None and back.speed_curve == gait.speed_curve
 
 
+@needs_pybullet
 @pytest.mark.parametrize("lag, rate, drift", [(0.6, 10.0, 0.0), (1.3, -4.0, 2.0), (0.0, 15.0, 0.0)])
 def test_the_step_figures_recover_a_known_dead_time_rate_and_wander(lag, rate, drift):
     """steering_bench step's analysis on a synthetic heading: the gait's swing within a cycle (averaged out),
@@ -451,6 +452,7 @@ def test_the_step_figures_recover_a_known_dead_time_rate_and_wander(lag, rate, d
     assert wander == pytest.approx(drift, abs=0.05)
 
 
+@needs_pybullet
 def test_the_hold_figures_average_out_the_strides_own_yaw_swing():
     """steering_bench hold's two heading errors on a synthetic heading: a stride's swing of +-4 deg about a
     heading that drifts to 2 deg reads 6 deg instantaneous and 2 deg (to within the last cycle's drift)
