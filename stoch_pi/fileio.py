@@ -199,6 +199,9 @@ def _backup(path: Path) -> None:
         except OSError:
             shutil.copy2(path, tmp)
         os.replace(tmp, bak)
+        # a rename between two links of one file does nothing (POSIX): after a save killed between its backup and
+        # its rename, the file and its .bak are one file, and the link made here would stay behind
+        Path(tmp).unlink(missing_ok=True)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise

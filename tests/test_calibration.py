@@ -327,3 +327,19 @@ def test_saves_killed_midway_leave_nothing_behind_the_next_save(tmp_path):
         load_calibration(out)  # never half a file
     save_calibration(cal, out)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["robot.yaml", "robot.yaml.bak"]
+
+
+def test_a_backup_that_is_already_the_file_leaves_no_link_behind(tmp_path):
+    """A save killed between its backup and its rename leaves robot.yaml and robot.yaml.bak one file (two links):
+    the next backup's rename onto it then does nothing, and its temporary link had stayed."""
+    import os
+
+    from stoch_pi.calibration import save_calibration
+
+    out = tmp_path / "robot.yaml"
+    cal = load_calibration(shipped_dir("calibration") / "emulated.yaml")
+    save_calibration(cal, out)
+    (tmp_path / "robot.yaml.bak").unlink(missing_ok=True)
+    os.link(out, tmp_path / "robot.yaml.bak")  # as the killed save left them
+    save_calibration(cal, out)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["robot.yaml", "robot.yaml.bak"]
