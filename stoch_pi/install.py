@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 
 from stoch_pi.data import shipped_dir
+from stoch_pi.errors import InputError
 from stoch_pi.fileio import write_atomic
 
 CONFIG = """\
@@ -31,11 +32,12 @@ controller: {blend_cycles: 1, soft_start_speed_deg_s: 60}
 NEXT_STEPS = """\
 Then, as root:
   useradd --system --no-create-home --groups i2c,spi,gpio stoch
-  stoch-pi calibrate --backend hardware --out /etc/stoch-pi/calibration.yaml
-  echo 'dtparam=i2c_arm_baudrate=400000' >> /boot/config.txt   # 400 kHz I2C (Blinka ignores the argument)
+  stoch-pi calibrate --backend hardware --out /etc/stoch-pi/calibration.yaml   # if not done yet
+  echo 'dtparam=i2c_arm_baudrate=400000' >> /boot/firmware/config.txt   # 400 kHz I2C (Bookworm's path)
   systemctl daemon-reload && systemctl enable --now stoch-pi
   journalctl -u stoch-pi -f
 """
+UNREACHABLE = ("/home/", "/root/")  # the unit has ProtectHome=yes: an ExecStart there cannot start
 
 
 def unit_text(executable: str) -> str:
@@ -57,6 +59,10 @@ def planned_files(root: Path = Path("/"), executable: str | None = None) -> list
 def install_service(root: Path = Path("/"), dry_run: bool = False, executable: str | None = None) -> list[str]:
     exe = executable or str(Path(sys.executable).with_name("stoch-pi"))
     unit, config = _paths(root)
+    if exe.startswith(UNREACHABLE):
+        raise InputError(f"install-service: {exe} is in a home directory, which the service cannot reach "
+                         "(ProtectHome=yes, and Bookworm's homes are private); install stoch-pi into a venv such as "
+                         "/opt/stoch-pi (see the README's 'On the robot') and run its install-service")  # fmt: skip
     actions = [f"write {unit} (ExecStart={exe} run --config /etc/stoch-pi/config.yaml)"]
     actions.append(f"keep {config} (exists)" if config.exists() else f"write {config}")
     if not dry_run:

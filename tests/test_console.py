@@ -519,3 +519,12 @@ def test_a_newcomer_takes_the_slot_of_the_client_silent_longest(loop):
         for sock, _ in gone:
             sock.close()
         console.close()
+
+
+def test_install_service_refuses_an_executable_the_service_cannot_reach(tmp_path):
+    """A venv in ~ (the README's old path) made a unit that could not start: ProtectHome=yes."""
+    from stoch_pi.install import install_service
+
+    with pytest.raises(InputError, match="home directory, which the service cannot reach"):
+        install_service(root=tmp_path, executable="/home/pi/stoch/bin/stoch-pi")
+    assert not (tmp_path / "etc").exists()
