@@ -395,6 +395,8 @@ def run_bench(
     print("bench: gait evaluation and the tick...", file=sys.stderr, flush=True)
     result.update(bench_gait_eval(library, repeats))
     result.update(bench_tick(library, repeats, rate_hz=rate_hz))
+    for q in ("p50", "p99"):  # the budget: how much of a control period the whole tick takes on this machine
+        result[f"tick_share_of_period_{q}"] = round(result[f"tick_us_{q}"] * rate_hz / 1e6, 4)
     result.update(bench_switch_storm(library, repeats, rate_hz=rate_hz))
     print("bench: start-up, loop jitter, servo writes...", file=sys.stderr, flush=True)
     result.update(bench_startup(library, repeats))
