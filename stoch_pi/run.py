@@ -6,7 +6,7 @@ the console while a fault's cause is present (a tilted robot stays limp); serve 
 is up or a stop signal (TERM, INT, HUP, QUIT); then crouch into the rest pose, cut the outputs, flush the
 telemetry, and report.
 
-After a run that ended on a fault, under systemd (``$STATE_DIRECTORY``), a marker stays behind (the unit's
+After a run that had a fault (its exit 1), under systemd (``$STATE_DIRECTORY``), a marker stays behind (the unit's
 ``ExecStopPost`` leaves it after an end the run could not record: the watchdog's kill, a crash): the next start
 comes up limp, whatever its configured mode, until an operator's command powers the robot (``FaultMarker``).
 A service restarted after a fault must not stand the robot up with nobody beside it.
@@ -83,7 +83,7 @@ class WalkTimer:
 
 
 class FaultMarker:
-    """The state directory's record of a run that ended on a fault. ``pending`` while it exists; the observer
+    """The state directory's record of a run that had a fault. ``pending`` while it exists; the observer
     removes it once the robot is powered again, which from a limp start only an operator's command does."""
 
     NAME = "fault-exit"
