@@ -162,7 +162,7 @@ def cmd_kmp_extract(args: argparse.Namespace) -> int:
     from stoch_pi.kmp.extract import extract_library
     from stoch_pi.kmp.log import load_log
 
-    log = load_log(args.log)
+    log = load_log(args.log, args.angles)
     specs = {n.strip(): DeriveSpec.canonical(n.strip()) for n in args.derive.split(",") if n.strip()}
     for path in args.derive_spec:
         specs.update({s.name: s for s in load_derive_specs(path)})
@@ -184,6 +184,9 @@ def cmd_kmp_extract(args: argparse.Namespace) -> int:
         f"{args.out}: {ex.cycles.cycles.shape[0]} cycles ({ex.cycles.rejected} rejected), "
         f"{ex.library.kmps.components} kMPs explaining {cv} %, gaits: {', '.join(ex.library.names())}"
     )
+    for note in ex.notes:
+        hint = "; --angles commanded takes what the runtime sent" if args.angles == "measured" else ""
+        print(f"note: {note}{hint}")
     found = ", ".join(f"{leg} {v:.2f}" for leg, v in ex.estimated_offsets.items())
     print(f"footfall phases read from the log: {found} (cycles); the {args.gait_name}'s are {ex.offsets_from}'s")
     return 0
@@ -464,6 +467,9 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     )
     k = ksub.add_parser("extract", help="kMPs and synergies from a joint-angle log (.npz or .csv)")
     k.add_argument("log", type=Path, help="joint-angle log: .npz (t, q), .csv, or a run's telemetry")
+    k.add_argument("--angles", choices=["measured", "commanded"], default="measured",
+                   help="of a run's telemetry: the encoders' angles (default, as the paper's experimental kMPs) or "
+                   "the commanded ones")  # fmt: skip
     k.add_argument("--components", type=int, default=4, help="kMPs to keep (default 4, as the paper)")
     k.add_argument("--out", type=Path, required=True, help="gait library YAML to write")
     k.add_argument("--gait-name", default="trot", help="name of the logged gait (default trot)")

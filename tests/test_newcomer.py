@@ -9,8 +9,9 @@ import time
 
 import pytest
 
+from stoch_pi import robot
 from stoch_pi.data import emulated_calibration
-from tests.conftest import needs_pybullet, stoch_pi, stoch_pi_process
+from tests.conftest import needs_pybullet, needs_scipy, stoch_pi, stoch_pi_process
 
 
 def _one_line(proc, *expect):
@@ -134,3 +135,31 @@ def test_the_bench_times_the_whole_tick_and_says_what_it_timed():
     gait_figures = bench_gait_eval(None, repeats=1)
     assert gait_figures["gait_pose_us"] > 0
     assert gait_figures["vel_first_command_us"] > 0 and gait_figures["vel_command_us"] > 0  # a console vel, timed
+
+
+@needs_pybullet
+@needs_scipy
+def test_the_shipped_trots_own_telemetry_extracts(tmp_path):
+    """The paper's workflow on a user's own run: 30 s of the shipped trot's telemetry, then kmp extract. Its
+    measured angles overshoot (the cycle needs ~468 deg/s of the servos' 461): it had been refused; now the gait
+    is kept at the frequency where it fits, and the note says so. --angles commanded takes what was sent."""
+    from stoch_pi.gait import load_library
+
+    tel = tmp_path / "trot30.npz"
+    assert stoch_pi("run", "--backend", "sim", "--gait", "trot", "--seconds", "30", "--telemetry", tel).returncode == 0
+    measured = stoch_pi("kmp", "extract", tel, "--out", tmp_path / "measured.yaml")
+    assert measured.returncode == 0, measured.stderr
+    assert "note: the logged trot at" in measured.stdout and "kept at" in measured.stdout
+    lib = load_library(tmp_path / "measured.yaml")
+    assert lib["trot"].peak_speed() <= robot.MAX_JOINT_SPEED_RAD_S
+    assert "frequency_lowered_to_fit_servo_speed" in lib["trot"].provenance
+    commanded = stoch_pi("kmp", "extract", tel, "--angles", "commanded", "--out", tmp_path / "commanded.yaml")
+    assert commanded.returncode == 0 and "note:" not in commanded.stdout, commanded.stdout + commanded.stderr
+
+
+@needs_scipy
+def test_commanded_angles_of_a_log_that_has_none_is_one_line(tmp_path, synth_npz):
+    for log in (synth_npz, tmp_path):
+        proc = stoch_pi("kmp", "extract", log, "--angles", "commanded", "--out", tmp_path / "lib.yaml")
+        assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+    assert "is a directory" in proc.stderr

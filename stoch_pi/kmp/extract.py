@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -25,6 +26,7 @@ class Extraction:
     cycles: CycleSet
     estimated_offsets: dict[str, float]  # the footfall phases read from the log (footfall_phases)
     offsets_from: str  # where the logged gait's phase offsets came from: given, canonical, or the log
+    notes: list[str] = field(default_factory=list)  # what was changed to make the log a gait, said to the user
 
 
 def extract_library(
@@ -65,21 +67,36 @@ def extract_library(
         },
     )
     lib = GaitLibrary(kmps=kmps, gaits={}, provenance=prov, source="<extraction>")
-    lib.add(
-        Gait(
-            name=gait_name,
-            S=fit.S,
-            Z=fit.Z,
-            frequency_hz=cycles.frequency_hz,
-            phase_offsets=dict(source_offsets),
-            description=f"{gait_name} extracted from {log.source}",
-            reference_cycle=mean,
-            provenance={"source": "extracted", "log": log.source},
-        )
+    logged = Gait(
+        name=gait_name,
+        S=fit.S,
+        Z=fit.Z,
+        frequency_hz=cycles.frequency_hz,
+        phase_offsets=dict(source_offsets),
+        description=f"{gait_name} extracted from {log.source}",
+        reference_cycle=mean,
+        provenance={"source": "extracted", "log": log.source},
     )
+    build_table(logged, fit.P)  # (what add does first: its speed is known from here)
+    notes = [] if logged.peak_speed() <= robot.MAX_JOINT_SPEED_RAD_S else [_slowed_to_fit(logged)]
+    lib.add(logged)
     for spec in derive or []:
         lib.add(derived_gait(fit.P, mean, source_offsets, cycles.frequency_hz, spec, gait_name))
-    return Extraction(library=lib, fit=fit, cycles=cycles, estimated_offsets=estimated, offsets_from=offsets_from)
+    return Extraction(library=lib, fit=fit, cycles=cycles, estimated_offsets=estimated, offsets_from=offsets_from,
+                      notes=notes)  # fmt: skip
+
+
+def _slowed_to_fit(gait: Gait) -> str:
+    """A logged cycle faster than the servos allow (measured angles overshoot their commands: the shipped trot's
+    telemetry needs 466 deg/s of 461) is kept at the frequency where it fits, ``SPEED_BUDGET`` of the limit, and
+    said so: a user's own log must extract."""
+    logged_hz, needed = gait.frequency_hz, gait.peak_speed()
+    gait.frequency_hz = logged_hz * SPEED_BUDGET * robot.MAX_JOINT_SPEED_RAD_S / needed
+    lowered = {"logged_hz": round(logged_hz, 6), "needed_deg_s": round(math.degrees(needed), 1)}
+    gait.provenance["frequency_lowered_to_fit_servo_speed"] = lowered
+    return (f"the logged {gait.name} at {logged_hz:.3f} Hz needs {math.degrees(needed):.0f} deg/s, over the servos' "
+            f"{math.degrees(robot.MAX_JOINT_SPEED_RAD_S):.0f}: kept at {gait.frequency_hz:.3f} Hz, where it needs "
+            f"{SPEED_BUDGET * 100:.0f} % of it")  # fmt: skip
 
 
 def derived_gait(

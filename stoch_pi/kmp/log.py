@@ -1,5 +1,7 @@
 """Joint-angle logs: ``.npz`` with ``t`` (T,) s and ``q`` (T, 8) rad (optional ``joints``), ``.csv``, or the
-telemetry stream a killed run left (``run.npz.partial``)."""
+telemetry stream a killed run left (``run.npz.partial``). A run's telemetry has two sets of angles: ``measured``
+(``q``, the encoders: the paper's experimental kMPs come from these) and ``commanded`` (``q_commanded``, what the
+runtime sent); ``angles`` chooses, measured by default."""
 
 from __future__ import annotations
 
@@ -20,34 +22,44 @@ class JointLog:
     source: str
 
 
-def load_log(path: str | os.PathLike) -> JointLog:
+ANGLES = {"measured": "q", "commanded": "q_commanded"}
+
+
+def load_log(path: str | os.PathLike, angles: str = "measured") -> JointLog:
     """Read and check a joint-angle log; every problem is one InputError naming the file."""
     path = Path(path)
     src = str(path)
+    if path.is_dir():
+        raise InputError(f"{src}: is a directory; give a log file (.npz, .csv, or a run's telemetry)")
     if not path.is_file():
         raise InputError(f"{src}: no such log file")
     from stoch_pi.control.telemetry import is_stream, read_telemetry
 
+    key = ANGLES[angles]
     if is_stream(path):  # the telemetry stream of a run that was killed (run.npz.partial)
         data = read_telemetry(path)
-        t, q, joints = data["t"], data["q"], [str(j) for j in data["joints"]]
+        t, q, joints = data["t"], data[key], [str(j) for j in data["joints"]]
     elif path.suffix == ".npz":
-        t, q, joints = _read_npz(path)
+        t, q, joints = _read_npz(path, key)
     elif path.suffix == ".csv":
+        if angles != "measured":
+            raise InputError(f"{src}: a CSV log has one set of angles; --angles {angles} reads a run's telemetry")
         t, q, joints = _read_csv(path)
     else:
         raise InputError(f"{src}: unknown log type {path.suffix!r}; expected .npz or .csv")
     return check_log(t, q, joints, src)
 
 
-def _read_npz(path: Path):
+def _read_npz(path: Path, key: str = "q"):
     try:
         with np.load(path, allow_pickle=False) as z:
+            if key != "q" and key not in z.files:
+                raise InputError(f"{path}: has no {key} (commanded angles): --angles commanded reads a run's telemetry")
             missing = {"t", "q"} - set(z.files)
             if missing:
                 raise InputError(f"{path}: missing array(s) {', '.join(sorted(missing))}; expected t and q")
             joints = [str(j) for j in z["joints"]] if "joints" in z.files else list(robot.JOINTS)
-            return z["t"], z["q"], joints
+            return z["t"], z[key], joints
     except (OSError, ValueError) as exc:
         raise InputError(f"{path}: not a readable .npz file: {exc}") from None
 
