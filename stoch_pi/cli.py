@@ -296,6 +296,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     if simulated and not options.realtime and options.record is None and (options.listen or endless):
         # a console, or a person watching a run with no end, needs the robot's own pace: lockstep would race
         options = dataclasses.replace(options, realtime=True)
+    if options.keyboard:
+        _need_terminal("run --keyboard", "drive it over --listen instead")
     setup_logging()
     summary = run(options)
     if args.json:
@@ -306,11 +308,18 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 1 if summary.get("fell") or summary["faults"] else 0  # a fault is never a success
 
 
+def _need_terminal(what: str, instead: str) -> None:
+    """A curses screen needs a terminal on both ends; without one (a pipe, /dev/null, a service) say so."""
+    if not (sys.stdin.isatty() and sys.stdout.isatty()):
+        raise InputError(f"{what} is a screen and needs a terminal (ssh -t, or run it in one); {instead}")
+
+
 def cmd_console(args: argparse.Namespace) -> int:
     from stoch_pi.console.keyboard import run_tcp
     from stoch_pi.console.tcp import parse_listen, read_token
 
     host, port = parse_listen(args.address)
+    _need_terminal("console", "from a script, send it lines: printf 'status\\n' | nc -q1 HOST PORT")
     run_tcp(host, port, read_token(args.token_file) if args.token_file else None)
     return 0
 
@@ -625,6 +634,18 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     return p
 
 
+EXTRAS = {"scipy": "analysis", "matplotlib": "analysis", "pybullet": "sim", "gymnasium": "learn",
+          "adafruit_pca9685": "pi", "smbus2": "pi", "spidev": "pi"}  # fmt: skip
+
+
+def _missing_extra(module: str | None) -> str:
+    root = (module or "?").split(".")[0]
+    extra = EXTRAS.get(root)
+    if extra is None:
+        return f"this command needs the Python module {root!r}, which is not installed"
+    return f"this command needs the {extra} extra (pip install 'stoch-pi[{extra}]'): no module {root!r}"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
@@ -632,6 +653,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         return args.func(args)
     except InputError as exc:
         print(f"stoch-pi: error: {exc}", file=sys.stderr)
+        return 2
+    except (FileExistsError, IsADirectoryError, NotADirectoryError) as exc:  # a path of the user's, wrong kind
+        print(f"stoch-pi: error: {exc.filename}: {exc.strerror.lower()}", file=sys.stderr)
+        return 2
+    except ModuleNotFoundError as exc:  # an offline command without its extra
+        print(f"stoch-pi: error: {_missing_extra(exc.name)}", file=sys.stderr)
         return 2
     except FaultError as exc:
         print(f"stoch-pi: fault: {exc}", file=sys.stderr)

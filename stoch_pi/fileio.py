@@ -90,10 +90,12 @@ def read_text(path: str | os.PathLike, kind: str, max_bytes: int = MAX_FILE_BYTE
         fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
     except OSError as exc:
         raise InputError(f"{path}: cannot read {kind} file: {exc.strerror or exc}") from None
+    st = os.fstat(fd)
+    if not stat.S_ISREG(st.st_mode):
+        os.close(fd)
+        what = "is a directory" if stat.S_ISDIR(st.st_mode) else "is not a regular file"
+        raise InputError(f"{path}: {what}; give a {kind} file")
     with os.fdopen(fd, "rb") as f:
-        st = os.fstat(f.fileno())
-        if not stat.S_ISREG(st.st_mode):
-            raise InputError(f"{path}: the {kind} file is not a regular file")
         if st.st_size > max_bytes:
             raise InputError(f"{path}: the {kind} file is {st.st_size} bytes; at most {max_bytes} are accepted")
         try:
@@ -151,6 +153,8 @@ def replaced_atomically(path: str | os.PathLike, backup: bool = False) -> Iterat
     ``.<name>.*.tmp`` beside it (what a kill -9 may leave). With ``backup`` the previous file is kept as
     ``<name>.bak``."""
     path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{path}: is a directory; give a file name to write")
     path.parent.mkdir(parents=True, exist_ok=True)
     clear_leftovers(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)

@@ -23,6 +23,7 @@ import threading
 import time
 from pathlib import Path
 
+from stoch_pi.calibration import load_calibration
 from stoch_pi.config import RunOptions
 from stoch_pi.console.tcp import TcpConsole, check_bind, listen_socket, parse_listen, read_token
 from stoch_pi.control.controller import Controller, Mode, limit_mps
@@ -154,10 +155,12 @@ def _backend_options(options: RunOptions) -> dict:
 def run(options: RunOptions) -> dict:
     library = load_library(options.library or default_gait_library())
     library[options.gait]  # an unknown gait is bad input, before anything moves
+    if options.calibration is not None:  # a file given is a file checked, whether this backend reads it or not
+        load_calibration(options.calibration)
+    token = read_token(options.token_file) if options.token_file else None
     console_args = None
     if options.listen:  # checked before the backend opens: a bad console setting moves nothing
         host, port = parse_listen(options.listen)
-        token = read_token(options.token_file) if options.token_file else None
         check_bind(host, token)
         console_args = (host, port, token)
     controller = Controller(library, options.gait, options.controller)
