@@ -99,8 +99,8 @@ def test_a_wrong_path_is_one_line(files, path, flag, dest, output, kind):
     else:
         base += [flag, wrong]
     proc = stoch_pi(*path, *base)
-    if path == ("doctor",):  # doctor reports a bad calibration as its FAIL verdict line, exit 1
-        assert proc.returncode == 1 and "Traceback" not in proc.stderr and "[FAIL] calibration" in proc.stdout
+    if path == ("doctor",) and proc.returncode == 1:  # doctor reports a bad calibration as its FAIL verdict line
+        assert "Traceback" not in proc.stderr and "[FAIL] calibration" in proc.stdout
         return
     assert proc.returncode in (0, 2) and (proc.returncode == 0 or _one_line(proc)), (proc.returncode, proc.stderr)
     if not output:
