@@ -303,9 +303,27 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(summary))
     else:
-        for key, value in summary.items():
-            print(f"{key:<16} {value}")
+        print(human_summary(summary))
     return 1 if summary.get("fell") or summary["faults"] else 0  # a fault is never a success
+
+
+HIDDEN = {"first_tick_monotonic"}  # for scripts (bench's start-up figure): the JSON has it
+
+
+def human_summary(summary: dict) -> str:
+    """The run's summary as a person reads it: one aligned line a key, numbers plain, nested values inline."""
+
+    def plain(value) -> str:
+        if isinstance(value, dict):
+            return ", ".join(f"{k} {plain(v)}" for k, v in value.items())
+        if isinstance(value, list):
+            return "; ".join(plain(v) for v in value) or "none"
+        if isinstance(value, float) or hasattr(value, "item"):  # numpy scalars print as np.float64(...)
+            value = value.item() if hasattr(value, "item") else value
+            return f"{value:g}" if isinstance(value, float) else str(value)
+        return "-" if value is None else str(value)
+
+    return "\n".join(f"{key:<22} {plain(value)}" for key, value in summary.items() if key not in HIDDEN)
 
 
 def _need_terminal(what: str, instead: str) -> None:

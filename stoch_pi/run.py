@@ -191,7 +191,7 @@ def run(options: RunOptions) -> dict:
             log.warning("the last run ended on a fault (%s): starting limp, not %s, until an operator's command",
                         marker.reason(), mode)  # fmt: skip
             mode = "limp"
-        log.info("starting: %s", options.summary())
+        log.debug("settings: %s", options.summary())
         try:
             summary = _run(options, library, controller, notifier, telemetry, console_args, course, mode, marker)
         except BaseException as exc:
@@ -207,6 +207,9 @@ def run(options: RunOptions) -> dict:
 def _run(options: RunOptions, library, controller, notifier, telemetry, console_args, course, mode, marker) -> dict:
     console = None
     with open_backend(options.backend, **_backend_options(options)) as backend:
+        log.info("starting on the %s backend: %s at %s Hz, %s after the soft start%s%s", backend.name, options.gait,
+                 f"{options.rate_hz:g}", mode, f", {options.seconds:g} s" if options.seconds else "",
+                 f", telemetry {options.telemetry}" if options.telemetry else "")  # fmt: skip
         truth = TruthTracker(backend) if backend.ground_truth() is not None else None
         timer = WalkTimer(truth)
         observers = [timer, FaultLogger(), notifier] + [o for o in (course, telemetry) if o is not None]

@@ -163,3 +163,13 @@ def test_commanded_angles_of_a_log_that_has_none_is_one_line(tmp_path, synth_npz
         proc = stoch_pi("kmp", "extract", log, "--angles", "commanded", "--out", tmp_path / "lib.yaml")
         assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
     assert "is a directory" in proc.stderr
+
+
+def test_a_refused_run_prints_its_error_alone_and_the_summary_reads_plainly():
+    """`run --backend hardware` off a Pi had printed a ~1,400-character settings dump before its error; the
+    human summary had shown np.float64(10000.0) and internal keys."""
+    refused = stoch_pi("run", "--backend", "hardware", "--calibration", emulated_calibration(), "--seconds", "1")
+    assert refused.returncode == 2 and len(refused.stderr.strip().splitlines()) == 1, refused.stderr
+    ran = stoch_pi("run", "--backend", "null", "--seconds", "0.2")
+    assert ran.returncode == 0 and "np.float64" not in ran.stdout and "first_tick_monotonic" not in ran.stdout
+    assert "period_us_p50 10000" in ran.stdout and "starting on the null backend" in ran.stderr
