@@ -528,3 +528,46 @@ def test_install_service_refuses_an_executable_the_service_cannot_reach(tmp_path
     with pytest.raises(InputError, match="home directory, which the service cannot reach"):
         install_service(root=tmp_path, executable="/home/pi/stoch/bin/stoch-pi")
     assert not (tmp_path / "etc").exists()
+
+
+def test_vel_from_stand_walks_and_turn_says_when_it_applies(synthetic_library):
+    """`vel VX WZ` with motion asked for, from stand, starts walking (a cmd_vel user expects it); `turn` and
+    `speed` while standing say they apply from the next walk (they had replied ok and nothing moved)."""
+    from stoch_pi.console.protocol import in_tick
+    from stoch_pi.control.controller import Controller, Mode
+    from stoch_pi.control.loop import Runtime
+    from stoch_pi.hal.null import NullBackend
+    from tests.conftest import with_test_steering
+
+    rt = Runtime(NullBackend(rate_hz=100.0), Controller(with_test_steering(synthetic_library), "trot"))
+    rt.request_mode(Mode.STAND)
+    rt.run(2.0)
+
+    def console(line):  # what the loop runs for a console line
+        return in_tick(parse(line))(rt)
+
+    turn = console("turn 5")
+    assert turn["ok"] and "next walk" in turn["note"] and turn["mode"] == "stand"
+    vel = console("vel 0.3 0")
+    assert vel["ok"] and vel["mode"] == "walk", vel
+    rt.run(1.0)
+    assert rt.controller.mode is Mode.WALK and console("vel 0 0")["mode"] == "stand"
+
+
+def test_console_commands_and_deadman_stops_are_logged(loop, caplog):
+    from stoch_pi.console.tcp import TcpConsole
+
+    console = TcpConsole(loop, "127.0.0.1", 0, deadman_s=0.3).start()
+    try:
+        with caplog.at_level("INFO", logger="stoch_pi.console"):
+            s, f = _client(console.address[1])
+            assert _ask(f, b"walk")["ok"] and _ask(f, b"status")["ok"]
+            deadline = time.monotonic() + 3
+            while console.deadman_trips == 0 and time.monotonic() < deadline:
+                time.sleep(0.05)
+            s.close()
+    finally:
+        console.close()
+    messages = [r.getMessage() for r in caplog.records]
+    assert any("'walk' -> ok" in m and "127.0.0.1:" in m for m in messages), messages
+    assert not any("'status'" in m for m in messages) and any("deadman" in m for m in messages)

@@ -10,7 +10,8 @@ the control loop at its next tick (``Runtime.submit``); the reply carries the ti
     speed X           frequency scale 0.3..1.5 (1 = the gait's own frequency; `help` gives the range)
     turn W            yaw rate, deg/s, + = left (counter-clockwise); capped at the gait's maximum (the reply
                       says what it was set to); `turn 0` holds the heading the robot has now
-    vel VX WZ         forward speed m/s (0..the gait's fastest) and yaw rate deg/s; `vel 0 0` stands still
+    vel VX WZ         forward speed m/s (0..the gait's fastest) and yaw rate deg/s, walking (from stand, rest or
+                      limp too: a soft start first); `vel 0 0` stands still
     stand | stop      stop walking, finish in the stand pose (speed and turn reset)
     walk              walk, holding the heading it starts with (soft start first if the servos are off)
     rest              crouch and hold (speed and turn reset)
@@ -125,11 +126,19 @@ def apply(request: Request, runtime) -> dict:
     elif cmd == "turn":
         extra = {"turn": c.request_turn(request.argument)}
     elif cmd == "vel":
+        moving = any(request.argument) and c.mode is not Mode.WALK  # cmd_vel: asking for motion walks
+        why = runtime.safety.blocking() if moving else None
+        if why is not None:  # refused before anything is set: nothing changed
+            raise InputError(f"refused: {why} (limp is always accepted)")
         extra = c.request_velocity(*request.argument)
+        if moving:
+            runtime.request_mode(Mode.WALK)
     elif cmd in ("stand", "stop"):
         runtime.request_mode(Mode.STAND)
     elif cmd in ("walk", "rest", "limp"):
         runtime.request_mode(Mode(cmd))
+    if cmd in ("speed", "turn") and c.mode is not Mode.WALK:
+        extra["note"] = "not walking: it applies from the next walk"
     return {"ok": True, "command": cmd, "mode": str(c.mode), "gait": c.gait, **extra}
 
 

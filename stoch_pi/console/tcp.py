@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import contextlib
 import hmac
+import logging
 import os
 import selectors
 import socket
@@ -44,6 +45,8 @@ from stoch_pi.errors import InputError
 from stoch_pi.fileio import read_text
 
 LOOPBACK = ("127.0.0.1", "localhost", "::1")
+log = logging.getLogger("stoch_pi.console")
+QUIET = frozenset({"status", "help", "ping"})  # polled many times a second: not logged
 
 
 def read_token(path: str | os.PathLike) -> str:
@@ -90,6 +93,8 @@ class _Client:
     closing: bool = False
     eof: bool = False  # the peer has sent all it will: answer what it sent, then close
     pending: object | None = None  # the Request in the loop's inbox
+    pending_line: str = ""  # its line, for the log
+    peer: str = ""
     pending_since: float = 0.0
     blocked_since: float | None = None  # when the outbox first went over MAX_OUTBOX
     events: int = selectors.EVENT_READ  # what the selector watches for it (0: parked, not registered)
@@ -109,6 +114,13 @@ def listen_socket(host: str, port: int) -> socket.socket:
     listener.listen(8)
     listener.setblocking(False)
     return listener
+
+
+def _peer(sock: socket.socket) -> str:
+    with contextlib.suppress(OSError):
+        host, port = sock.getpeername()[:2]
+        return f"{host}:{port}"
+    return "?"
 
 
 def _keepalive(sock: socket.socket) -> None:
@@ -229,7 +241,7 @@ class TcpConsole:
             self._reply(victim, {"ok": False, "error": f"slot given to a newer client ({why})"})
             self._drop(victim)
         _keepalive(sock)
-        client = _Client(sock, since=now, last_seen=now)
+        client = _Client(sock, since=now, last_seen=now, peer=_peer(sock))
         self._clients[sock] = client
         self._selector.register(sock, selectors.EVENT_READ)
 
@@ -286,6 +298,9 @@ class TcpConsole:
                 return
             reply = {**(client.pending.reply or {}), "applied_tick": client.pending.applied_tick}
             client.pending = None
+            if client.pending_line.split(" ", 1)[0] not in QUIET:  # who, what, and what came of it
+                outcome = f"ok, mode {reply.get('mode')}" if reply.get("ok") else f"refused: {reply.get('error')}"
+                log.info("console %s: %r -> %s", client.peer, client.pending_line, outcome)
             self._reply(client, finish(reply))
         while client.pending is None and not client.closing and len(client.outbox) <= MAX_OUTBOX:
             newline = client.buffer.find(b"\n")
@@ -323,6 +338,7 @@ class TcpConsole:
             self._close_after_reply(client)
             return
         client.pending = self.runtime.submit_nowait(in_tick(request), on_done=self._wake)
+        client.pending_line = line.decode("ascii", "replace").strip()
         client.pending_since = time.monotonic()
 
     def _close_after_reply(self, client: _Client) -> None:
@@ -390,4 +406,5 @@ class TcpConsole:
             if self.runtime.controller.mode is Mode.WALK:
                 self.runtime.submit_nowait(lambda rt: rt.controller.request_mode(Mode.STAND) or {"ok": True})
                 self.deadman_trips += 1
+                log.warning("deadman: no motion command for %g s: stand", self.deadman_s)
             self._last_command = now
