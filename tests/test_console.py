@@ -571,3 +571,21 @@ def test_console_commands_and_deadman_stops_are_logged(loop, caplog):
     messages = [r.getMessage() for r in caplog.records]
     assert any("'walk' -> ok" in m and "127.0.0.1:" in m for m in messages), messages
     assert not any("'status'" in m for m in messages) and any("deadman" in m for m in messages)
+
+
+def test_the_keyboards_arrows_step_from_what_the_robot_is_doing(steerable_library):
+    """Walking on `w` at the gait's own cadence, Up had sent `vel 0.05 0` (from zero) and slowed the robot."""
+    import curses
+
+    from stoch_pi.console.keyboard import current_velocity, key_to_line
+    from stoch_pi.control.controller import Controller, Mode
+    from stoch_pi.control.loop import Runtime
+    from stoch_pi.hal.null import NullBackend
+
+    rt = Runtime(NullBackend(rate_hz=100.0), Controller(steerable_library, "trot"))
+    rt.request_mode(Mode.WALK)
+    rt.run(3.0)
+    status = rt.status()
+    assert status["vel"] is None and status["vx_mps"] > 0.3
+    line = key_to_line(curses.KEY_UP, [], current_velocity(status))
+    assert line == f"vel {status['vx_mps'] + 0.05:.2f} 0.0"

@@ -3,7 +3,8 @@
     w walk   s stop (stand)   r rest   l limp   1..9 gait   q quit
     up/down forward speed +-0.05 m/s   left/right yaw rate +-5 deg/s   c straight on (yaw rate 0)
 
-The arrows send ``vel VX WZ`` (a velocity command, from the last one); the gait picks its cadence and turning.
+The arrows send ``vel VX WZ`` (a velocity command, stepped from the last one, or from what the robot is doing);
+the gait picks its cadence and turning. The status line shows the forward speed the gait's speed curve gives.
 A listening console's deadman (2 s by default) stands the robot after the last motion key: the status this
 screen polls does not feed it, so hold a key (``w``, an arrow: the terminal repeats it) to keep walking.
 
@@ -55,8 +56,10 @@ def _status_line(status: dict) -> str:
         return f"error: {status.get('error')}"
     loop = status.get("loop", {})
     fault = f"  FAULT {status['fault']}" if status.get("fault") else ""
+    vx = status.get("vx_mps")
     return (
-        f"mode {status.get('mode'):<6} gait {status.get('gait'):<7} speed {status.get('speed'):.2f} "
+        f"mode {status.get('mode'):<6} gait {status.get('gait'):<7} "
+        f"{'' if vx is None else f'{vx:.2f} m/s '}(cadence x{status.get('speed'):.2f}) "
         f"turn {_turn(status.get('turn'))} (yaw {status.get('yaw_rate_deg_s'):+.1f}) deg/s "
         f"phase {status.get('phase'):.2f}  ticks {loop.get('ticks')} "
         f"overruns {loop.get('overruns')}{fault}"
@@ -84,6 +87,14 @@ def key_to_line(key: int, gaits: list[str], vel: tuple[float, float]) -> str | N
     return None
 
 
+def current_velocity(status: dict) -> tuple[float, float]:
+    """What the arrows step from: the last ``vel`` command, else what the robot is doing (its speed curve's
+    forward speed, its yaw-rate command): Up from a `w` walk at 0.92 m/s had sent `vel 0.05` and slowed it."""
+    if status.get("vel"):
+        return tuple(status["vel"])
+    return (status.get("vx_mps") or 0.0, status.get("turn") or 0.0)
+
+
 def _screen(stdscr, send: Callable[[str], dict]) -> None:
     curses.curs_set(0)
     stdscr.timeout(200)  # refresh the status 5x a second
@@ -102,7 +113,7 @@ def _screen(stdscr, send: Callable[[str], dict]) -> None:
         key = stdscr.getch()
         if key in (ord("q"), 27):
             return
-        line = key_to_line(key, gaits, status.get("vel") or (0.0, status.get("turn") or 0.0))
+        line = key_to_line(key, gaits, current_velocity(status))
         if line is not None:
             reply = send(line)
             last = f"> {line}: " + ("ok" if reply.get("ok") else reply.get("error", "?"))

@@ -462,4 +462,11 @@ class Controller:
             "heading_feedback": self.steering.feedback,  # walking steered by the IMU's heading this tick
             "fault": self.fault_reason or None,
             "pose_move": self._move is not None or self._pending is not None,  # soft start, rest: not walking
+            "vx_mps": self._expected_vx(),  # forward speed the gait's measured speed curve gives now (None: none)
         }
+
+    def _expected_vx(self) -> float | None:
+        gait = self.library[self._blend_to]
+        if gait.turning is None or gait.speed_curve is None:
+            return None
+        return round(self.expected_forward_mps(), 3)
