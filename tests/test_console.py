@@ -589,3 +589,26 @@ def test_the_keyboards_arrows_step_from_what_the_robot_is_doing(steerable_librar
     assert status["vel"] is None and status["vx_mps"] > 0.3
     line = key_to_line(curses.KEY_UP, [], current_velocity(status))
     assert line == f"vel {status['vx_mps'] + 0.05:.2f} 0.0"
+
+
+def test_the_keyboard_consoles_link_reconnects_and_never_replays_a_line(loop):
+    """The runtime went away under an open console (a service restart): ConnectionError, no reconnect. Now the
+    link says it is disconnected, drops that line, and connects again once the console is back."""
+    from stoch_pi.console.keyboard import TcpLink
+    from stoch_pi.console.tcp import TcpConsole
+
+    console = TcpConsole(loop, "127.0.0.1", 0).start()
+    port = console.address[1]
+    link = TcpLink("127.0.0.1", port)
+    assert link.send("status")["ok"]
+    console.close()
+    gone = link.send("walk")
+    assert not gone["ok"] and gone["disconnected"] and "was not sent" in gone["error"]
+    assert not link.send("status")["ok"]  # still nobody there
+    again = TcpConsole(loop, "127.0.0.1", port).start()
+    try:
+        back = link.send("status")
+        assert back["ok"] and back["mode"] != "walk"  # the walk sent while away was never applied
+    finally:
+        link.close()
+        again.close()

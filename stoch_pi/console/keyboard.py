@@ -15,6 +15,7 @@ TCP console cannot, and the status line is the ``status`` reply.
 
 from __future__ import annotations
 
+import contextlib
 import curses
 import json
 import socket
@@ -28,18 +29,26 @@ WZ_STEP_DEG_S = 5.0
 
 
 class TcpLink:
-    """A line-oriented client of the TCP console."""
+    """A line-oriented client of the TCP console that outlives the runtime it talks to: when the connection goes
+    (a service restart, a Wi-Fi drop), each later line tries once to connect again, and until it does the reply
+    says so (the screen shows it). A line sent while disconnected is not sent later: a motion command is never
+    replayed into a robot that may be doing something else by then."""
 
-    def __init__(self, host: str, port: int, token: str | None = None, timeout: float = 2.0):
+    def __init__(self, host: str, port: int, token: str | None = None, timeout: float = 1.0):
+        self.address, self.token, self.timeout = (host, port), token, timeout
+        self.sock = None
         try:
-            self.sock = socket.create_connection((host, port), timeout=timeout)
+            self._connect()
         except OSError as exc:
             raise InputError(f"cannot connect to the console at {host}:{port}: {exc.strerror or exc}") from None
-        self.file = self.sock.makefile("rwb")
-        if token:
-            self.send(f"auth {token}")
 
-    def send(self, line: str) -> dict:
+    def _connect(self) -> None:
+        self.sock = socket.create_connection(self.address, timeout=self.timeout)
+        self.file = self.sock.makefile("rwb")
+        if self.token:
+            self._exchange(f"auth {self.token}")
+
+    def _exchange(self, line: str) -> dict:
         self.file.write(line.encode() + b"\n")
         self.file.flush()
         reply = self.file.readline()
@@ -47,8 +56,25 @@ class TcpLink:
             raise ConnectionError("the console closed the connection")
         return json.loads(reply)
 
+    def send(self, line: str) -> dict:
+        try:
+            if self.sock is None:
+                self._connect()
+            return self._exchange(line)
+        except (OSError, ValueError) as exc:  # ConnectionError is an OSError; ValueError: a torn reply
+            self.close()
+            host, port = self.address
+            return {
+                "ok": False,
+                "disconnected": True,
+                "error": f"disconnected from {host}:{port} ({exc}); reconnecting (that line was not sent)",
+            }
+
     def close(self) -> None:
-        self.sock.close()
+        if self.sock is not None:
+            with contextlib.suppress(OSError):
+                self.sock.close()
+        self.sock = None
 
 
 def _status_line(status: dict) -> str:
