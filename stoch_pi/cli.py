@@ -336,7 +336,7 @@ def cmd_console(args: argparse.Namespace) -> int:
     from stoch_pi.console.keyboard import run_tcp
     from stoch_pi.console.tcp import parse_listen, read_token
 
-    host, port = parse_listen(args.address)
+    host, port = parse_listen(args.address, "console")
     _need_terminal("console", "from a script, send it lines: printf 'status\\n' | nc -q1 HOST PORT")
     run_tcp(host, port, read_token(args.token_file) if args.token_file else None)
     return 0

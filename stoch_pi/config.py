@@ -104,7 +104,7 @@ RANGES: dict[str, tuple[float, float, bool]] = {
 _FILE_KEYS = {
     "backend": str, "gait": str, "mode": str, "rate_hz": float, "library": Path, "calibration": Path,
     "telemetry": Path, "listen": str, "token_file": Path, "deadman_s": float, "seed": int, "realtime": bool,
-    "telemetry_max_mb": int, "output_enable_gpio": int, "speed": float, "turn": float,
+    "telemetry_max_mb": int, "output_enable_gpio": int, "speed": float, "turn": float, "seconds": float,
 }  # fmt: skip
 _CONTROLLER_KEYS = {"blend_cycles": "blend_cycles", "soft_start_speed_deg_s": "soft_start_speed",
                     "speed_rate": "speed_rate"}  # fmt: skip
@@ -155,6 +155,9 @@ def load_config(path: str | os.PathLike, base: RunOptions | None = None) -> RunO
     data = load_yaml(path, "configuration")
     opts = dataclasses.replace(base or RunOptions())
     known_keys(src, "", data, [*_FILE_KEYS, "safety", "controller"])
+    if "backend" in data and data["backend"] is None:  # YAML reads a bare null as nothing, not as a name
+        raise field_error(src, "backend", "empty (YAML reads null and ~ as no value); for the null backend write "
+                          "backend: 'null'")  # fmt: skip
     for key, kind in _FILE_KEYS.items():
         if key in data and data[key] is not None:
             setattr(opts, key, checked(src, key, data[key], kind))

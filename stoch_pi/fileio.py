@@ -121,7 +121,8 @@ def load_yaml(path: str | os.PathLike, kind: str) -> dict[str, Any]:
         problem = getattr(exc, "problem", None) or (str(exc).splitlines() or ["nesting too deep"])[0]
         raise InputError(f"{path}: not valid YAML{where}: {problem}") from None
     if not isinstance(data, dict):
-        raise InputError(f"{path}: a {kind} file must be a YAML mapping, got {type(data).__name__}")
+        got = "an empty file" if data is None else f"a {type(data).__name__}"
+        raise InputError(f"{path}: a {kind} file must be a YAML mapping (key: value lines), got {got}")
     return data
 
 

@@ -301,3 +301,24 @@ def test_number_lists_read_as_yaml_reads_them(tmp_path):
     ours, theirs = load_yaml(path, "test")["x"], yaml.safe_load(text)["x"]
     assert ours == theirs and [type(v) for v in ours] == [type(v) for v in theirs]
     assert math.copysign(1.0, ours[5]) == -1.0
+
+
+@pytest.mark.parametrize(("text", "match"), [
+    ("", "got an empty file"),
+    ("backend: null\n", "for the null backend write backend: 'null'"),  # YAML's null: it had run the sim
+])  # fmt: skip
+def test_an_empty_configuration_and_a_bare_null_backend_say_what_they_are(tmp_path, text, match):
+    from stoch_pi.config import load_config
+
+    path = tmp_path / "c.yaml"
+    path.write_text(text)
+    with pytest.raises(InputError, match=match):
+        load_config(path)
+
+
+def test_seconds_is_a_configuration_key_as_it_is_a_flag(tmp_path):
+    from stoch_pi.config import load_config
+
+    path = tmp_path / "c.yaml"
+    path.write_text("backend: 'null'\nseconds: 0.2\n")
+    assert load_config(path).seconds == 0.2

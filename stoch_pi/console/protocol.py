@@ -113,11 +113,12 @@ def apply(request: Request, runtime) -> dict:
     c = runtime.controller
     cmd = request.command
     if cmd == "status":
-        return {"ok": True, **runtime.status()}
+        return {"ok": True, "command": cmd, **runtime.status()}
     if cmd == "help":
-        return {"ok": True, "help": help_text(), "gaits": c.library.names(), "speed_range": c.config.speed_range}
+        return {"ok": True, "command": cmd, "help": help_text(), "gaits": c.library.names(),
+                "speed_range": c.config.speed_range}  # fmt: skip
     if cmd == "ping":
-        return {"ok": True, "pong": True}
+        return {"ok": True, "command": cmd, "pong": True}
     extra: dict = {}
     if cmd == "gait":
         c.request_gait(request.argument)

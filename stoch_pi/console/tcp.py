@@ -66,10 +66,10 @@ def check_bind(host: str, token: str | None) -> None:
         raise InputError(f"refusing to listen on {host}: a non-loopback console needs --token-file")
 
 
-def parse_listen(text: str) -> tuple[str, int]:
+def parse_listen(text: str, what: str = "--listen") -> tuple[str, int]:
     host, sep, port = text.rpartition(":")
     if not sep or not port.isdigit() or not 0 <= int(port) <= 65535:
-        raise InputError(f"--listen: expected HOST:PORT (e.g. 127.0.0.1:7600), got {text!r}")
+        raise InputError(f"{what}: expected HOST:PORT (e.g. 127.0.0.1:7600), got {text!r}")
     return host.strip("[]") or "127.0.0.1", int(port)
 
 

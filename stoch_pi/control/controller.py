@@ -453,7 +453,7 @@ class Controller:
             "blending": self._blend_from is not None,
             "phase": round(self.phase, 4),
             "speed": round(self.speed, 3),
-            "speed_target": self.speed_target,
+            "speed_target": round(self.speed_target, 3),
             "vel": self.velocity,
             "turn": round(self.steering.command_deg_s, 2) if self.steering.engaged else None,  # yaw-rate command
             "turn_u": round(self.steering.u, 3),  # the turning amount it takes now
