@@ -36,7 +36,7 @@ import math
 import multiprocessing as mp
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -226,7 +226,11 @@ class Learner:
         best = self.best or {}
         np.savez(self.out / "checkpoint.npz", theta=self.theta, iteration=self.iteration,
                  history=json.dumps(self.history), best=json.dumps({**best, "theta": list(best.get("theta", []))}),
-                 seed=self.seed, gait=self.gait)  # fmt: skip
+                 seed=self.seed, gait=self.gait, settings=json.dumps(self._settings()))  # fmt: skip
+
+    def _settings(self) -> dict:
+        """What a resumed run must share with the one it continues (more iterations may be asked for)."""
+        return {k: v for k, v in asdict(self.cfg).items() if k != "iterations"}
 
     def load_checkpoint(self) -> None:
         path = self.out / "checkpoint.npz"
@@ -234,6 +238,13 @@ class Learner:
             if str(z["gait"]) != self.gait or int(z["seed"]) != self.seed:
                 raise InputError(f"{path}: a checkpoint of {z['gait']} seed {int(z['seed'])}, not {self.gait} "
                                  f"seed {self.seed}")  # fmt: skip
+            if "settings" in z.files:  # (older checkpoints did not keep them)
+                saved, now = json.loads(str(z["settings"])), self._settings()
+                changed = sorted(k for k in now if k in saved and saved[k] != now[k])
+                if changed:
+                    was = ", ".join(f"--{k.replace('_', '-')} {saved[k]} (now {now[k]})" for k in changed)
+                    raise InputError(f"{path}: --resume continues a run made with {was}: give the same, or another "
+                                     "--out")  # fmt: skip
             self.theta, self.iteration = z["theta"], int(z["iteration"])
             self.history = json.loads(str(z["history"]))
             best = json.loads(str(z["best"]))
@@ -344,11 +355,14 @@ def main(argv: list[str] | None = None) -> int:
     return run(p.parse_args(argv))
 
 
+DEFAULT_SOURCE = Path("gaits/sources/trot.yaml")  # the checkout's (the wheel carries the library only)
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     d = ArsConfig()
     p.add_argument("--gait", choices=GAITS, default="trot", help="which symmetry the actions share")
     p.add_argument("--out", type=Path, required=True, help="directory for the checkpoint, log, library, figure")
-    p.add_argument("--iterations", type=int, default=d.iterations, help=f"ARS iterations (default {d.iterations})")
+    p.add_argument("--iterations", type=int, default=d.iterations, help="ARS iterations")
     p.add_argument("--workers", type=int, default=max(1, mp.cpu_count()), help="rollout processes")
     p.add_argument("--seed", type=int, default=0, help="the same seed gives the same policy")
     p.add_argument("--directions", type=int, default=d.directions, help="ARS directions per iteration")
@@ -358,7 +372,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--eval-seconds", type=float, default=d.eval_seconds, help="horizon of each replay")
     p.add_argument("--eval-robots", type=int, default=d.eval_robots, help="held-out randomised robots per replay")
     p.add_argument("--log-steps", type=int, default=4800, help="steps of the learned gait logged at the end")
-    p.add_argument("--source", type=Path, default=Path("gaits/sources/trot.yaml"), help="warm-start foot path")
+    p.add_argument("--source", type=Path, default=DEFAULT_SOURCE, help="warm-start foot path")
     p.add_argument("--resume", action="store_true", help="continue from DIR/checkpoint.npz")
 
 
@@ -372,6 +386,12 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--top must be in 1..{args.directions} (the directions), got {args.top}")
     if not (args.eval_seconds > 0.0):
         raise InputError(f"--eval-seconds must be positive, got {args.eval_seconds}")
+    if not args.source.is_file() and args.source == DEFAULT_SOURCE:
+        raise InputError(f"{DEFAULT_SOURCE}: the default warm-start foot path is in a checkout of stoch-pi, not in "
+                         "an installed one: run learn from a checkout's top folder, or give --source FILE")  # fmt: skip
+    if (args.out / "policy.json").exists() and not args.resume:
+        raise InputError(f"{args.out}: holds a finished run (policy.json); give another --out, or --resume to go on "
+                         "with it")  # fmt: skip
     cfg = ArsConfig(iterations=args.iterations, directions=args.directions, top=args.top,
                     episode_steps=args.episode_steps, eval_every=args.eval_every, eval_seconds=args.eval_seconds,
                     eval_robots=args.eval_robots)  # fmt: skip

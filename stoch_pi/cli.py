@@ -622,7 +622,11 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     t.add_argument("--out", type=Path, required=True)
     t.set_defaults(func=cmd_telemetry_plot)
 
-    le = sub.add_parser("learn", help="learn a gait in simulation (ARS), log it and extract its kMPs")
+    le = sub.add_parser(
+        "learn",
+        help="learn a gait in simulation (ARS), log it and extract its kMPs",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
     if command == "learn":
         try:
             from sim_backend.learn import add_arguments

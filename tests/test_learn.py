@@ -184,3 +184,28 @@ def test_a_drawn_push_shoves_the_robot():
     k = min(pushes)
     assert np.abs(pushed[k : k + 20] - still[k : k + 20]).max() > 0.05  # m/s: the push moved the body
     assert np.array_equal(pushed[:k], still[:k])  # and nothing before it differed
+
+
+def test_a_finished_run_is_not_overwritten_and_a_resume_must_keep_its_settings(tmp_path):
+    """learn --out over a finished run had replaced it without asking; --resume had taken changed settings
+    silently (more iterations is what a resume is for, and stays allowed)."""
+    from stoch_pi.cli import main
+
+    out = tmp_path / "run"
+    assert main(["learn", *TINY, "--workers", "1", "--out", str(out)]) == 0
+    before = (out / "policy.json").read_text()
+    assert main(["learn", *TINY, "--workers", "1", "--out", str(out)]) == 2
+    assert (out / "policy.json").read_text() == before
+    changed = [a if a != "40" else "50" for a in TINY]  # --episode-steps 40 -> 50
+    assert main(["learn", *changed, "--workers", "1", "--resume", "--out", str(out)]) == 2
+    assert (out / "policy.json").read_text() == before
+
+
+def test_learns_help_gives_its_defaults_and_its_source_outside_a_checkout_is_one_line(tmp_path, monkeypatch):
+    from tests.conftest import stoch_pi
+
+    helped = " ".join(stoch_pi("learn", "--help").stdout.split())  # (argparse wraps its lines)
+    assert "(default: 150)" in helped and "(default: gaits/sources/trot.yaml)" in helped
+    monkeypatch.chdir(tmp_path)  # an installed stoch-pi, run anywhere but a checkout
+    proc = stoch_pi("learn", *TINY, "--out", tmp_path / "run")
+    assert proc.returncode == 2 and "run learn from a checkout" in proc.stderr and len(proc.stderr.splitlines()) == 1
