@@ -366,7 +366,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--workers", type=int, default=max(1, mp.cpu_count()), help="rollout processes")
     p.add_argument("--seed", type=int, default=0, help="the same seed gives the same policy")
     p.add_argument("--directions", type=int, default=d.directions, help="ARS directions per iteration")
-    p.add_argument("--top", type=int, default=d.top, help="ARS: directions kept per update")
+    p.add_argument("--top", type=int, help=f"ARS: directions kept per update (default: {d.top}, or all the directions "
+                   "if fewer)")  # fmt: skip
     p.add_argument("--episode-steps", type=int, default=d.episode_steps, help="steps per rollout (100 Hz)")
     p.add_argument("--eval-every", type=int, default=d.eval_every, help="iterations between replays")
     p.add_argument("--eval-seconds", type=float, default=d.eval_seconds, help="horizon of each replay")
@@ -382,6 +383,8 @@ def run(args: argparse.Namespace) -> int:
     for name in ("iterations", "workers", "directions", "episode_steps", "eval_every", "eval_robots", "log_steps"):
         if getattr(args, name) < 1:
             raise InputError(f"--{name.replace('_', '-')} must be at least 1, got {getattr(args, name)}")
+    if args.top is None:  # --directions 2 alone had failed on --top's default of more than 2
+        args.top = min(ArsConfig().top, args.directions)
     if not 1 <= args.top <= args.directions:
         raise InputError(f"--top must be in 1..{args.directions} (the directions), got {args.top}")
     if not (args.eval_seconds > 0.0):

@@ -397,6 +397,7 @@ def run_bench(
     result.update(bench_tick(library, repeats, rate_hz=rate_hz))
     for q in ("p50", "p99"):  # the budget: how much of a control period the whole tick takes on this machine
         result[f"tick_share_of_period_{q}"] = round(result[f"tick_us_{q}"] * rate_hz / 1e6, 4)
+    result["verdict"] = tick_verdict(result["tick_share_of_period_p99"], rate_hz)
     result.update(bench_switch_storm(library, repeats, rate_hz=rate_hz))
     print("bench: start-up, loop jitter, servo writes...", file=sys.stderr, flush=True)
     result.update(bench_startup(library, repeats))
@@ -412,6 +413,16 @@ def run_bench(
         result.update(bench_extraction(repeats))
         result["peak_rss_mb_with_offline_extraction"] = _peak_rss_mb()  # an offline tool's, not the robot's
     return result
+
+
+def tick_verdict(share_p99: float, rate_hz: float) -> str:
+    """One line a person can act on: whether the tick leaves the period room for the buses and the jitter."""
+    period_ms = 1e3 / rate_hz
+    if share_p99 <= 0.25:
+        return f"fits the {period_ms:g} ms tick: its p99 takes {share_p99:.0%} of it"
+    if share_p99 <= 0.6:
+        return f"fits the {period_ms:g} ms tick, tightly: its p99 takes {share_p99:.0%} (the buses need the rest)"
+    return f"does not fit the {period_ms:g} ms tick: its p99 takes {share_p99:.0%}; lower --rate or the load"
 
 
 def _peak_rss_mb() -> float:

@@ -83,15 +83,21 @@ def _turning_summary(t) -> dict:
 def cmd_gaits_list(args: argparse.Namespace) -> int:
     lib = _load_library(args.library)
     rows = [
-        {"name": g.name, "frequency_hz": g.frequency_hz, "description": g.description, "source": lib.source}
+        {"name": g.name, "frequency_hz": g.frequency_hz, "description": g.description, "source": lib.source,
+         # what a user chooses a gait by: its measured speeds and how fast it can turn (None: not measured)
+         "fastest_mps": None if g.speed_curve is None else max(g.speed_curve.speed_mps),
+         "max_yaw_rate_deg_s": None if g.turning is None else g.turning.max_yaw_rate_deg_s}
         for g in lib
-    ]
+    ]  # fmt: skip
     if args.json:
         print(json.dumps(rows))
     else:
         print(f"{lib.source}: {len(rows)} gaits over {lib.kmps.components} kMPs")
         for r in rows:
-            print(f"  {r['name']:<10} {r['frequency_hz']:5.2f} Hz  {r['description']}")
+            limits = "" if r["fastest_mps"] is None else f"up to {r['fastest_mps']:.2f} m/s"
+            if r["max_yaw_rate_deg_s"] is not None:
+                limits += f", turns {r['max_yaw_rate_deg_s']:.0f} deg/s"
+            print(f"  {r['name']:<10} {r['frequency_hz']:5.2f} Hz  {limits:<31} {r['description']}")
     return 0
 
 
@@ -431,8 +437,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
             backend=args.backend,
         )
     for key, value in result.items():
-        if not args.json:
+        if not args.json and key != "verdict":
             print(f"{key:<28} {value}")
+    if not args.json and "verdict" in result:
+        print(f"\n{result['verdict']}")
     if args.json:
         print(json.dumps(result))
     return 0

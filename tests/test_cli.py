@@ -122,3 +122,28 @@ def test_gaits_show_gives_every_shipped_gait_its_steering():
         assert "sim_backend.steering" in turning["provenance"]["command"]
     text = run("gaits", "show", "trot").stdout
     assert "capped at" in text and "S_left_spin" in text and "speed curve" in text
+
+
+def test_the_small_answers_a_newcomer_asked_for(synthetic_library, tmp_path):
+    """gaits list names each gait's speed and turn limits; calibrate --check of the uncalibrated template says
+    so; bench ends in a verdict; `walk` from rest says it walks after the soft start."""
+    from stoch_pi.bench import tick_verdict
+    from stoch_pi.console.protocol import in_tick, parse
+    from stoch_pi.control.controller import Controller, Mode
+    from stoch_pi.control.loop import Runtime
+    from stoch_pi.data import shipped_dir
+    from stoch_pi.hal.null import NullBackend
+
+    rows = json.loads(run("gaits", "list", "--json").stdout)
+    trot = next(r for r in rows if r["name"] == "trot")
+    assert trot["fastest_mps"] > 0.5 and trot["max_yaw_rate_deg_s"] > 5
+    assert (
+        "not made by stoch-pi calibrate"
+        in run("calibrate", "--check", shipped_dir("calibration") / "template.yaml").stdout
+    )
+    assert tick_verdict(0.01, 100.0).startswith("fits the 10 ms tick") and "does not fit" in tick_verdict(0.9, 100.0)
+    rt = Runtime(NullBackend(rate_hz=100.0), Controller(synthetic_library, "trot"))
+    rt.request_mode(Mode.REST)
+    rt.run(2.0)
+    reply = in_tick(parse("walk"))(rt)
+    assert reply["mode"] == "stand" and reply["then"] == "walk"

@@ -209,3 +209,11 @@ def test_learns_help_gives_its_defaults_and_its_source_outside_a_checkout_is_one
     monkeypatch.chdir(tmp_path)  # an installed stoch-pi, run anywhere but a checkout
     proc = stoch_pi("learn", *TINY, "--out", tmp_path / "run")
     assert proc.returncode == 2 and "run learn from a checkout" in proc.stderr and len(proc.stderr.splitlines()) == 1
+
+
+def test_fewer_directions_than_the_default_top_need_no_top(tmp_path):
+    """--directions 2 alone had failed on --top's default (more than 2): top is then all the directions."""
+    from stoch_pi.cli import main
+
+    no_top = [a for i, a in enumerate(TINY) if a != "--top" and TINY[i - 1] != "--top"]
+    assert main(["learn", *no_top, "--workers", "1", "--out", str(tmp_path / "run")]) == 0

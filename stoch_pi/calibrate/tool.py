@@ -31,6 +31,9 @@ def check_table(cal: Calibration) -> list[str]:
             f"{f'{j.min_us:.0f}-{j.max_us:.0f}':>13}{f'{lo:+.0f}..{hi:+.0f}':>13}{j.encoder_zero_count:>9}"
             f"{j.encoder_direction:>+8d}"
         )
+    if not cal.provenance:  # valid, but no tool measured it: the template's round numbers are no robot's
+        lines.append("note: no provenance: not made by stoch-pi calibrate (a template?); calibrate this robot "
+                     "before it drives (stoch-pi calibrate --out FILE)")  # fmt: skip
     return lines
 
 

@@ -140,6 +140,8 @@ def apply(request: Request, runtime) -> dict:
         runtime.request_mode(Mode(cmd))
     if cmd in ("speed", "turn") and c.mode is not Mode.WALK:
         extra["note"] = "not walking: it applies from the next walk"
+    if c.walking_next:  # `walk` from rest or limp replies mode stand: the soft start comes first
+        extra["then"] = "walk"
     return {"ok": True, "command": cmd, "mode": str(c.mode), "gait": c.gait, **extra}
 
 

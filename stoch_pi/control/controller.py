@@ -286,6 +286,11 @@ class Controller:
             self.mode = mode  # stand <-> walk: the amplitude fades
 
     @property
+    def walking_next(self) -> bool:
+        """A move under way (a soft start) ends in walking."""
+        return self._walk_after_move and (self._move is not None or self._pending is not None)
+
+    @property
     def outputs_off(self) -> bool:
         """The servos are unpowered now: limp, a limp fault, or a soft start still waiting for a pose."""
         return not self._enabled or (self.mode is FAULT and self._fault_limp)
