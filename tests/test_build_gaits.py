@@ -10,6 +10,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from sim_backend.build_gaits import Ledger
 from tests.conftest import needs_pybullet, needs_scipy
 
@@ -41,6 +43,7 @@ def _stopped_at(command: list[str], step: str) -> str:
     return "".join(seen)
 
 
+@pytest.mark.slow  # ~46 s: the suite's default run leaves it to its own step (.ci/run runs it)
 def test_a_miniature_build_runs_every_step_into_its_own_folder_and_repeats_exactly_stopped_or_not(tmp_path):
     from stoch_pi.gait import load_library
 

@@ -64,7 +64,7 @@ BASE = {  # a valid call of each subcommand, from which one argument at a time i
     ("doctor",): ["--backend", "emulated", "--calibration", str(emulated_calibration())],
     ("telemetry", "plot"): ["{tel}", "--out", "{out}/plot"],
     ("learn",): [],
-    ("bench",): ["--repeats", "1"],
+    ("bench",): ["--repeats", "1", "--no-offline", "--jitter-seconds", "0.2"],
 }
 
 
