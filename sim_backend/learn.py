@@ -34,6 +34,7 @@ import argparse
 import json
 import math
 import multiprocessing as mp
+import signal
 import sys
 import time
 from dataclasses import asdict, dataclass
@@ -291,16 +292,23 @@ class Learner:
             self.load_checkpoint()
             self.resumed_at = self.iteration
             self.log(f"resumed at iteration {self.iteration}")
-        t0 = time.monotonic()
-        with mp.get_context("fork").Pool(self.workers) as pool:
-            if self.iteration == 0 and self.best is None:
-                score = self.evaluate(pool)
-                self.best = {**score, "iteration": 0, "theta": self.theta.copy()}
-                self.log(f"start (the scripted foot path): replay {_fmt(score)}")
-            while self.iteration < self.cfg.iterations:
-                record = self.step(pool)
-                self.save_checkpoint()
-                self.log(progress(record, self.cfg.iterations, time.monotonic() - t0, self.best))
+        t0, first = time.monotonic(), self.iteration
+        try:  # the workers leave Ctrl-C to this process (each had printed its own traceback)
+            with mp.get_context("fork").Pool(self.workers, initializer=_leave_interrupts) as pool:
+                if self.iteration == 0 and self.best is None:
+                    score = self.evaluate(pool)
+                    self.best = {**score, "iteration": 0, "theta": self.theta.copy()}
+                    self.log(f"start (the scripted foot path): replay {_fmt(score)}")
+                while self.iteration < self.cfg.iterations:
+                    record = self.step(pool)
+                    self.save_checkpoint()
+                    done = self.iteration - first
+                    eta = (time.monotonic() - t0) / done * (self.cfg.iterations - self.iteration)
+                    self.log(progress(record, self.cfg.iterations, time.monotonic() - t0, self.best, eta))
+        except KeyboardInterrupt:
+            self.log(f"interrupted at iteration {self.iteration}; the checkpoint is kept: run the same command with "
+                     "--resume to go on")  # fmt: skip
+            raise
         return self.policy(self.best["theta"])
 
 
@@ -308,7 +316,12 @@ def _fmt(score: dict) -> str:
     return f"median {score['median_mps']:.2f} m/s, worst {score['worst_mps']:.2f}, falls {score['falls']}"
 
 
-def progress(record: dict, total: int, elapsed_s: float, best: dict | None) -> str:
+def _leave_interrupts() -> None:
+    """A rollout worker's start: Ctrl-C reaches the whole process group; the parent answers it."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def progress(record: dict, total: int, elapsed_s: float, best: dict | None, eta_s: float | None = None) -> str:
     i = record["iteration"]
     bar = "#" * round(20 * i / total)
     line = f"[{bar:<20}] {i}/{total} reward {record['reward_mean']:.2f} (best {record['reward_best']:.2f})"
@@ -316,7 +329,7 @@ def progress(record: dict, total: int, elapsed_s: float, best: dict | None) -> s
         line += f", replay {_fmt(record['replay'])}"
     if best is not None:
         line += f"; kept: iteration {best['iteration']}"
-    return line + f", {elapsed_s / 60:.1f} min"
+    return line + f", {elapsed_s / 60:.1f} min" + ("" if eta_s is None else f", ~{eta_s / 60:.1f} min to go")
 
 
 # ------------------------------------------------------------------------------------------------ the ending

@@ -217,3 +217,25 @@ def test_fewer_directions_than_the_default_top_need_no_top(tmp_path):
 
     no_top = [a for i, a in enumerate(TINY) if a != "--top" and TINY[i - 1] != "--top"]
     assert main(["learn", *no_top, "--workers", "1", "--out", str(tmp_path / "run")]) == 0
+
+
+def test_ctrl_c_in_a_two_worker_learn_is_one_line_that_says_how_to_resume(tmp_path):
+    """Ctrl-C reaches the whole process group: each rollout worker had printed a ForkPoolWorker traceback."""
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    long = [a if a != "2" or TINY[i - 1] != "--iterations" else "200" for i, a in enumerate(TINY)]
+    cmd = [sys.executable, "-m", "stoch_pi", "learn", *long, "--workers", "2", "--out", str(tmp_path / "run")]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        while "1/200" not in (line := proc.stderr.readline()):  # an iteration is done: the pool is busy
+            assert line, "learn never got going"
+        os.killpg(proc.pid, signal.SIGINT)  # what the terminal's Ctrl-C does
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130 and "Traceback" not in err, err[-3000:]
+    assert "--resume to go on" in err and (tmp_path / "run" / "checkpoint.npz").exists()
