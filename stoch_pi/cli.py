@@ -296,9 +296,10 @@ def cmd_run(args: argparse.Namespace) -> int:
             given[flag] = True
     options = dataclasses.replace(options, **given)  # each flag was range-checked by its argparse type
     simulated = options.backend in ("sim", "emulated")
-    if options.record is not None and options.seconds is None:
-        raise InputError("--record needs --seconds: a recording runs lockstep (rendering is slower than real time)")
     endless = options.seconds is None and options.course is None
+    if options.record is not None and endless:  # a course ends by itself: it may be recorded
+        raise InputError("--record needs --seconds (or --course): a recording runs lockstep (rendering is slower "
+                         "than real time)")  # fmt: skip
     if simulated and not options.realtime and options.record is None and (options.listen or endless):
         # a console, or a person watching a run with no end, needs the robot's own pace: lockstep would race
         options = dataclasses.replace(options, realtime=True)
@@ -580,8 +581,8 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     r.add_argument("--speed", type=flag("speed"), help="initial frequency scale, 0.3..1.5 (default 1)")
     r.add_argument("--turn", type=flag("turn"), help="initial yaw rate, deg/s, + = left (capped per gait; default 0)")
     r.add_argument("--course", help="walk a course by dead reckoning (velocity and heading, no position feedback): "
-                   "square:SIDE[:VX] (m, m/s); the run ends when it is done; the summary gives "
-                   "course_closing_error_m (sim)")  # fmt: skip
+                   "square:SIDE[:VX] (m, m/s); the run ends when it is done (lockstep on sim/emulated, as fast as it "
+                   "can, unless --realtime); the summary gives course_closing_error_m (sim)")  # fmt: skip
     _library_arg(r)
     r.add_argument("--json", action="store_true", help="last line: one JSON summary object")
     r.set_defaults(func=cmd_run)

@@ -240,3 +240,12 @@ def test_a_course_on_a_gait_that_cannot_turn_is_refused_before_anything_moves(tm
     proc = _run("--backend", "sim", "--gait", "trot", "--library", str(path), "--course", "square:2", "--json")
     assert proc.returncode == 2 and "trot cannot turn" in proc.stderr, proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1 and "mode walk" not in proc.stderr
+
+
+@pytest.mark.slow  # ~8 s of rendering
+def test_a_course_may_be_recorded_since_it_ends_by_itself(tmp_path):
+    """--course ... --record had been refused for want of --seconds, though a course ends by itself."""
+    gif = tmp_path / "square.gif"
+    proc = stoch_pi("run", "--backend", "sim", "--course", "square:0.2", "--record", gif, "--json")
+    assert proc.returncode == 0 and gif.stat().st_size > 0, proc.stderr[-2000:]
+    assert "course_closing_error_m" in json.loads(proc.stdout.strip().splitlines()[-1])  # it ended by itself
