@@ -111,7 +111,7 @@ class CourseDriver:
             return
         steering, t = c.steering, runtime.t
         if self._start is None:
-            if not (c.mode is Mode.WALK and not c.status()["pose_move"]):
+            if not (c.mode is Mode.WALK and not c.pose_move):
                 return  # wait for the soft start to finish walking
             self._start = steering.yaw if steering.yaw is not None else 0.0
             self._gait = c.gait  # walked in this gait throughout

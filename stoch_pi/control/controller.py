@@ -466,12 +466,17 @@ class Controller:
             "heading_error_deg": round(self.steering.error_deg, 2),
             "heading_feedback": self.steering.feedback,  # walking steered by the IMU's heading this tick
             "fault": self.fault_reason or None,
-            "pose_move": self._move is not None or self._pending is not None,  # soft start, rest: not walking
+            "pose_move": self.pose_move,  # soft start, rest: not walking
             "vx_mps": self._expected_vx(),  # forward speed the gait's measured speed curve gives now (None: none)
         }
 
     def _expected_vx(self) -> float | None:
-        gait = self.library[self._blend_to]
+        gait = self.library[self.gait]  # the gait require_steering reads (a switch to it may be queued)
         if gait.turning is None or gait.speed_curve is None:
             return None
         return round(self.expected_forward_mps(), 3)
+
+    @property
+    def pose_move(self) -> bool:
+        """A move to a pose is under way or waiting (soft start, rest): not walking the gait."""
+        return self._move is not None or self._pending is not None

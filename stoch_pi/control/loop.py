@@ -173,7 +173,7 @@ class Runtime:
             deadline = self.ticks + round(timeout_s * self.backend.rate_hz)
             while self.ticks < deadline:
                 self.tick()
-                if not self.controller.status()["pose_move"]:
+                if not self.controller.pose_move:
                     break
         self.controller.request_mode(Mode.LIMP)
         self.tick()
