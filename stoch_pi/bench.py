@@ -128,7 +128,7 @@ class _SwitchingWalk:
         c = self.rt.controller
         names = c.library.names()
         for k in range(samples.size):
-            if c.status()["blending"]:
+            if c.blending:
                 self.blend_ticks += 1
             elif self.plain_ticks >= self.blend_ticks:
                 c.request_gait(names[(names.index(c.gait) + 1) % len(names)])
@@ -138,7 +138,7 @@ class _SwitchingWalk:
             t0 = time.perf_counter()
             self.rt.tick()
             samples[k] = time.perf_counter() - t0
-            blending[k] = c.status()["blending"]
+            blending[k] = c.blending
 
 
 TICK_CHUNK = 500  # ticks timed on one runtime before the other's turn

@@ -455,7 +455,7 @@ class Controller:
         return {
             "mode": str(self.mode),
             "gait": self.gait,
-            "blending": self._blend_from is not None,
+            "blending": self.blending,
             "phase": round(self.phase, 4),
             "speed": round(self.speed, 3),
             "speed_target": round(self.speed_target, 3),
@@ -475,6 +475,11 @@ class Controller:
         if gait.turning is None or gait.speed_curve is None:
             return None
         return round(self.expected_forward_mps(), 3)
+
+    @property
+    def blending(self) -> bool:
+        """A gait switch is under way."""
+        return self._blend_from is not None
 
     @property
     def pose_move(self) -> bool:
