@@ -330,3 +330,15 @@ def test_a_tracking_fault_is_latched_until_an_operator_command_then_watched_agai
     backend.write = blocked
     rt.run(2.0)
     assert [f.kind for f in rt.safety.faults].count("tracking") == 2 and rt.controller.mode is Mode.FAULT
+
+
+def test_the_orderly_stop_does_not_power_a_robot_left_limp_by_a_fault(synthetic_library):
+    """SIGTERM (systemctl stop) after a tilt fault: the stop's crouch had soft-started the limp robot lying on
+    its side, then cut it. Now a robot whose outputs are off stays off through the stop."""
+    backend, rt = _walking_null_runtime(synthetic_library)
+    backend._imu = _tilted(70)
+    rt.run(0.1)
+    powered = []
+    rt.observers.append(lambda runtime, state, command: powered.append(command.enabled))
+    rt.settle_to_rest(timeout_s=1.5)
+    assert powered and not any(powered) and str(rt.controller.mode) in ("fault", "limp")

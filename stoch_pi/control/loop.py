@@ -167,8 +167,9 @@ class Runtime:
                 break
 
     def settle_to_rest(self, timeout_s: float = 3.0) -> None:
-        """The orderly stop: crouch into the rest pose at soft-start speed, then cut the outputs."""
-        if self.controller.mode is not Mode.LIMP:
+        """The orderly stop: crouch into the rest pose at soft-start speed, then cut the outputs. A robot whose
+        outputs are already off (limp, a limp fault) stays so: the stop must not power a robot on its side."""
+        if not self.controller.outputs_off:
             self.controller.request_mode(Mode.REST)
             deadline = self.ticks + round(timeout_s * self.backend.rate_hz)
             while self.ticks < deadline:
