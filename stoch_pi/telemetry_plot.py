@@ -95,9 +95,13 @@ def plot_telemetry(path: str | os.PathLike, out: str | os.PathLike) -> list[Path
         gait_ax.set_yticks(range(len(gaits)), gaits, fontsize=7)
     gait_ax.set_ylabel("gait")
     if "fault" in d:
-        for tf in t[d["fault"] > 0]:
+        kinds = [str(k) for k in d.get("fault_kinds", [])]
+        for tf, code in zip(t[d["fault"] > 0], d["fault"][d["fault"] > 0], strict=True):
             for ax in axes:
                 ax.axvline(tf, color="red", lw=1.5, alpha=0.7)
+            kind = kinds[code - 1] if 0 < code <= len(kinds) else "fault"
+            axes[0].annotate(kind, (tf, 0.55), xycoords=("data", "axes fraction"), rotation=90, va="center",
+                             ha="right", color="red", fontsize=8)  # fmt: skip
     gait_ax.set_xlabel("t (s)")
     for ax in axes:
         ax.grid(alpha=0.3)
