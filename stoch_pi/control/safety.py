@@ -22,11 +22,10 @@ its condition has cleared):
   (a blocked or stalled joint);
 * ``wiring``: a joint that follows another joint's command better than its own -> limp (control/wiring.py);
 * ``calibration``: a joint whose reading does not follow its command as a true calibration would -> limp: in a
-  soft start's first moments (``starting``), a reading more than ``start_tracking_deg`` from its command for
-  START_TICKS ticks
-  (the soft start moves from the *measured* pose: with an encoder 25 deg off or mirrored, or a servo zero off, the
-  servo jumps toward its pulse at power-on and the reading shows it at once; the outputs are cut two ticks into
-  the jump); while powered, a mean reading ``offset_limit_deg`` from the mean command, or a reading moving
+  soft start's first moments (``starting``), a reading more than ``start_tracking_deg`` from its command (the
+  soft start moves from the *measured* pose: with an encoder 25 deg off or mirrored, or a servo zero off, the
+  servo jumps toward its pulse at power-on and the reading shows it at once; the outputs are cut at the next
+  tick); while powered, a mean reading ``offset_limit_deg`` from the mean command, or a reading moving
   against its command (control/wiring.py);
 * ``sensor``: joint or IMU readings invalid for ``stale_ticks`` ticks in a row -> rest (crouch and hold), or
   stay limp if the outputs were off (a move needs a pose to start from);
@@ -58,7 +57,6 @@ from stoch_pi.hal.base import Command, ImuSample, State
 LIMP_FAULTS = ("tilt", "tracking", "wiring", "bus", "power", "calibration")
 FAULT_KINDS = ("tilt", "tracking", "sensor", "overrun", "wiring", "bus", "power", "calibration")
 ACKNOWLEDGED = {"tracking", "overrun", "wiring", "power", "calibration"}  # latched until an operator's command
-START_TICKS = 1  # ticks in a row over the soft start's bound: one reading's glitch is not a fault
 TILT_HYSTERESIS_DEG = 5.0
 KEEP_FAULTS = 100
 QUATERNION_NORM_TOL = 0.1  # |q|^2 within 1 +- this: every backend's orientation is normalised
@@ -74,9 +72,7 @@ class SafetyConfig:
     tracking_limit_deg: float = 30.0
     tracking_window_s: float = 0.5
     start_tracking_deg: float = 10.0  # in a soft start (simulated, a whole one: 3.5 nominal, 7.8 randomised)
-    offset_limit_deg: float = (
-        15.0  # 1 s mean reading - mean command (simulated, the bound: 6.5 nominal, 10.5 randomised)
-    )
+    offset_limit_deg: float = 15.0  # 1 s mean reading - mean command (the bound, simulated: 6.5, randomised 10.5)
     stale_ticks: int = 5
     overrun_limit: int = 10
     frozen_travel_deg: float = 8.0
@@ -113,7 +109,6 @@ class Safety:
         self._frozen_travel = math.radians(self.config.frozen_travel_deg)
         self._wiring = WiringCheck(offset_limit_deg=self.config.offset_limit_deg)
         self._start_limit = math.radians(self.config.start_tracking_deg)
-        self._start_over = 0  # ticks in a row over the soft start's bound
         self._t_prev: float | None = None
         self._n = 0
         self._frozen: np.ndarray | None = None
@@ -230,36 +225,35 @@ class Safety:
             self._add(fault)
             self._tracking_since = None
             self._invalid_ticks = 0
-            self._start_over = 0
             self._wiring.reset()
         return fault
 
-    def _check_tracking(self, state: State, valid: bool, t: float) -> Fault | None:
-        """A joint off its command (or a reading invalid): a fault once one has been off for the window."""
-        limit = self._tracking_limit
+    def _worst_error(self, state: State, valid: bool) -> tuple[int, float]:
+        """The joint furthest from the last command sent, and how far (invalid readings left out)."""
         err = np.abs(state.q - self._prev)
         if not valid:
             err[~state.q_valid] = 0.0
         worst = int(np.argmax(err))
-        if err[worst] <= limit:
+        return worst, float(err[worst])
+
+    def _check_tracking(self, state: State, valid: bool, t: float) -> Fault | None:
+        """A joint off its command (or a reading invalid): a fault once one has been off for the window."""
+        worst, err = self._worst_error(state, valid)
+        if not err > self._tracking_limit:  # (NaN-proof: as before, only a real excess counts)
             self._tracking_since = None
             return None
         self._tracking_since = t if self._tracking_since is None else self._tracking_since
         if t - self._tracking_since < self.config.tracking_window_s:
             return None
-        return Fault(t, "tracking", f"{robot.JOINTS[worst]} {math.degrees(err[worst]):.0f} deg from its command "
+        return Fault(t, "tracking", f"{robot.JOINTS[worst]} {math.degrees(err):.0f} deg from its command "
                      f"for {t - self._tracking_since:.2f} s")  # fmt: skip
 
     def _check_start(self, state: State, valid: bool, t: float) -> Fault | None:
         """A soft start's first moments: every reading within ``start_tracking_deg`` of its command."""
-        err = np.abs(state.q - self._prev)
-        if not valid:
-            err[~state.q_valid] = 0.0
-        worst = int(np.argmax(err))
-        self._start_over = self._start_over + 1 if err[worst] > self._start_limit else 0
-        if self._start_over < START_TICKS or "calibration" in self._latched:
+        worst, err = self._worst_error(state, valid)
+        if not err > self._start_limit or "calibration" in self._latched:
             return None
-        return Fault(t, "calibration", f"{robot.JOINTS[worst]} reads {math.degrees(err[worst]):.0f} deg from its "
+        return Fault(t, "calibration", f"{robot.JOINTS[worst]} reads {math.degrees(err):.0f} deg from its "
                      "command in the soft start: its encoder or servo calibration (zero, direction) is wrong "
                      "(stoch-pi calibrate)")  # fmt: skip
 
