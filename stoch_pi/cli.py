@@ -636,13 +636,9 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
         help="learn a gait in simulation (ARS), log it and extract its kMPs",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    if command == "learn":
-        try:
-            from sim_backend.learn import add_arguments
-        except ImportError as exc:
-            raise InputError(
-                f"learn needs the sim and learn extras (pip install 'stoch-pi[sim,learn]'): {exc}"
-            ) from None
+    if command == "learn":  # (without its extras: main's missing-module line names them)
+        from sim_backend.learn import add_arguments
+
         add_arguments(le)
     le.set_defaults(func=cmd_learn)
 

@@ -128,9 +128,8 @@ def apply(request: Request, runtime) -> dict:
         extra = {"turn": c.request_turn(request.argument)}
     elif cmd == "vel":
         moving = any(request.argument) and c.mode is not Mode.WALK  # cmd_vel: asking for motion walks
-        why = runtime.safety.blocking() if moving else None
-        if why is not None:  # refused before anything is set: nothing changed
-            raise InputError(f"refused: {why} (limp is always accepted)")
+        if moving:
+            runtime.refuse_while_blocked(Mode.WALK)  # before anything is set: a refusal changes nothing
         extra = c.request_velocity(*request.argument)
         if moving:
             runtime.request_mode(Mode.WALK)

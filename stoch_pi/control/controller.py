@@ -137,7 +137,7 @@ class Controller:
         latest replacing any queued before: a storm of requests costs the tick no more than one switch does
         (mixes of up to seven gaits, each switch's length worked out anew, had raised it from 19 to 584 us)."""
         gait = self.library[name]
-        if self._move is not None or self._pending is not None or self.mode not in (STAND, WALK):
+        if self.pose_move or self.mode not in (STAND, WALK):
             self._switch_now(gait)
         elif self._blend_from is not None:
             self._next_gait = None if gait.name == self._blend_to else gait.name
@@ -288,7 +288,7 @@ class Controller:
     @property
     def walking_next(self) -> bool:
         """A move under way (a soft start) ends in walking."""
-        return self._walk_after_move and (self._move is not None or self._pending is not None)
+        return self._walk_after_move and self.pose_move
 
     @property
     def outputs_off(self) -> bool:

@@ -192,11 +192,15 @@ class Runtime:
         """A mode request from outside the loop (console, service), refused while a fault's cause persists:
         a tilted robot or one with invalid readings may go limp, nothing else."""
         mode = Mode(mode)
+        self.refuse_while_blocked(mode)
+        self.safety.acknowledge()
+        self.controller.request_mode(mode)
+
+    def refuse_while_blocked(self, mode: Mode) -> None:
+        """The console's rule, checked before anything is set: no mode but limp while a fault's cause is present."""
         why = self.safety.blocking()
         if mode is not Mode.LIMP and why is not None:
             raise InputError(f"refused: {why} (limp is always accepted)")
-        self.safety.acknowledge()
-        self.controller.request_mode(mode)
 
     def status(self) -> dict:
         return {
