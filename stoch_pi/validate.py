@@ -57,7 +57,7 @@ def text(src: str, where: str, raw: Any, max_len: int = 1000) -> str:
 
 def known_keys(src: str, where: str, mapping: dict, known: Iterable[str]) -> None:
     """Refuse a key that is not in ``known``, naming it and the nearest known one: a misspelled key must never
-    fall back silently to a default (``encoder_directon`` had made ``calibrate --check`` say OK)."""
+    fall back silently to a default."""
     known = list(known)
     extra = sorted(map(str, set(map(str, mapping)) - set(known)))
     if not extra:

@@ -115,7 +115,7 @@ def key_to_line(key: int, gaits: list[str], vel: tuple[float, float]) -> str | N
 
 def current_velocity(status: dict) -> tuple[float, float]:
     """What the arrows step from: the last ``vel`` command, else what the robot is doing (its speed curve's
-    forward speed, its yaw-rate command): Up from a `w` walk at 0.92 m/s had sent `vel 0.05` and slowed it."""
+    forward speed, its yaw-rate command), so Up from a walk speeds it up rather than starting from zero."""
     if status.get("vel"):
         return tuple(status["vel"])
     return (status.get("vx_mps") or 0.0, status.get("turn") or 0.0)

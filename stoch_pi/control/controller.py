@@ -135,7 +135,7 @@ class Controller:
         """Switch gait: blended while a gait plays; at once while none does (limp, rest, a move to a pose: a move
         to the stand pose is turned toward the new gait's). A request during a switch is queued behind it, the
         latest replacing any queued before: a storm of requests costs the tick no more than one switch does
-        (mixes of up to seven gaits, each switch's length worked out anew, had raised it from 19 to 584 us)."""
+        (at most two gaits are ever mixed)."""
         gait = self.library[name]
         if self.pose_move or self.mode not in (STAND, WALK):
             self._switch_now(gait)
@@ -156,7 +156,7 @@ class Controller:
 
     def _switch_now(self, gait: Gait) -> None:
         """No gait is playing: the new one replaces the mix; a move toward the stand pose goes to the new one's
-        (a switch during the soft start had blended on top of it: a 17-23 deg jump when the move ended)."""
+        (a blend on top of the move would jump when the move ends)."""
         self._mix, self._blend_from, self._blend_to, self._next_gait = {gait.name: 1.0}, None, gait.name, None
         self.gait = gait.name
         self._speed_cap = None
@@ -352,8 +352,7 @@ class Controller:
 
     def _pair_cycles(self, a_name: str, b_name: str, speed: float) -> float:
         """``switch_cycles``'s need from one gait to another at one cadence: computed once (~80 us), then looked
-        up, so a storm of switch requests costs the tick lookups, not this (it had raised the median tick from 19
-        to 584 us)."""
+        up, so repeated switch requests cost the tick a lookup."""
         key = (a_name, b_name, speed)
         need = self._switch_need.get(key)
         if need is None:

@@ -89,8 +89,8 @@ class Runtime:
             raise
 
     def _observe_cut(self, state: State | None) -> None:
-        """The observers' last row after a bus fault: the outputs off, the fault named (the telemetry's last row
-        had said the servos were on). The state is this tick's, or, when its read is what failed, unknown (NaN)."""
+        """The observers' last row after a bus fault: the outputs off, the fault named, so the telemetry ends on
+        the cut. The state is this tick's, or, when its read is what failed, unknown (NaN)."""
         if state is None:
             q = np.full(robot.N_JOINTS, np.nan)
             imu = ImuSample(np.full(4, np.nan), np.full(3, np.nan), np.full(3, np.nan), valid=False)

@@ -90,7 +90,7 @@ class ServoBank:
         return False
 
     def _set_up_again(self) -> None:
-        """After a reset: the driver's reset (MODE1 awake) and frequency sequence, all outputs off, then /OE."""
+        """After a reset: the driver's reset (MODE1 awake) and frequency sequence, then every output off."""
         self.pca.reset()
         self.pca.frequency = self.frequency_hz
         self.needs_setup = False
