@@ -69,7 +69,7 @@ class SimBackend(Backend):
         self.spec = spec or StochSpec()
         built = dataclasses.replace(self.spec, foot_friction=StochSpec.foot_friction)
         if built != StochSpec():  # the committed URDF is the default spec; only the friction is set at load
-            raise ValueError("a StochSpec other than the default needs its own URDF (python -m sim_backend.model)")
+            raise ValueError("a StochSpec other than the default needs its own URDF (stoch-pi write-urdf)")
         self.encoder_counts = encoder_counts
         self.encoder_noise_rad = encoder_noise_rad
         # a calibration that is off by δ per joint: the true joint sits at (what the runtime believes) + δ

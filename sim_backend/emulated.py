@@ -6,15 +6,14 @@
 The emulated robot has a *true mounting* of its own: per joint the pulse at the zero pose, the pulse per
 radian (some servos mirrored), the encoder zero and direction, and an oscillator that runs 2.4 % fast, as real
 PCA9685s do. The drivers only know the calibration file they are given: with the robot's own calibration
-(``calibration/emulated.yaml``, written by ``python -m sim_backend.emulated --write-calibration``) it walks like
+(``calibration/emulated.yaml``, written by ``stoch-pi emulated-calibration --write-calibration``) it walks like
 ``sim``; with a wrong one it walks wrong, which is what the calibration tool is for.
 
-    python -m sim_backend.emulated --write-calibration calibration/emulated.yaml
+    stoch-pi emulated-calibration --write-calibration calibration/emulated.yaml
 """
 
 from __future__ import annotations
 
-import argparse
 import math
 
 import numpy as np
@@ -25,6 +24,7 @@ from sim_backend.chips.mpu9150 import FakeSMBus, MPU9150Chip
 from sim_backend.chips.pca9685 import FakeI2C, PCA9685Chip
 from stoch_pi import robot
 from stoch_pi.calibration import Calibration, JointCalibration, load_calibration
+from stoch_pi.cli import Parser, output_file
 from stoch_pi.hal.base import Backend, Command, State
 from stoch_pi.hal.hardware import HardwareBackend
 
@@ -180,14 +180,16 @@ def write_calibration(path: str, seed: int) -> None:
     print(f"{path}: the emulated robot's own calibration (seed {seed})")
 
 
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m sim_backend.emulated", description=__doc__.split("\n\n")[0])
-    p.add_argument("--write-calibration", required=True, help="write the emulated robot's own calibration here")
+def parser() -> Parser:
+    p = Parser(prog="stoch-pi emulated-calibration", description=__doc__.split("\n\n")[0])
+    p.add_argument(
+        "--write-calibration", type=output_file, required=True, help="write the emulated robot's own calibration here"
+    )
     p.add_argument("--seed", type=int, default=2018)
-    args = p.parse_args(argv)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
     write_calibration(args.write_calibration, args.seed)
     return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -18,7 +18,10 @@ class GifRecorder:
         try:
             from PIL import Image
         except ImportError:
-            raise InputError("--record needs Pillow: pip install 'stoch-pi[analysis]'") from None
+            raise InputError(
+                "--record needs Pillow, with stoch-pi-sim's analysis extra (in a checkout: pip install "
+                "-e './sim_backend[analysis]')"
+            ) from None
         self._image = Image
         self.path = Path(path)
         if self.path.suffix.lower() != ".gif":

@@ -80,24 +80,6 @@ def _vel_command_us(path: Path, repeats: int) -> dict[str, Any]:
     return {"vel_first_command_us": round(statistics.median(firsts) * 1e6, 1), "vel_command_us": round(after, 1)}
 
 
-def bench_extraction(repeats: int) -> dict[str, Any]:
-    try:
-        import scipy  # noqa: F401
-    except ImportError:
-        return {"kmp_extract": "skipped (scipy not installed: the analysis extra)"}
-    from stoch_pi import robot
-    from stoch_pi.kmp.extract import extract_library
-    from stoch_pi.kmp.log import check_log
-    from stoch_pi.kmp.synthetic import synthetic_log
-
-    out = {}
-    for label, steps, rate in (("4800_steps", 4800, 100.0), ("720000_steps", 720_000, 200.0)):
-        s = synthetic_log(steps=steps, rate_hz=rate)
-        log = check_log(s.t, s.q, list(robot.JOINTS), f"synthetic-{label}")
-        out[f"kmp_extract_{label}_ms"] = round(_median_time(lambda log=log: extract_library(log), repeats) * 1e3, 1)
-    return out
-
-
 def _walking_runtime(library: Path | None, rate_hz: float, realtime: bool, gait: str = "trot", steering=True):
     from stoch_pi.control.controller import Controller, Mode
     from stoch_pi.control.loop import Runtime
@@ -387,7 +369,6 @@ def run_bench(
     repeats: int = 5,
     rate_hz: float = 100.0,
     jitter_seconds: float = 5.0,
-    offline: bool = True,
     backend: str = "null",
 ) -> dict[str, Any]:
     result: dict[str, Any] = {"backend": backend, "machine": platform.machine(), "python": platform.python_version()}
@@ -408,10 +389,6 @@ def run_bench(
     elif backend != "null":
         raise ValueError(f"bench runs on the null or the emulated backend, not {backend!r}")
     result["peak_rss_mb_robot_benches"] = _peak_rss_mb()  # the runtime's parts: what the Pi's service holds
-    if offline:
-        print("bench: kMP extraction (the 720 000-step log takes a while)...", file=sys.stderr, flush=True)
-        result.update(bench_extraction(repeats))
-        result["peak_rss_mb_with_offline_extraction"] = _peak_rss_mb()  # an offline tool's, not the robot's
     return result
 
 

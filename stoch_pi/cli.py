@@ -9,6 +9,7 @@ import math
 import os
 import sys
 from collections.abc import Callable, Sequence
+from importlib import import_module, metadata
 from pathlib import Path
 
 from stoch_pi import __version__
@@ -17,7 +18,7 @@ from stoch_pi.errors import FaultError, InputError
 Handler = Callable[[argparse.Namespace], int]
 
 
-class _Parser(argparse.ArgumentParser):
+class Parser(argparse.ArgumentParser):
     """argparse that raises InputError instead of exiting, so usage errors look like every other bad input
     (``stoch-pi: error: run: argument --seconds: ...``: the program's name once). ``lazy_epilog`` is computed
     only when the help is shown (``run --help`` lists the gaits: a library load no other command should pay)."""
@@ -34,11 +35,37 @@ class _Parser(argparse.ArgumentParser):
         return super().format_help()
 
 
+def output_file(text: str) -> Path:
+    """An argument's file to write, refused before any work when it cannot be one (a directory, or under a file)."""
+    path = Path(text)
+    if path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text}: is a directory; give a file name to write")
+    _refuse_file_above(path)
+    return path
+
+
+def output_dir(text: str) -> Path:
+    """An argument's folder to write into, refused before any work when a file is in the way."""
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text}: is a file; give a folder")
+    _refuse_file_above(path)
+    return path
+
+
+def _refuse_file_above(path: Path) -> None:
+    for parent in path.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise argparse.ArgumentTypeError(f"{path}: {parent} is a file, not a folder")
+            return
+
+
 def _library_arg(p: argparse.ArgumentParser) -> None:
     p.add_argument("--library", type=Path, help="gait library YAML (default: the shipped gaits/stoch.yaml)")
 
 
-def _load_library(path: Path | None):
+def load_library_or_shipped(path: Path | None):
     from stoch_pi.data import default_gait_library
     from stoch_pi.gait import load_library
 
@@ -81,7 +108,7 @@ def _turning_summary(t) -> dict:
 
 
 def cmd_gaits_list(args: argparse.Namespace) -> int:
-    lib = _load_library(args.library)
+    lib = load_library_or_shipped(args.library)
     rows = [
         {"name": g.name, "frequency_hz": g.frequency_hz, "description": g.description, "source": lib.source,
          # what a user chooses a gait by: its measured speeds and how fast it can turn (None: not measured)
@@ -102,7 +129,7 @@ def cmd_gaits_list(args: argparse.Namespace) -> int:
 
 
 def cmd_gaits_show(args: argparse.Namespace) -> int:
-    lib = _load_library(args.library)
+    lib = load_library_or_shipped(args.library)
     summary = _gait_summary(lib[args.name], lib)
     if args.json:
         print(json.dumps(summary))
@@ -116,7 +143,7 @@ def cmd_gaits_show(args: argparse.Namespace) -> int:
     print(f"  peak joint speed {summary['peak_joint_speed_deg_s']:.0f} deg/s (turning included)")
     turning, curve = summary["turning"], summary["speed_curve"]
     if turning is None:
-        print("  turning         none (this gait cannot be steered; see python -m sim_backend.steering)")
+        print("  turning         none (this gait cannot be steered; see stoch-pi search-turning)")
     else:
         resp = turning["response"]
         points = zip(resp["u"], resp["yaw_rate_deg_s"], resp["speed_mps"], strict=True)
@@ -141,137 +168,6 @@ def cmd_gaits_show(args: argparse.Namespace) -> int:
               f"{m.median_mps:.2f}, worst {m.worst_mps:.2f} m/s, {m.falls} falls, {m.backwards} backwards"
               f"{'; heading ' + m.provenance['heading'] if 'heading' in m.provenance else ''}")  # fmt: skip
     print(f"  provenance      {json.dumps(summary['provenance'])}")
-    return 0
-
-
-# -------------------------------------------------------------------------------------------------- kmp
-
-
-def _parse_offsets(text: str) -> dict[str, float]:
-    from stoch_pi import robot
-
-    out = {}
-    for part in text.split(","):
-        leg, _, value = part.partition("=")
-        try:
-            out[leg.strip()] = float(value)
-        except ValueError:
-            raise InputError(f"--source-offsets: {part!r} is not LEG=CYCLES (e.g. LF=0,RF=0.5,LH=0.5,RH=0)") from None
-    if sorted(out) != sorted(robot.LEGS) or not all(0 <= v < 1 for v in out.values()):
-        raise InputError("--source-offsets: give LF, RF, LH, RH once each, values in [0, 1) cycles")
-    return out
-
-
-def cmd_kmp_extract(args: argparse.Namespace) -> int:
-    from stoch_pi.fileio import invoked_command, provenance
-    from stoch_pi.kmp.derive import DeriveSpec, load_derive_specs
-    from stoch_pi.kmp.extract import extract_library
-    from stoch_pi.kmp.log import load_log
-
-    log = load_log(args.log, args.angles)
-    specs = {n.strip(): DeriveSpec.canonical(n.strip()) for n in args.derive.split(",") if n.strip()}
-    for path in args.derive_spec:
-        specs.update({s.name: s for s in load_derive_specs(path)})
-    derive = list(specs.values())
-    ex = extract_library(
-        log,
-        components=args.components,
-        gait_name=args.gait_name,
-        source_offsets=_parse_offsets(args.source_offsets) if args.source_offsets else None,
-        derive=derive,
-        samples=args.samples,
-        reference_joint=args.reference_joint,
-        trim=args.trim,
-        provenance=provenance(invoked_command()),
-    )
-    ex.library.save(args.out)
-    cv = " / ".join(f"{100 * v:.1f}" for v in ex.library.kmps.cumulative_variance)
-    print(
-        f"{args.out}: {ex.cycles.cycles.shape[0]} cycles ({ex.cycles.rejected} rejected), "
-        f"{ex.library.kmps.components} kMPs explaining {cv} %, gaits: {', '.join(ex.library.names())}"
-    )
-    for note in ex.notes:
-        hint = "; --angles commanded takes what the runtime sent" if args.angles == "measured" else ""
-        print(f"note: {note}{hint}")
-    found = ", ".join(f"{leg} {v:.2f}" for leg, v in ex.estimated_offsets.items())
-    print(f"footfall phases read from the log: {found} (cycles); the {args.gait_name}'s are {ex.offsets_from}'s")
-    return 0
-
-
-def cmd_kmp_derive(args: argparse.Namespace) -> int:
-    from stoch_pi.fileio import invoked_command, provenance
-    from stoch_pi.kmp.derive import load_derive_specs
-    from stoch_pi.kmp.extract import derived_gait
-
-    lib = _load_library(args.library)
-    src = lib[args.source]
-    if src.reference_cycle is None:
-        raise InputError(f"{args.library}: gaits.{src.name}.reference_cycle: missing; derive from an extracted gait")
-    specs = []
-    for path in args.derive_spec:
-        for spec in load_derive_specs(path):
-            if spec.name == src.name:
-                raise InputError(f"{path}: {spec.name}: a derived gait may not replace its source; rename it")
-            specs.append(spec)
-    made = provenance(invoked_command())
-    for spec in specs:
-        gait = derived_gait(lib.kmps.P, src.reference_cycle, src.phase_offsets, src.frequency_hz, spec, src.name)
-        gait.provenance["made_by"] = made
-        replaced = spec.name in lib.gaits
-        lib.add(gait)
-        origin = spec.source.name if spec.source else src.name
-        print(f"{spec.name}: {'replaced' if replaced else 'added'} ({gait.frequency_hz:.2f} Hz, from {origin})")
-    lib.save(args.out)
-    print(f"{args.out}: {', '.join(lib.names())}; the other gaits as they were")
-    return 0
-
-
-def _kmps_of(spec: str):
-    """``LIB`` -> the library's kMPs; ``LIB:GAIT`` -> kMPs of that gait's own cycle (PCA of it)."""
-    import numpy as np
-
-    from stoch_pi.kmp.pca import principal_kmps
-
-    path, _, gait_name = spec.partition(":")
-    lib = _load_library(Path(path))
-    if not gait_name:
-        return lib.kmps.P
-    gait = lib[gait_name]
-    n = lib.kmps.samples
-    cycle = gait.reference_cycle if gait.reference_cycle is not None else gait.q_many(np.arange(n) / n)
-    return principal_kmps(cycle, lib.kmps.components).P
-
-
-def cmd_kmp_compare(args: argparse.Namespace) -> int:
-    from stoch_pi.kmp.compare import compare_kmps
-
-    sims = compare_kmps(_kmps_of(args.a), _kmps_of(args.b))
-    if args.json:
-        print(json.dumps([{"kmp": i + 1, **vars(s)} for i, s in enumerate(sims)]))
-        return 0
-    print(f"{args.a}  vs  {args.b}")
-    print("            " + "".join(f"{i + 1:>8}" for i in range(len(sims))))
-    print("cross-cov   " + "".join(f"{s.covariance:8.2f}" for s in sims))
-    print("delay       " + "".join(f"{s.delay:8.2f}" for s in sims))
-    print("sign        " + "".join(f"{s.sign:8d}" for s in sims))
-    return 0
-
-
-def cmd_kmp_report(args: argparse.Namespace) -> int:
-    from stoch_pi.kmp.report import write_report
-
-    lib = _load_library(args.library)
-    for path in write_report(lib, args.out):
-        print(path)
-    return 0
-
-
-def cmd_kmp_paper(args: argparse.Namespace) -> int:
-    from stoch_pi.kmp.paper import write_paper_tables
-
-    learned = {g: _load_library(getattr(args, g)) for g in ("trot", "pace", "bound")}
-    for path in write_paper_tables(_load_library(args.library), learned, args.out):
-        print(path)
     return 0
 
 
@@ -397,26 +293,7 @@ def cmd_doctor(args: argparse.Namespace) -> int:
     return 0 if ok else 1
 
 
-def cmd_telemetry_plot(args: argparse.Namespace) -> int:
-    from stoch_pi.telemetry_plot import plot_telemetry
-
-    for path in plot_telemetry(args.file, args.out):
-        print(path)
-    return 0
-
-
 # ------------------------------------------------------------------------------------------------ bench
-
-
-def cmd_learn(args: argparse.Namespace) -> int:
-    import importlib.util
-
-    missing = [m for m in ("pybullet", "gymnasium") if importlib.util.find_spec(m) is None]
-    if missing:
-        raise InputError(f"learn needs {' and '.join(missing)}: pip install 'stoch-pi[sim,learn]'")
-    from sim_backend.learn import run
-
-    return run(args)
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
@@ -434,7 +311,6 @@ def cmd_bench(args: argparse.Namespace) -> int:
             repeats=args.repeats,
             rate_hz=args.rate,
             jitter_seconds=args.jitter_seconds,
-            offline=not args.no_offline,
             backend=args.backend,
         )
     for key, value in result.items():
@@ -454,7 +330,7 @@ def _run_epilog() -> str:
     from stoch_pi.hal.registry import available_backends
 
     try:
-        gaits = ", ".join(_load_library(None).names())
+        gaits = ", ".join(load_library_or_shipped(None).names())
     except InputError as exc:
         gaits = f"(the shipped library did not load: {exc})"
     return (
@@ -476,17 +352,34 @@ def _console_description() -> str:
     )
 
 
+RUNTIME_COMMANDS = ("gaits", "run", "calibrate", "console", "install-service", "doctor", "bench")
+LAB_DISTRIBUTION = "stoch-pi-sim (in a checkout: pip install -e ./sim_backend)"
+
+
+def lab_commands() -> dict[str, tuple[str, str]]:
+    """name -> (module, help) of the simulator's and the lab's commands, from the ``stoch_pi.commands`` entry
+    points of an installed stoch-pi-sim: read only for a command that is not the runtime's own."""
+    found: dict[str, tuple[str, str]] = {}
+    for ep in metadata.entry_points(group="stoch_pi.commands"):
+        found.update(ep.load())
+    return found
+
+
 def build_parser(command: str | None = None) -> argparse.ArgumentParser:
-    """The whole command line; a lab command's own arguments only when ``command`` is that one (its module
-    imports the simulator: ``stoch-pi run`` on the robot must not)."""
+    """The runtime's command line; the lab's commands are listed (not parsed: each parses its own arguments)
+    only when ``command`` is not the runtime's, so ``stoch-pi run`` on the robot reads no lab table."""
     from stoch_pi.config import flag
 
-    p = _Parser(prog="stoch-pi", description="On-robot runtime for Stoch-class quadrupeds (kMP gaits).")
+    p = Parser(prog="stoch-pi", description="On-robot runtime for Stoch-class quadrupeds (kMP gaits).")
     p.add_argument("--version", action="version", version=f"stoch-pi {__version__}")
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser, metavar="COMMAND")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=Parser, metavar="COMMAND")
+    lab = {} if command in RUNTIME_COMMANDS else lab_commands()
+    p.epilog = (
+        None if lab else f"The simulator's and the lab's commands (learn, kmp, ...) come with {LAB_DISTRIBUTION}."
+    )
 
     gaits = sub.add_parser("gaits", help="list and inspect gait libraries")
-    gsub = gaits.add_subparsers(dest="gaits_command", required=True, parser_class=_Parser, metavar="{list,show}")
+    gsub = gaits.add_subparsers(dest="gaits_command", required=True, parser_class=Parser, metavar="{list,show}")
     g = gsub.add_parser("list", help="the gaits of a library")
     _library_arg(g)
     g.add_argument("--json", action="store_true", help="print a JSON array")
@@ -496,55 +389,6 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     _library_arg(g)
     g.add_argument("--json", action="store_true", help="print one JSON object")
     g.set_defaults(func=cmd_gaits_show)
-
-    kmp = sub.add_parser("kmp", help="offline kMP analysis (needs the analysis extra)")
-    ksub = kmp.add_subparsers(
-        dest="kmp_command", required=True, parser_class=_Parser, metavar="{extract,derive,compare,report,paper}"
-    )
-    k = ksub.add_parser("extract", help="kMPs and synergies from a joint-angle log (.npz or .csv)")
-    k.add_argument("log", type=Path, help="joint-angle log: .npz (t, q), .csv, or a run's telemetry")
-    k.add_argument("--angles", choices=["measured", "commanded"], default="measured",
-                   help="of a run's telemetry: the encoders' angles (default, as the paper's experimental kMPs) or "
-                   "the commanded ones")  # fmt: skip
-    k.add_argument("--components", type=int, default=4, help="kMPs to keep (default 4, as the paper)")
-    k.add_argument("--out", type=Path, required=True, help="gait library YAML to write")
-    k.add_argument("--gait-name", default="trot", help="name of the logged gait (default trot)")
-    k.add_argument("--source-offsets", help="footfall phases of the logged gait, e.g. LF=0,RF=0.5,LH=0.5,RH=0 "
-                   "(default: the canonical ones of --gait-name, else read from the log; both printed)")  # fmt: skip
-    k.add_argument("--derive", default="", help="comma-separated derived gaits: walk,pace,bound,gallop,pronk")
-    k.add_argument(
-        "--derive-spec",
-        action="append",
-        default=[],
-        type=Path,
-        help="stoch-derive/1 YAML of reshaped derived gaits (repeatable; overrides --derive of the same name)",
-    )
-    k.add_argument("--samples", type=int, default=128, help="samples per cycle (default 128)")
-    k.add_argument("--reference-joint", default="LF_hip", help="joint whose peaks start cycles")
-    k.add_argument("--trim", type=float, default=0.15, help="fraction dropped at each end (default 0.15)")
-    k.set_defaults(func=cmd_kmp_extract)
-    k = ksub.add_parser("derive", help="add derived (or reshaped) gaits to a library, over its kMPs")
-    k.add_argument("library", type=Path, help="gait library YAML with the source gait (its reference cycle)")
-    k.add_argument("--derive-spec", action="append", required=True, type=Path,
-                   help="stoch-derive/1 YAML (sim_backend.reshape writes them; repeatable)")  # fmt: skip
-    k.add_argument("--source", default="trot", help="the gait they derive from (default trot)")
-    k.add_argument("--out", type=Path, required=True, help="library to write (may be the input)")
-    k.set_defaults(func=cmd_kmp_derive)
-    k = ksub.add_parser("compare", help="cross-covariance and delay between two kMP sets")
-    k.add_argument("a", help="LIB.yaml or LIB.yaml:GAIT")
-    k.add_argument("b", help="LIB.yaml or LIB.yaml:GAIT")
-    k.add_argument("--json", action="store_true")
-    k.set_defaults(func=cmd_kmp_compare)
-    k = ksub.add_parser("report", help="PNG figures of a library's kMPs, reconstructions and foot paths")
-    k.add_argument("library", type=Path, help="gait library YAML")
-    k.add_argument("--out", type=Path, required=True, help="folder for the figures")
-    k.set_defaults(func=cmd_kmp_report)
-    k = ksub.add_parser("paper", help="the paper's variance, cross-covariance and speed tables on our data")
-    k.add_argument("library", type=Path, help="the gait library (its gaits' measured speeds)")
-    for g in ("trot", "pace", "bound"):
-        k.add_argument(f"--{g}", type=Path, required=True, help=f"library of a separately learned {g} (stoch-pi learn)")
-    k.add_argument("--out", type=Path, required=True, help="folder for paper.md and its figures")
-    k.set_defaults(func=cmd_kmp_paper)
 
     r = sub.add_parser("run", help="walk a gait on a backend (sim, emulated, hardware, null)")
     r.lazy_epilog = _run_epilog
@@ -566,8 +410,8 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     r.add_argument("--gui", action="store_true", help="open the PyBullet window (sim)")
     r.add_argument("--rate", dest="rate_hz", type=flag("rate_hz"), help="control rate, 50..250 Hz (default 100)")
     r.add_argument("--seed", type=flag("seed"), help="simulation seed (sim, emulated; default 0)")
-    r.add_argument("--record", type=Path, help="render the run headless to a .gif (sim)")
-    r.add_argument("--telemetry", type=Path, help="write every tick to this .npz (readable by kmp extract)")
+    r.add_argument("--record", type=output_file, help="render the run headless to a .gif (sim)")
+    r.add_argument("--telemetry", type=output_file, help="write every tick to this .npz (readable by kmp extract)")
     r.add_argument("--calibration", type=Path, help="calibration file (hardware, emulated)")
     r.add_argument("--listen", help="serve the TCP console on HOST:PORT (127.0.0.1 unless --token-file)")
     r.add_argument("--token-file", type=Path, help="console token (owner-only file); required off loopback")
@@ -590,7 +434,7 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     k = sub.add_parser("calibrate", help="calibrate the servos and encoders, or --check a calibration file")
     k.add_argument("--check", type=Path, nargs="+", metavar="FILE", help="validate calibration file(s), print each")
     k.add_argument("--backend", default="hardware", choices=["hardware", "emulated"])
-    k.add_argument("--out", type=Path, help="calibration file to write (the previous one is kept as .bak)")
+    k.add_argument("--out", type=output_file, help="calibration file to write (the previous one is kept as .bak)")
     k.add_argument("--from", dest="start", type=Path, help="start from this file (channels, PWM; default the template)")
     k.add_argument("--auto", action="store_true", help="encoder-assisted: sweep and fit, you confirm the direction")
     k.add_argument("--emulated-mounting", type=Path, help="the emulated robot's hidden true calibration (tests)")
@@ -614,7 +458,7 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
 
     i = sub.add_parser("install-service", help="write the systemd unit and a starting config")
     i.add_argument("--dry-run", action="store_true", help="print what would be written")
-    i.add_argument("--root", type=Path, default=Path("/"), help="install under this root (default /)")
+    i.add_argument("--root", type=output_dir, default=Path("/"), help="install under this root (default /)")
     i.set_defaults(func=cmd_install_service)
 
     d = sub.add_parser("doctor", help="pre-flight checks before the first walk (nothing moves)")
@@ -624,31 +468,12 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     )
     d.set_defaults(func=cmd_doctor)
 
-    tel = sub.add_parser("telemetry", help="look at a run's telemetry")
-    tsub = tel.add_subparsers(dest="telemetry_command", required=True, parser_class=_Parser, metavar="{plot}")
-    t = tsub.add_parser("plot", help="PNG figures: joints, tracking, attitude, modes, timing")
-    t.add_argument("file", type=Path, help="a run's telemetry: run.npz, or run.npz.partial after a kill")
-    t.add_argument("--out", type=Path, required=True)
-    t.set_defaults(func=cmd_telemetry_plot)
-
-    le = sub.add_parser(
-        "learn",
-        help="learn a gait in simulation (ARS), log it and extract its kMPs",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
-    )
-    if command == "learn":  # (without its extras: main's missing-module line names them)
-        from sim_backend.learn import add_arguments
-
-        add_arguments(le)
-    le.set_defaults(func=cmd_learn)
-
     b = sub.add_parser("bench", help="the runtime's own figures on this machine")
     _library_arg(b)
     b.add_argument("--repeats", type=int, default=5, help="runs per figure; the median is reported")
     b.add_argument("--rate", type=float, default=100.0, help="loop rate of the tick and jitter figures (default "
                    "100 Hz, as run's)")  # fmt: skip
     b.add_argument("--jitter-seconds", type=float, default=5.0, help="how long to run the real-time loop")
-    b.add_argument("--no-offline", action="store_true", help="skip the kMP extraction figures")
     b.add_argument("--backend", default="null", choices=["null", "emulated"], help="emulated adds bus traffic figures")
     b.add_argument("--json", action="store_true", help="last line: one JSON object")
     b.add_argument(
@@ -658,11 +483,15 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
         help="instead: H hours of loop time with telemetry (lockstep), RSS start/end, rows after kill -9",
     )
     b.set_defaults(func=cmd_bench)
+    for name, (_, summary) in lab.items():
+        sub.add_parser(name, help=summary, add_help=False)
     return p
 
 
-EXTRAS = {"scipy": "analysis", "matplotlib": "analysis", "pybullet": "sim", "gymnasium": "learn",
-          "adafruit_pca9685": "pi", "smbus2": "pi", "spidev": "pi"}  # fmt: skip
+# where a missing module comes from: the runtime's pi extra, or the simulator's distribution and its extras
+EXTRAS = {"adafruit_pca9685": "stoch-pi[pi]", "smbus2": "stoch-pi[pi]", "spidev": "stoch-pi[pi]",
+          "sim_backend": "stoch-pi-sim", "pybullet": "stoch-pi-sim", "scipy": "stoch-pi-sim[analysis]",
+          "matplotlib": "stoch-pi-sim[analysis]", "gymnasium": "stoch-pi-sim[learn]"}  # fmt: skip
 
 
 def _missing_extra(module: str | None) -> str:
@@ -670,12 +499,19 @@ def _missing_extra(module: str | None) -> str:
     extra = EXTRAS.get(root)
     if extra is None:
         return f"this command needs the Python module {root!r}, which is not installed"
-    return f"this command needs the {extra} extra (pip install 'stoch-pi[{extra}]'): no module {root!r}"
+    where = " (in a checkout: pip install -e ./sim_backend" + extra.removeprefix("stoch-pi-sim") + ")"
+    return f"this command needs {extra}{where if extra.startswith('stoch-pi-sim') else ''}: no module {root!r}"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
+        lab = {} if not argv or argv[0] in RUNTIME_COMMANDS else lab_commands()
+        if argv and argv[0] in lab:
+            return import_module(lab[argv[0]][0]).main(argv[1:])
+        if argv and not lab and argv[0] not in RUNTIME_COMMANDS and not argv[0].startswith("-"):
+            raise InputError(f"unknown command {argv[0]!r}: the runtime's are {', '.join(RUNTIME_COMMANDS)}; the "
+                             f"simulator's and the lab's come with {LAB_DISTRIBUTION}")  # fmt: skip
         args = build_parser(argv[0] if argv else None).parse_args(argv)
         return args.func(args)
     except InputError as exc:

@@ -239,15 +239,13 @@ def provenance(command: str | list[str], seed: int | None = None, **extra: Any) 
 
 
 def invoked_command() -> str:
-    """The command line of this process as a user would type it: ``stoch-pi ...`` or ``python -m pkg.mod ...``,
-    never this machine's absolute path to the script."""
+    """The command line of this process as a user would type it (``stoch-pi ...``), never this machine's absolute
+    path to the script."""
     argv = list(sys.argv)
     if argv:
         script = Path(argv[0])
         if script.name in ("stoch-pi", "__main__.py") and script.parent.name in ("stoch_pi", "bin", ""):
             argv[0] = "stoch-pi"
-        elif script.suffix == ".py" and script.parent.name in ("sim_backend", "stoch_pi"):
-            argv[0] = f"python -m {script.parent.name}.{script.stem}"
         else:
             argv[0] = script.name
     return " ".join(argv)

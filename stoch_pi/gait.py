@@ -249,7 +249,7 @@ class SpeedCurve:
 @dataclass
 class Measured:
     """How a gait walks in simulation through the whole runtime: on the nominal robot over a long horizon, and
-    over seeded randomised robots (``sim_backend.randomised``)."""
+    over seeded randomised robots (``stoch-pi bench-randomised``)."""
 
     nominal_seconds: float
     nominal_mps: float

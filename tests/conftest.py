@@ -9,14 +9,19 @@ import traceback
 import numpy as np
 import pytest
 
+from sim_backend.lab.kmp.synthetic import synthetic_log
 from stoch_pi import robot
-from stoch_pi.kmp.synthetic import synthetic_log
+from stoch_pi.cli import lab_commands
 
 HAVE_PYBULLET = importlib.util.find_spec("pybullet") is not None
-needs_pybullet = pytest.mark.skipif(not HAVE_PYBULLET, reason="pybullet not installed (the sim extra)")
+needs_pybullet = pytest.mark.skipif(not HAVE_PYBULLET, reason="pybullet not installed (stoch-pi-sim's dependency)")
+# the simulator's distribution installed: its backends and the lab's commands are registered
+HAVE_SIM_DISTRIBUTION = bool(lab_commands())
+needs_sim_distribution = pytest.mark.skipif(not HAVE_SIM_DISTRIBUTION, reason="stoch-pi-sim not installed (pip "
+                                            "install -e ./sim_backend)")  # fmt: skip
 # The lab's parts: the runtime's own tests run without them, on the robot's packages (.ci/run does so)
 needs_scipy = pytest.mark.skipif(importlib.util.find_spec("scipy") is None, reason="scipy not installed (the kMP "
-                                 "pipeline: the analysis extra)")  # fmt: skip
+                                 "pipeline: stoch-pi-sim[analysis])")  # fmt: skip
 needs_hatchling = pytest.mark.skipif(importlib.util.find_spec("hatchling") is None, reason="hatchling not installed")
 
 
@@ -86,7 +91,7 @@ def synthetic_library():
 
 def with_test_steering(library, response=(-12.0, -5.0, 0.0, 6.0, 13.0)):
     """A copy of ``library`` whose gaits have turning synergies and a speed curve: made-up numbers for unit tests
-    of the steering maths (the shipped library's come from ``sim_backend.steering``)."""
+    of the steering maths (the shipped library's come from ``stoch-pi search-turning``)."""
     import copy
 
     from stoch_pi.gait import GaitLibrary, SpeedCurve, Synergy, Turning, TurnSide

@@ -18,10 +18,10 @@ SEED = 11
 
 def build(provenance: dict | None = None):
     """Trot from a synthetic log (4800 steps at 100 Hz), with the walk and the bound derived over its kMPs."""
-    from stoch_pi.kmp.derive import DeriveSpec
-    from stoch_pi.kmp.extract import extract_library
-    from stoch_pi.kmp.log import check_log
-    from stoch_pi.kmp.synthetic import synthetic_log
+    from sim_backend.lab.kmp.derive import DeriveSpec
+    from sim_backend.lab.kmp.extract import extract_library
+    from sim_backend.lab.kmp.log import check_log
+    from sim_backend.lab.kmp.synthetic import synthetic_log
 
     s = synthetic_log(steps=4800, rate_hz=100.0, seed=SEED)
     log = check_log(s.t, s.q, list(robot.JOINTS), "synthetic")

@@ -9,7 +9,7 @@ import pytest
 
 from stoch_pi.hal.base import Command
 from stoch_pi.hal.registry import available_backends, open_backend
-from tests.conftest import HAVE_PYBULLET
+from tests.conftest import HAVE_PYBULLET, HAVE_SIM_DISTRIBUTION, needs_sim_distribution
 
 # what each backend needs to open on a PC; the hardware backend is reached over emulated chips (it is what
 # ``emulated`` drives), and on its own it must refuse cleanly (no Pi here)
@@ -17,7 +17,8 @@ OPENABLE = {"null": True, "sim": HAVE_PYBULLET, "emulated": HAVE_PYBULLET}
 
 
 def test_every_registered_backend_is_covered_here():
-    assert set(available_backends()) == {*OPENABLE, "hardware"}
+    simulated = {"sim", "emulated"} if HAVE_SIM_DISTRIBUTION else set()  # registered by stoch-pi-sim
+    assert set(available_backends()) == {"null", "hardware", *simulated}
 
 
 @pytest.mark.parametrize("name", [n for n, ok in OPENABLE.items() if ok])
@@ -61,6 +62,7 @@ def test_the_hardware_backend_off_a_pi_is_one_clear_line():
 BLOCKED = "import sys; sys.modules[{mod!r}] = None; from stoch_pi.cli import main; sys.exit(main({argv!r}))"
 
 
+@needs_sim_distribution
 @pytest.mark.parametrize(
     ("missing", "argv", "expect"),
     [
@@ -85,6 +87,7 @@ def test_bench_without_the_servo_driver_skips_that_figure():
     assert bench_servo_writes(1, 10)["servo_block_i2c_transactions"] == 1  # with the driver: measured
 
 
+@needs_sim_distribution
 def test_the_calibration_tool_finds_its_rig_through_the_registry():
     """calibrate --backend emulated without pybullet: the registry's one line, not an import traceback."""
     code = (

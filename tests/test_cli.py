@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from stoch_pi import robot
-from tests.conftest import stoch_pi
+from tests.conftest import needs_sim_distribution, stoch_pi
 
 
 def run(*args, check=True):
@@ -19,7 +19,7 @@ def run(*args, check=True):
 
 @pytest.fixture(scope="module")
 def extracted(tmp_path_factory):
-    from stoch_pi.kmp.synthetic import synthetic_log
+    from sim_backend.lab.kmp.synthetic import synthetic_log
 
     pytest.importorskip("scipy", reason="kmp extract needs the analysis extra")
     d = tmp_path_factory.mktemp("cli")
@@ -97,9 +97,17 @@ def test_unknown_gait_and_a_log_of_the_wrong_shape_exit_2(extracted, tmp_path):
     assert proc.returncode == 2 and "bad.npz" in proc.stderr and not (tmp_path / "o.yaml").exists()
 
 
-def test_every_subcommand_has_help():
-    for args in (["--help"], ["gaits", "list", "--help"], ["kmp", "extract", "--help"], ["bench", "--help"]):
+def test_every_runtime_subcommand_has_help():
+    for args in (["--help"], ["gaits", "list", "--help"], ["bench", "--help"], ["run", "--help"]):
         assert run(*args).stdout.startswith("usage: stoch-pi")
+
+
+@needs_sim_distribution
+def test_every_lab_command_has_help_under_its_own_name():
+    from stoch_pi.cli import lab_commands
+
+    for name in lab_commands():
+        assert run(name, "--help").stdout.startswith(f"usage: stoch-pi {name}"), name
 
 
 def test_extract_reads_the_footfall_phases_of_a_gait_it_has_no_name_for(extracted):
@@ -119,7 +127,8 @@ def test_gaits_show_gives_every_shipped_gait_its_steering():
         assert set(turning["synergies"]) == {"left_arc", "left_spin", "right_arc", "right_spin"}
         assert turning["response"]["u"][0] == -1.0 and turning["max_yaw_rate_deg_s"] > 0
         assert len(shown["speed_curve"]["speed_mps"]) == len(shown["speed_curve"]["frequency_scale"]) >= 2
-        assert "sim_backend.steering" in turning["provenance"]["command"]
+        command = turning["provenance"]["command"]  # the turning search, by its name then or now
+        assert "python -m sim_backend.steering " in command or command.startswith("stoch-pi search-turning ")
     text = run("gaits", "show", "trot").stdout
     assert "capped at" in text and "S_left_spin" in text and "speed curve" in text
 

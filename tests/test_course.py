@@ -79,7 +79,7 @@ def test_the_trot_goes_round_a_2_m_square_by_dead_reckoning():
     one draw (the nominal robot nudged by 1e-5 rad spreads it over 0.09-0.65 m, median 0.29), so the bound is
     above the worst of 30 randomised robots (1.77 m): it catches a broken course, not a new draw (timed legs,
     before the dead reckoning, closed within 1.13 m and 2.99 at worst). The figures are the bench's: python -m
-    sim_backend.steering_bench course."""
+    sim_backend.lab.steering_bench course."""
     proc = _run("--backend", "sim", "--gait", "trot", "--course", "square:2", "--json")
     summary = json.loads(proc.stdout.splitlines()[-1])
     assert proc.returncode == 0, proc.stderr[-2000:]

@@ -1,43 +1,43 @@
 """Every subcommand's user errors are one line: each path argument given a directory, a missing file, or (for
 an output) the wrong kind of thing that exists, and each subcommand without the lab's extras. Walked from the
-parser itself, so a new subcommand or path flag is covered without a new case."""
+parsers themselves (the runtime's and each lab command's own), so a new subcommand or path flag is covered
+without a new case."""
 
 import argparse
 import subprocess
 import sys
+from importlib import import_module
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from stoch_pi import robot
-from stoch_pi.cli import build_parser
+from stoch_pi.cli import build_parser, lab_commands, output_dir, output_file
 from stoch_pi.data import emulated_calibration, shipped_dir
 from tests.conftest import stoch_pi
 
-OUTPUT_DIRS = {("kmp", "report"): "--out", ("kmp", "paper"): "--out", ("telemetry", "plot"): "--out",
-               ("install-service",): "--root"}  # fmt: skip
-OUTPUT_FILES = {"--out", "--record", "--telemetry"}
 
-
-def _leaves(parser, prefix=()):
+def _leaves(parser, prefix=(), lab=None):
     subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
     if not subs:
         yield prefix, parser
         return
     for name, sub in subs[0].choices.items():
+        if lab and name in lab:  # the runtime lists a lab command; the command parses its own arguments
+            sub = import_module(lab[name][0]).parser()
         yield from _leaves(sub, (*prefix, name))
 
 
 def _path_args(parser):
-    return [a for a in parser._actions if a.type is Path]
+    return [a for a in parser._actions if a.type in (Path, output_file, output_dir)]
 
 
 @pytest.fixture(scope="module")
 def files(tmp_path_factory, synthetic_library):
     d = tmp_path_factory.mktemp("every")
     lib = synthetic_library.save(d / "lib.yaml")
-    from stoch_pi.kmp.synthetic import synthetic_log
+    from sim_backend.lab.kmp.synthetic import synthetic_log
 
     s = synthetic_log(steps=1200, seed=2)
     np.savez(d / "log.npz", t=s.t, q=s.q, joints=np.array(robot.JOINTS))
@@ -63,20 +63,27 @@ BASE = {  # a valid call of each subcommand, from which one argument at a time i
     ("install-service",): ["--dry-run", "--root", "{out}/root"],
     ("doctor",): ["--backend", "emulated", "--calibration", str(emulated_calibration())],
     ("telemetry", "plot"): ["{tel}", "--out", "{out}/plot"],
-    ("learn",): [],
-    ("bench",): ["--repeats", "1", "--no-offline", "--jitter-seconds", "0.2"],
+    ("learn",): ["--out", "{out}/learned"],
+    ("search-foot-path",): ["--out", "{out}/path.yaml"],
+    ("log-source",): ["{missing}", "--out", "{out}/log.npz"],
+    ("reshape",): ["{lib}", "--gait", "walk", "--out", "{out}/walk.yaml"],
+    ("search-turning",): ["{lib}", "--out", "{out}/steered.yaml"],
+    ("bench-randomised",): ["{missing}"],
+    ("bench-steering",): ["tracking", "--gaits", "nosuchgait"],
+    ("build-library",): ["--out-dir", "{out}/build", "--scale", "nosuchscale"],
+    ("emulated-calibration",): ["--write-calibration", "{out}/emulated.yaml"],
+    ("bench",): ["--repeats", "1", "--jitter-seconds", "0.2"],
 }
 
 
 def _cases():
-    for path, parser in _leaves(build_parser()):
+    for path, parser in _leaves(build_parser(), lab=lab_commands()):
         for action in _path_args(parser):
             flag = action.option_strings[0] if action.option_strings else None
-            output = flag in OUTPUT_FILES or OUTPUT_DIRS.get(path) == flag
-            kinds = ["wrong kind"] if output else ["dir", "missing"]
+            kinds = ["dir", "missing"] if action.type is Path else ["wrong kind"]
             for kind in kinds:
                 name = f"{' '.join(path)} {flag or action.dest} {kind}"
-                yield pytest.param(path, flag, action.dest, output, kind, id=name)
+                yield pytest.param(path, flag, action.type, kind, id=name)
 
 
 def _one_line(proc):
@@ -84,11 +91,11 @@ def _one_line(proc):
     return "Traceback" not in proc.stderr and len([line for line in lines if "error" in line]) == 1
 
 
-@pytest.mark.parametrize(("path", "flag", "dest", "output", "kind"), list(_cases()))
-def test_a_wrong_path_is_one_line(files, path, flag, dest, output, kind):
+@pytest.mark.parametrize(("path", "flag", "kind_of_path", "kind"), list(_cases()))
+def test_a_wrong_path_is_one_line(files, path, flag, kind_of_path, kind):
     base = [a.format(**files) for a in BASE[path]]
-    if output:  # a directory where a file goes, a file where a directory goes
-        wrong = str(files["file"] if OUTPUT_DIRS.get(path) == flag else files["dir"])
+    if kind == "wrong kind":  # an output: a directory where a file goes, a file where a directory goes
+        wrong = str(files["file"] if kind_of_path is output_dir else files["dir"])
     else:
         wrong = str(files["dir"] if kind == "dir" else files["missing"])
     if flag is None:  # a positional: the first one that is a path
@@ -102,9 +109,7 @@ def test_a_wrong_path_is_one_line(files, path, flag, dest, output, kind):
     if path == ("doctor",) and proc.returncode == 1:  # doctor reports a bad calibration as its FAIL verdict line
         assert "Traceback" not in proc.stderr and "[FAIL] calibration" in proc.stdout
         return
-    assert proc.returncode in (0, 2) and (proc.returncode == 0 or _one_line(proc)), (proc.returncode, proc.stderr)
-    if not output:
-        assert proc.returncode == 2, proc.stdout[-500:]
+    assert proc.returncode == 2 and _one_line(proc), (proc.returncode, proc.stderr, proc.stdout[-500:])
 
 
 BLOCK = (

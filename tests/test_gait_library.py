@@ -55,7 +55,7 @@ def _measured(fell=False, **randomised):
 def test_measured_figures_survive_a_save_and_load(lib_file, tmp_path):
     _, path = lib_file
     data = yaml.safe_load(path.read_text())
-    data["gaits"]["trot"]["measured"] = {**_measured(), "provenance": {"command": "python -m sim_backend.randomised"}}
+    data["gaits"]["trot"]["measured"] = {**_measured(), "provenance": {"command": "stoch-pi bench-randomised"}}
     path.write_text(yaml.safe_dump(data))
     m = load_library(path)["trot"].measured
     assert (m.nominal_mps, m.median_mps, m.worst_mps, m.trials, m.nominal_fell) == (0.7, 0.6, 0.5, 20, False)

@@ -4,13 +4,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from sim_backend.lab.kmp.compare import compare_kmps, similarity
+from sim_backend.lab.kmp.derive import CANONICAL_PHASE_OFFSETS, DeriveSpec, rephase, shift_columns
+from sim_backend.lab.kmp.extract import extract_library
+from sim_backend.lab.kmp.log import check_log
+from sim_backend.lab.kmp.synthetic import synthetic_log, true_kmps
 from stoch_pi import robot
 from stoch_pi.errors import InputError
-from stoch_pi.kmp.compare import compare_kmps, similarity
-from stoch_pi.kmp.derive import CANONICAL_PHASE_OFFSETS, DeriveSpec, rephase, shift_columns
-from stoch_pi.kmp.extract import extract_library
-from stoch_pi.kmp.log import check_log
-from stoch_pi.kmp.synthetic import synthetic_log, true_kmps
 from tests.conftest import needs_scipy
 
 pytestmark = needs_scipy  # the kMP pipeline: the analysis extra
@@ -96,7 +96,7 @@ def test_the_cycle_is_the_fundamental_when_a_harmonic_carries_most_of_the_power(
     """A learned gallop's third harmonic has five times the power of its 1.70 Hz fundamental, and taking the
     period from the lowest line with a fifth of the strongest's power cut its log's cycles at 2.55 Hz. Here the
     fundamental has 6 % of the power."""
-    from stoch_pi.kmp.cycles import segment_cycles
+    from sim_backend.lab.kmp.cycles import segment_cycles
 
     rng = np.random.default_rng(harmonic)
     t = np.arange(4800) / 100.0
@@ -150,7 +150,7 @@ def test_the_one_hour_log_extracts(benchmark=None):
 
 def test_footfall_phases_are_read_from_the_log(synth):
     """Each hip's delay behind LF's at the fundamental, against the synthetic log's own S (sin and cos rows)."""
-    from stoch_pi.kmp.derive import footfall_phases
+    from sim_backend.lab.kmp.derive import footfall_phases
 
     ex = extract_library(_log(synth), gait_name="unknown-gait")
     hips = {leg: robot.leg_columns(leg)[0] for leg in robot.LEGS}
@@ -173,7 +173,7 @@ def test_footfall_phases_are_read_from_the_log(synth):
 
 
 def test_kmps_are_paired_by_best_match_not_by_index(synthetic_library):
-    from stoch_pi.kmp.paper import best_match
+    from sim_backend.lab.kmp.paper import best_match
 
     P = synthetic_library.kmps.P
     swapped = P[:, [0, 2, 1, 3]] * np.array([1.0, -1.0, 1.0, 1.0])  # 2 and 3 swapped, one inverted
@@ -184,8 +184,8 @@ def test_kmps_are_paired_by_best_match_not_by_index(synthetic_library):
 
 
 def test_the_paper_tables_are_written_from_the_libraries(tmp_path):
+    from sim_backend.lab.kmp.synthetic import synthetic_log
     from stoch_pi.cli import main
-    from stoch_pi.kmp.synthetic import synthetic_log
 
     paths = {}
     for seed, name in ((3, "trot"), (4, "pace"), (5, "bound")):
@@ -210,8 +210,8 @@ def test_the_paper_tables_are_written_from_the_libraries(tmp_path):
 
 
 def _modified_trot_spec(tmp_path, source_offsets):
+    from sim_backend.lab.kmp.derive import spec_to_dict
     from stoch_pi.fileio import dump_yaml
-    from stoch_pi.kmp.derive import spec_to_dict
 
     spec = DeriveSpec("trot-long", dict(source_offsets), frequency_scale=0.9, hip_amplitude=1.3, knee_bias_rad=0.05)
     path = tmp_path / "trot-long.yaml"
@@ -259,7 +259,7 @@ def test_kmp_derive_refuses_to_replace_its_source_and_moves_nothing(tmp_path, sy
 
 
 def test_reshaping_the_source_gait_keeps_its_footfalls_within_the_narrowed_ranges(synthetic_library):
-    from sim_backend.reshape import ReshapeProblem
+    from sim_backend.lab.reshape import ReshapeProblem
 
     trot = synthetic_library["trot"]
     args = (synthetic_library.kmps.P, trot.reference_cycle, trot.phase_offsets, trot.frequency_hz, "trot", "trot", 1.0)
@@ -275,14 +275,14 @@ def test_reshaping_the_source_gait_keeps_its_footfalls_within_the_narrowed_range
 
 
 def _own_trot_source(library):
-    from stoch_pi.kmp.derive import OwnSource
+    from sim_backend.lab.kmp.derive import OwnSource
 
     trot = library["trot"]
     return OwnSource("trot, carried", trot.reference_cycle, dict(trot.phase_offsets), trot.frequency_hz)
 
 
 def test_a_spec_that_carries_the_source_cycle_derives_what_the_library_source_does(synthetic_library):
-    from stoch_pi.kmp.extract import derived_gait
+    from sim_backend.lab.kmp.extract import derived_gait
 
     trot, P = synthetic_library["trot"], synthetic_library.kmps.P
     plain = DeriveSpec.canonical("bound")
@@ -296,8 +296,8 @@ def test_a_spec_that_carries_the_source_cycle_derives_what_the_library_source_do
 
 
 def test_a_carried_source_survives_the_spec_file_and_bad_ones_are_one_line(tmp_path, synthetic_library):
+    from sim_backend.lab.kmp.derive import load_derive_specs, spec_to_dict
     from stoch_pi.fileio import dump_yaml
-    from stoch_pi.kmp.derive import load_derive_specs, spec_to_dict
 
     spec = DeriveSpec.canonical("bound")
     spec.source = _own_trot_source(synthetic_library)
@@ -325,8 +325,8 @@ BAD_SPEC_VALUES = [("hip_amplitude", float("nan")), ("frequency_scale", 5.0), ("
 
 @pytest.mark.parametrize(("field", "bad"), BAD_SPEC_VALUES)
 def test_a_bad_number_in_a_derive_spec_is_one_line(tmp_path, field, bad):
+    from sim_backend.lab.kmp.derive import load_derive_specs, spec_to_dict
     from stoch_pi.fileio import dump_yaml
-    from stoch_pi.kmp.derive import load_derive_specs, spec_to_dict
 
     path = tmp_path / "spec.yaml"
     path.write_text(
@@ -337,9 +337,9 @@ def test_a_bad_number_in_a_derive_spec_is_one_line(tmp_path, field, bad):
 
 
 def test_a_cycle_is_aligned_to_the_start_the_kmps_reproduce():
+    from sim_backend.lab.kmp.derive import aligned_to
     from stoch_pi.data import default_gait_library
     from stoch_pi.gait import load_library
-    from stoch_pi.kmp.derive import aligned_to
 
     lib = load_library(default_gait_library())  # learned kMPs: their span is not shift-invariant (a sine's is)
     P = lib.kmps.P
@@ -356,7 +356,7 @@ def test_a_cycle_is_aligned_to_the_start_the_kmps_reproduce():
 
 
 def test_reshaping_from_a_carried_cycle_puts_it_in_every_spec(synthetic_library):
-    from sim_backend.reshape import ReshapeProblem
+    from sim_backend.lab.reshape import ReshapeProblem
 
     own = _own_trot_source(synthetic_library)
     problem = ReshapeProblem(synthetic_library.kmps.P, own.cycle, own.phase_offsets, own.frequency_hz, own.name,
@@ -366,7 +366,7 @@ def test_reshaping_from_a_carried_cycle_puts_it_in_every_spec(synthetic_library)
 
 
 def test_reshaping_about_a_carried_cycles_own_footfalls_starts_at_them_and_stays_within_a_tenth(synthetic_library):
-    from sim_backend.reshape import ReshapeProblem
+    from sim_backend.lab.reshape import ReshapeProblem
 
     own = _own_trot_source(synthetic_library)
     own = replace(own, phase_offsets={"LF": 0.0, "RF": 0.1, "LH": 0.61, "RH": 0.71})  # a learned gallop's
@@ -378,14 +378,14 @@ def test_reshaping_about_a_carried_cycles_own_footfalls_starts_at_them_and_stays
 
 
 def _step(components, seed=0):
-    from stoch_pi.kmp.derive import SynergyStep
+    from sim_backend.lab.kmp.derive import SynergyStep
 
     rng = np.random.default_rng(seed)
     return SynergyStep(rng.uniform(-0.05, 0.05, (components, 8)), rng.uniform(-0.05, 0.05, 8))
 
 
 def test_a_synergy_step_moves_the_derived_synergy_by_exactly_itself(synthetic_library):
-    from stoch_pi.kmp.extract import derived_gait
+    from sim_backend.lab.kmp.extract import derived_gait
 
     trot, P = synthetic_library["trot"], synthetic_library.kmps.P
     args = (P, trot.reference_cycle, trot.phase_offsets, trot.frequency_hz)
@@ -401,8 +401,8 @@ def test_a_synergy_step_moves_the_derived_synergy_by_exactly_itself(synthetic_li
 
 
 def test_a_synergy_step_survives_the_spec_file_and_bad_ones_are_one_line(tmp_path):
+    from sim_backend.lab.kmp.derive import load_derive_specs, spec_to_dict
     from stoch_pi.fileio import dump_yaml
-    from stoch_pi.kmp.derive import load_derive_specs, spec_to_dict
 
     spec = DeriveSpec.canonical("bound")
     spec.synergy_step = _step(4)
@@ -425,8 +425,8 @@ def test_a_synergy_step_survives_the_spec_file_and_bad_ones_are_one_line(tmp_pat
 @pytest.mark.parametrize(("gait", "groups"), [("bound", [[0, 1], [2, 3]]), ("pace", [[0, 2], [1, 3]]),
                                               ("gallop", [[0], [1], [2], [3]])])  # fmt: skip
 def test_the_synergy_search_shares_a_step_between_legs_that_fall_together(synthetic_library, gait, groups):
-    from sim_backend.reshape import ReshapeProblem, SynergyProblem
-    from stoch_pi.kmp.extract import derived_gait
+    from sim_backend.lab.kmp.extract import derived_gait
+    from sim_backend.lab.reshape import ReshapeProblem, SynergyProblem
 
     trot, P = synthetic_library["trot"], synthetic_library.kmps.P
     shape = ReshapeProblem(P, trot.reference_cycle, trot.phase_offsets, trot.frequency_hz, "trot", gait, 1.0)
@@ -449,7 +449,7 @@ def test_the_synergy_search_shares_a_step_between_legs_that_fall_together(synthe
 
 
 def test_the_synergy_search_charges_tracking_error_beyond_what_the_servos_follow():
-    from sim_backend.reshape import tracking_charge
+    from sim_backend.lab.reshape import tracking_charge
 
     assert tracking_charge({"rms_tracking_error_deg": 4.5, "max_tracking_error_deg": 25.0}) == 0.0
     assert tracking_charge({"rms_tracking_error_deg": 5.5, "max_tracking_error_deg": 20.0}) == pytest.approx(0.05)
@@ -457,7 +457,7 @@ def test_the_synergy_search_charges_tracking_error_beyond_what_the_servos_follow
 
 
 def test_the_synergy_search_keeps_its_step_within_the_span_asked(synthetic_library):
-    from sim_backend.reshape import ReshapeProblem, SynergyProblem
+    from sim_backend.lab.reshape import ReshapeProblem, SynergyProblem
 
     trot, P = synthetic_library["trot"], synthetic_library.kmps.P
     shape = ReshapeProblem(P, trot.reference_cycle, trot.phase_offsets, trot.frequency_hz, "trot", "walk", 1.0)
@@ -467,8 +467,8 @@ def test_the_synergy_search_keeps_its_step_within_the_span_asked(synthetic_libra
 
 
 def test_reshape_from_a_shapes_spec_searches_only_the_synergy_within_its_span(tmp_path):
-    from sim_backend.reshape import main
-    from stoch_pi.kmp.derive import load_derive_specs
+    from sim_backend.lab.kmp.derive import load_derive_specs
+    from sim_backend.lab.reshape import main
 
     out = tmp_path / "walk.yaml"
     tiny = ["--population", "2", "--elites", "1", "--workers", "1", "--seconds", "0.5"]
@@ -494,13 +494,12 @@ def test_reshape_from_a_shapes_spec_searches_only_the_synergy_within_its_span(tm
     ],
 )
 def test_reshape_refuses_a_bad_refinement_in_one_line(args, tmp_path, capsys):
-    from sim_backend.reshape import main
+    from stoch_pi.cli import main
 
     out = tmp_path / "out.yaml"
-    with pytest.raises(SystemExit) as stop:
-        main(["gaits/sources/phase_shifted.yaml", "--gait", "walk", *args, "--out", str(out)])
+    code = main(["reshape", "gaits/sources/phase_shifted.yaml", "--gait", "walk", *args, "--out", str(out)])
     err = capsys.readouterr().err.strip().splitlines()
-    assert stop.value.code == 2 and "error:" in err[-1] and not out.exists(), err
+    assert code == 2 and len(err) == 1 and err[0].startswith("stoch-pi: error: reshape: ") and not out.exists(), err
 
 
 def test_the_shipped_fixture_library_is_what_the_pipeline_makes():

@@ -19,7 +19,7 @@ TINY = ["--iterations", "2", "--directions", "2", "--top", "1", "--episode-steps
 def test_the_environment_passes_gymnasiums_checker():
     from gymnasium.utils.env_checker import check_env
 
-    from sim_backend.gym_env import StochEnv
+    from sim_backend.lab.gym_env import StochEnv
 
     for gait, dims in (("trot", 4), ("bound", 4), ("free", 8)):
         env = StochEnv(gait, randomise=True)
@@ -30,7 +30,7 @@ def test_the_environment_passes_gymnasiums_checker():
 
 
 def test_a_gallop_is_the_bounds_pairs_with_each_right_leg_a_tenth_of_a_cycle_behind():
-    from sim_backend.learn import rollout, warm_start
+    from sim_backend.lab.learn import rollout, warm_start
     from stoch_pi import robot
 
     source = Path(__file__).resolve().parents[1] / "gaits" / "sources" / "trot.yaml"
@@ -49,7 +49,7 @@ def test_a_gallop_is_the_bounds_pairs_with_each_right_leg_a_tenth_of_a_cycle_beh
 
 
 def test_the_reward_is_the_papers():
-    from sim_backend.gym_env import reward
+    from sim_backend.lab.gym_env import reward
 
     assert reward(0.007, 0.3) == pytest.approx(0.1 - 0.05 * 0.3)  # below the floor: the floor, with the sign
     assert reward(-0.007, 0.0) == pytest.approx(-0.1)
@@ -61,7 +61,7 @@ def test_the_reward_is_the_papers():
 def test_a_steps_energy_is_the_sum_of_torque_times_speed_over_its_substeps():
     from dataclasses import dataclass
 
-    from sim_backend.gym_env import StochEnv
+    from sim_backend.lab.gym_env import StochEnv
     from sim_backend.servo import ServoModel
 
     @dataclass(frozen=True)
@@ -87,7 +87,7 @@ def test_a_steps_energy_is_the_sum_of_torque_times_speed_over_its_substeps():
 
 
 def test_a_seed_is_one_robot_and_another_seed_another():
-    from sim_backend.gym_env import StochEnv
+    from sim_backend.lab.gym_env import StochEnv
 
     env = StochEnv("pace", randomise=["payload", "friction", "slope"])
     a, _ = env.reset(seed=5)
@@ -165,7 +165,7 @@ def test_bad_learning_options_are_one_line_and_start_nothing(tmp_path, capsys, a
 
 
 def test_a_drawn_push_shoves_the_robot():
-    from sim_backend.gym_env import StochEnv
+    from sim_backend.lab.gym_env import StochEnv
 
     def sideways(randomise):
         env = StochEnv("trot", max_steps=300, randomise=randomise, push_n=40.0)

@@ -143,7 +143,7 @@ def test_a_shove_that_tips_the_robot_triggers_the_safe_action():
 def test_a_trace_shows_a_turn_second_by_second(capsys):
     """``steering_bench trace``: one row per second, u within its row's least and most, the heading turning the
     commanded way (the trot told +10 deg/s turns at least 15 deg in seconds 2..5), and the table printed."""
-    from sim_backend.steering_bench import TRACE_COLUMNS, main, trace_rows
+    from sim_backend.lab.steering_bench import TRACE_COLUMNS, main, trace_rows
 
     rows = trace_rows("trot", None, 6.0, turn_deg_s=10.0)
     assert [r[0] for r in rows] == [0.0, 1.0, 2.0, 3.0, 4.0, 5.0]
@@ -155,7 +155,7 @@ def test_a_trace_shows_a_turn_second_by_second(capsys):
 
 
 def test_hold_per_robot_lists_every_robot_it_walked(capsys):
-    from sim_backend.steering_bench import main
+    from sim_backend.lab.steering_bench import main
 
     args = ["hold", "--gaits", "trot", "--trials", "2", "--nudges", "1", "--seconds", "2", "--per-robot"]
     assert main([*args, "--workers", "1"]) == 0

@@ -52,7 +52,7 @@ def test_the_model_matches_the_paper_table():
 def test_the_committed_urdf_is_the_generated_one():
     from sim_backend.model import URDF_PATH, urdf
 
-    assert URDF_PATH.read_text() == urdf(), "regenerate with: python -m sim_backend.model"
+    assert URDF_PATH.read_text() == urdf(), "regenerate with: stoch-pi write-urdf"
 
 
 def test_urdf_joint_angles_follow_robot_py_kinematics(sim):
@@ -152,7 +152,7 @@ def test_joint_tracking_stays_within_its_bound(gait):
     """Walking through the runtime: RMS tracking error under 5 deg, the worst tick under 27 deg (a touch-down;
     the safety layer's tracking fault takes 30 deg held for 0.5 s). (Measured: trot 2.5 / 11.0 deg, walk 3.4 /
     24.2, pace 2.8 / 14.7, bound 3.7 / 18.8, gallop 2.6 / 15.3, trot-long 3.1 / 20.8, trot-high 3.3 / 14.6.)"""
-    from sim_backend.search import walk_gait
+    from sim_backend.lab.foot_path_search import walk_gait
     from stoch_pi.data import default_gait_library
     from stoch_pi.gait import load_library
 
@@ -206,7 +206,7 @@ def test_a_nudged_robot_is_the_nominal_one_started_a_hair_off_its_pose():
     import pybullet as pb
 
     from sim_backend.backend import SimBackend
-    from sim_backend.randomised import NUDGE_RAD, backend_for, nudged
+    from sim_backend.lab.randomised import NUDGE_RAD, backend_for, nudged
 
     def start(b):
         with b:
@@ -227,15 +227,14 @@ def test_a_nudged_robot_is_the_nominal_one_started_a_hair_off_its_pose():
     "args", [["--trials", "0"], ["--trials", "2.5"], ["--nudges", "-1"], ["--seconds", "nan"], ["--gaits", "nope"]]
 )
 def test_the_randomised_bench_refuses_a_bad_flag_in_one_line_and_records_nothing(args, tmp_path, capsys):
-    from sim_backend.randomised import main
+    from stoch_pi.cli import main
 
     lib = tmp_path / "stoch.yaml"
     shutil.copy(default_gait_library(), lib)
     before = lib.read_bytes()
-    with pytest.raises(SystemExit) as stop:
-        main([str(lib), "--record", *args])
+    code = main(["bench-randomised", str(lib), "--record", *args])
     err = capsys.readouterr().err.strip().splitlines()
-    assert stop.value.code == 2 and "error:" in err[-1] and lib.read_bytes() == before, err
+    assert code == 2 and len(err) == 1 and err[0].startswith("stoch-pi: error: ") and lib.read_bytes() == before, err
 
 
 def test_a_ground_slope_tilts_the_plane():
@@ -293,10 +292,10 @@ def test_the_ground_goes_on_past_the_plane_s_edge(slope_deg):
 
 
 def test_a_search_judged_on_randomised_robots_scores_by_the_mean_and_the_worst():
-    """``judge`` with robots walks them as ``sim_backend.randomised`` makes them, and a gait that fails one of
+    """``judge`` with robots walks them as ``stoch-pi bench-randomised`` makes them, and a gait that fails one of
     them scores lower than its mean: the score is the mean of the mean and the worst."""
-    from sim_backend.randomised import options
-    from sim_backend.search import judge, score_summary, walk_gait
+    from sim_backend.lab.foot_path_search import judge, score_summary, walk_gait
+    from sim_backend.lab.randomised import options
     from stoch_pi.data import default_gait_library
     from stoch_pi.gait import load_library
 
@@ -313,7 +312,7 @@ def test_a_search_judged_on_randomised_robots_scores_by_the_mean_and_the_worst()
 def test_heading_wander_is_the_largest_one_second_turn_of_the_cycle_averaged_heading():
     """The stride's own yaw swing (a whole cycle) averages out; a turn of 3 deg/s for two seconds reads 3 deg;
     a trace too short for one cycle and a second reads 0."""
-    from sim_backend.evaluate import heading_wander_deg
+    from sim_backend.lab.evaluate import heading_wander_deg
 
     hz, f = 100.0, 2.5  # 40 ticks a cycle
     t = np.arange(1000) / hz
@@ -327,8 +326,8 @@ def test_heading_wander_is_the_largest_one_second_turn_of_the_cycle_averaged_hea
 def test_the_score_charges_heading_wander_beyond_the_free_allowance():
     from dataclasses import replace
 
-    from sim_backend.evaluate import WalkSummary
-    from sim_backend.search import WANDER_FREE_DEG, score_summary
+    from sim_backend.lab.evaluate import WalkSummary
+    from sim_backend.lab.foot_path_search import WANDER_FREE_DEG, score_summary
 
     s = WalkSummary(10.0, 5.0, 0.5, 0.0, False, None, 0.6, 0.05, 5.0, 2.0, 0.2, 100.0, WANDER_FREE_DEG + 5.0)
     assert score_summary(s) == pytest.approx(0.5)  # no weight: wander is not charged (the shipped searches)

@@ -132,7 +132,7 @@ LAB_AND_SIMULATOR = ("sim_backend", "scipy", "matplotlib", "pybullet", "gymnasiu
 
 @pytest.mark.parametrize("backend", ["null", "hardware"])
 def test_what_the_robot_runs_loads_neither_the_simulator_nor_the_lab(backend):
-    """``stoch-pi run`` on the robot: building the command line had imported sim_backend.learn (and with it the
+    """``stoch-pi run`` on the robot: building the command line had imported sim_backend.lab.learn (and with it the
     simulator's modules). The hardware run ends at once off a Pi, after the imports it makes on one."""
     import subprocess
     import sys

@@ -6,7 +6,7 @@ import re
 
 import numpy as np
 import pytest
-from conftest import needs_pybullet, peaked_off_the_cadence_grid, with_test_steering
+from conftest import needs_pybullet, needs_sim_distribution, peaked_off_the_cadence_grid, with_test_steering
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -421,7 +421,7 @@ def test_a_bad_turning_field_is_refused_by_name(tmp_path, steerable_library, edi
 
 
 def test_a_gait_given_turning_keeps_everything_else_and_saves(tmp_path):
-    from sim_backend.steering import with_turning
+    from sim_backend.lab.turning_search import with_turning
     from stoch_pi.data import default_gait_library
     from stoch_pi.gait import Measured, Synergy, TurnSide, load_library
 
@@ -440,7 +440,7 @@ def test_a_gait_given_turning_keeps_everything_else_and_saves(tmp_path):
 def test_the_step_figures_recover_a_known_dead_time_rate_and_wander(lag, rate, drift):
     """steering_bench step's analysis on a synthetic heading: the gait's swing within a cycle (averaged out),
     an own drift before the step (the wander), and a ramp starting ``lag`` after the step."""
-    from sim_backend.steering_bench import STEP_AT_S, STEP_SECONDS, step_figures
+    from sim_backend.lab.steering_bench import STEP_AT_S, STEP_SECONDS, step_figures
 
     hz, f = 100.0, 2.5
     t = np.arange(round(STEP_SECONDS * hz)) / hz
@@ -457,7 +457,7 @@ def test_the_hold_figures_average_out_the_strides_own_yaw_swing():
     """steering_bench hold's two heading errors on a synthetic heading: a stride's swing of +-4 deg about a
     heading that drifts to 2 deg reads 6 deg instantaneous and 2 deg (to within the last cycle's drift)
     cycle-averaged."""
-    from sim_backend.steering_bench import heading_errors
+    from sim_backend.lab.steering_bench import heading_errors
 
     hz, f = 100.0, 2.0
     t = np.arange(round(30.0 * hz)) / hz
@@ -470,12 +470,12 @@ def test_the_hold_figures_average_out_the_strides_own_yaw_swing():
 
 @needs_pybullet
 def test_a_search_of_one_turn_keeps_the_other_three_to_the_bit_and_says_so():
-    """``sim_backend.steering --search right_arc``: one weak turn searched again (in miniature: two candidates,
+    """``stoch-pi search-turning --search right_arc``: one weak turn searched again (in miniature: two candidates,
     3 s walks, the nominal robot), the library's other synergies kept exactly, and the record names them; a
     candidate beyond the servos scores below any that walks (a slippery robot's turns score -30 and less)."""
     import argparse
 
-    from sim_backend.steering import INFEASIBLE_TURN, KNOTS, TurnProblem, search_turning, turn_scales
+    from sim_backend.lab.turning_search import INFEASIBLE_TURN, KNOTS, TurnProblem, search_turning, turn_scales
     from stoch_pi.data import default_gait_library
 
     lib = load_library(default_gait_library())
@@ -499,7 +499,7 @@ def test_a_search_of_one_turn_keeps_the_other_three_to_the_bit_and_says_so():
 def _largest_fitting(lib, side_at, lo: float, hi: float) -> float:
     """The largest v in lo..hi (to the last bit) at which the turning side ``side_at(v)`` fits the servos and the
     joints as the library checks them (both sides alike)."""
-    from sim_backend.steering import with_turning
+    from sim_backend.lab.turning_search import with_turning
 
     for _ in range(60):
         mid = 0.5 * (lo + hi)
@@ -516,7 +516,7 @@ def _largest_fitting(lib, side_at, lo: float, hi: float) -> float:
 def test_a_turn_within_the_servos_only_until_it_is_rounded_for_the_file_is_refused_by_the_search():
     """The search ranks a candidate by what the library will hold (9 significant digits): a turn at the servos'
     edge can go over it rounded, and the tool would die measuring it."""
-    from sim_backend.steering import INFEASIBLE_TURN, TurnProblem, stored
+    from sim_backend.lab.turning_search import INFEASIBLE_TURN, TurnProblem, stored
     from stoch_pi.data import default_gait_library
 
     lib = load_library(default_gait_library())
@@ -536,7 +536,7 @@ def test_a_turn_within_the_servos_only_until_it_is_rounded_for_the_file_is_refus
 def test_an_arc_searched_again_must_fit_the_servos_with_the_spin_it_is_kept_with():
     """A side's blend cycles at the faster of its two cadences: the pace's right arc, searched again, fitted on
     its own but not at its kept spin's cadence (x1.11), and the tool died as it measured the winner."""
-    from sim_backend.steering import INFEASIBLE_TURN, TurnProblem
+    from sim_backend.lab.turning_search import INFEASIBLE_TURN, TurnProblem
     from stoch_pi.data import default_gait_library
 
     lib = load_library(default_gait_library())
@@ -549,12 +549,13 @@ def test_an_arc_searched_again_must_fit_the_servos_with_the_spin_it_is_kept_with
     assert refused.score < INFEASIBLE_TURN and "servos allow" in refused.problems[0]
 
 
+@needs_sim_distribution
 @pytest.mark.parametrize("flag, value", [("--worst-weight", "nan"), ("--worst-weight", "1.5"),
                                          ("--even-weight", "-1"), ("--search", "left"), ("--search", ",")])  # fmt: skip
 def test_the_turning_search_refuses_a_bad_flag_in_one_line(flag, value, tmp_path, capsys):
-    from sim_backend.steering import main
+    from stoch_pi.cli import main
 
-    with pytest.raises(SystemExit) as stop:
-        main(["gaits/stoch.yaml", "--out", str(tmp_path / "out.yaml"), flag, value])
+    code = main(["search-turning", "gaits/stoch.yaml", "--out", str(tmp_path / "out.yaml"), flag, value])
     err = capsys.readouterr().err.strip().splitlines()
-    assert stop.value.code == 2 and f"argument {flag}:" in err[-1] and not (tmp_path / "out.yaml").exists()
+    assert code == 2 and len(err) == 1 and f"search-turning: argument {flag}:" in err[0]
+    assert not (tmp_path / "out.yaml").exists()

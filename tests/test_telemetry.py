@@ -16,7 +16,7 @@ from tests.conftest import stoch_pi
 
 
 def test_a_kill_9_loses_at_most_the_last_two_seconds(tmp_path):
-    from stoch_pi.kmp.log import load_log
+    from sim_backend.lab.kmp.log import load_log
 
     tel = tmp_path / "run.npz"
     cmd = [sys.executable, "-m", "stoch_pi", "run", "--backend", "null", "--realtime", "--telemetry", str(tel)]

@@ -11,7 +11,7 @@ q(t) = Z_mix + a(t) · (Q_mix(phase, u) - Z_mix), with
 * a: the gait amplitude, 0 in ``stand`` (the gait's mean posture Z) and 1 in ``walk``, moved along a smoothstep,
   so starting and stopping walking are smooth and ``stop`` finishes in the stand pose;
 * u: the turning amount in [-1, 1] (+ = left, counter-clockwise), which blends each gait's synergy toward its
-  left or right turning synergy (``gait.Turning``, found in simulation by ``sim_backend.steering``); the
+  left or right turning synergy (``gait.Turning``, found in simulation by ``stoch-pi search-turning``); the
   ``Steering`` loop sets it every tick from the yaw-rate command and the IMU's heading. ``vel VX WZ`` picks the
   frequency scale and yaw rate that give both, from the gait's measured speed curve and turning response.
 
@@ -179,7 +179,7 @@ class Controller:
         if gait.turning is None or gait.speed_curve is None:
             raise InputError(
                 f"gait {gait.name!r} has no turning synergies or speed curve (an old library?); "
-                "add them with: python -m sim_backend.steering LIBRARY --out LIBRARY"
+                "add them with: stoch-pi search-turning LIBRARY --out LIBRARY"
             )
         return gait
 

@@ -8,13 +8,8 @@ from importlib import import_module, metadata
 from stoch_pi.errors import InputError
 from stoch_pi.hal.base import Backend
 
-# Also known without installed metadata (a plain checkout on sys.path).
-_BUILTIN = {
-    "null": "stoch_pi.hal.null:NullBackend",
-    "hardware": "stoch_pi.hal.hardware:HardwareBackend",
-    "sim": "sim_backend.backend:SimBackend",
-    "emulated": "sim_backend.emulated:EmulatedBackend",
-}
+# The runtime's own, known without installed metadata; sim and emulated come with stoch-pi-sim's entry points.
+_BUILTIN = {"null": "stoch_pi.hal.null:NullBackend", "hardware": "stoch_pi.hal.hardware:HardwareBackend"}
 
 
 def _entry_points() -> dict[str, str]:
@@ -31,7 +26,12 @@ def available_backends() -> list[str]:
 def backend_class(name: str) -> type[Backend]:
     target = _entry_points().get(name)
     if target is None:
-        raise InputError(f"unknown backend {name!r}; known: {', '.join(available_backends())}")
+        more = (
+            ""
+            if "sim" in available_backends()
+            else " (sim and emulated come with stoch-pi-sim: in a checkout, pip install -e ./sim_backend)"
+        )
+        raise InputError(f"unknown backend {name!r}; known: {', '.join(available_backends())}{more}")
     module, _, attr = target.partition(":")
     try:
         return getattr(import_module(module), attr)

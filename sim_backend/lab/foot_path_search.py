@@ -1,6 +1,6 @@
 """Search a trot's foot-path parameters against the simulated Stoch (cross-entropy method).
 
-    python -m sim_backend.search --seed 0 --out gaits/sources/trot.yaml
+    stoch-pi search-foot-path --seed 0 --out gaits/sources/trot.yaml
 
 Every candidate is judged as it will be used: compressed to 4 kMPs and walked by the runtime (soft start,
 fade in, controller, safety) over the full horizon (10 s by default: short trials flatter gaits that fall or
@@ -12,7 +12,6 @@ Paths outside the action space, the joint limits or the servo speed limit are no
 
 from __future__ import annotations
 
-import argparse
 import math
 import multiprocessing as mp
 import time
@@ -20,10 +19,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim_backend.scripted import FootPath
+from sim_backend.lab.kmp.derive import CANONICAL_PHASE_OFFSETS
+from sim_backend.lab.kmp.pca import principal_kmps
+from sim_backend.lab.scripted import FootPath
+from stoch_pi.cli import Parser, output_file
 from stoch_pi.fileio import dump_yaml, invoked_command, provenance, write_atomic
-from stoch_pi.kmp.derive import CANONICAL_PHASE_OFFSETS
-from stoch_pi.kmp.pca import principal_kmps
 
 INFEASIBLE = -10.0
 
@@ -59,7 +59,7 @@ def walk_gait(P: np.ndarray, S: np.ndarray, Z: np.ndarray, frequency_hz: float, 
     """Walk a synergy over kMPs the way ``stoch-pi run`` does (soft start from the zero pose, fade in, walk,
     through the controller and the safety layer); returns the simulator's WalkSummary."""
     from sim_backend.backend import SimBackend
-    from sim_backend.evaluate import GaitMetrics
+    from sim_backend.lab.evaluate import GaitMetrics
     from stoch_pi.control.controller import Controller, Mode
     from stoch_pi.control.loop import Runtime
     from stoch_pi.gait import Gait, GaitLibrary, Kmps
@@ -83,9 +83,9 @@ def judge(
     robots: tuple[int, ...] = (),
     wander_weight: float = 0.0,
 ) -> Scored:
-    """Walk the CONDITIONS, and the randomised ``robots`` (sim_backend.randomised's numbers) if any; the score is
+    """Walk the CONDITIONS, and the randomised ``robots`` (sim_backend.lab.randomised's numbers) if any; the score is
     the mean, or with robots the mean of the mean and the worst (a gait is judged by the robot it fails)."""
-    from sim_backend.randomised import options
+    from sim_backend.lab.randomised import options
 
     runs = [walk_gait(P, S, Z, frequency_hz, seconds, **c) for c in CONDITIONS]
     others = [walk_gait(P, S, Z, frequency_hz, seconds, **options(k)) for k in robots]
@@ -159,8 +159,8 @@ def cross_entropy(problem, iterations: int, population: int, elites: int, seed: 
     return best[1], best[2]
 
 
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m sim_backend.search", description=__doc__.split("\n\n")[0])
+def parser() -> Parser:
+    p = Parser(prog="stoch-pi search-foot-path", description=__doc__.split("\n\n")[0])
     p.add_argument("--gait", default="trot", choices=sorted(CANONICAL_PHASE_OFFSETS))
     p.add_argument("--seconds", type=float, default=10.0, help="horizon of every evaluation (default 10 s)")
     p.add_argument("--iterations", type=int, default=10)
@@ -169,8 +169,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=max(1, mp.cpu_count()))
     p.add_argument("--kmps", type=int, default=4, help="judge each path through this many kMPs (default 4)")
-    p.add_argument("--out", required=True, help="YAML file for the best foot path")
-    args = p.parse_args(argv)
+    p.add_argument("--out", type=output_file, required=True, help="YAML file for the best foot path")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
     offsets = CANONICAL_PHASE_OFFSETS[args.gait]
     t0 = time.monotonic()
     problem = FootPathProblem(offsets, args.seconds, kmps=args.kmps)
@@ -189,11 +193,7 @@ def main(argv: list[str] | None = None) -> int:
             method=f"cross-entropy, {args.iterations} iterations x {args.population}, {args.elites} elites",
         ),
     }
-    write_atomic(args.out, dump_yaml(record), header="# a scripted source gait found by sim_backend.search\n")
+    write_atomic(args.out, dump_yaml(record), header="# a scripted source gait found by stoch-pi search-foot-path\n")
     deg = {k: round(math.degrees(v), 1) for k, v in path.as_dict().items() if k.endswith("_rad")}
     print(f"{args.out}: {path.as_dict()} ({deg} deg) -> {scored.summary}")
     return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -17,7 +17,7 @@ the start those kMPs reproduce best (``aligned_to``).
 A spec may also carry a ``synergy_step`` (ΔS over the kMPs, ΔZ), added to the reshaped cycle as P·ΔS + ΔZ
 before the projection, so the gait's synergy is the projected one plus ΔS exactly: the few shape parameters
 above scale and shift a cycle whose form was learned for another body or gait, and a search over the synergy
-itself (``sim_backend.reshape --synergy-iterations``) changes its form.
+itself (``stoch-pi reshape --synergy-iterations``) changes its form.
 """
 
 from __future__ import annotations
@@ -26,9 +26,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from sim_backend.lab.kmp.compare import resample_cycle
 from stoch_pi import robot
 from stoch_pi.errors import InputError, field_error
-from stoch_pi.kmp.compare import resample_cycle
 from stoch_pi.validate import number, text
 
 # Footfall phases in cycles, LF = 0 (KMP.md §1; transverse gallop re-based from LH = 0 to LF = 0).
@@ -194,7 +194,7 @@ def _synergy_step(src: str, where: str, raw) -> SynergyStep:
 
 
 def load_derive_specs(path) -> list[DeriveSpec]:
-    """Derive specs from a ``stoch-derive/1`` YAML file (written by sim_backend.reshape, or by hand)."""
+    """Derive specs from a ``stoch-derive/1`` YAML file (written by stoch-pi reshape, or by hand)."""
     from stoch_pi.fileio import load_yaml
 
     src = str(path)

@@ -16,9 +16,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sim_backend.lab.kmp.log import JointLog
 from stoch_pi import robot
 from stoch_pi.errors import InputError
-from stoch_pi.kmp.log import JointLog
 
 MIN_CYCLES = 3
 DURATION_TOLERANCE = 0.25

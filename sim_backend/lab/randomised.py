@@ -1,8 +1,8 @@
 """Every shipped gait on many robots that differ from the model, through the whole runtime (safety included):
 faults, falls and speed per gait. A gait, or a safety check, is judged here, never by one nominal run.
 
-    python -m sim_backend.randomised --trials 20 --seconds 20
-    python -m sim_backend.randomised LIB --record     # and write the figures into each gait's `measured`
+    stoch-pi bench-randomised --trials 20 --seconds 20
+    stoch-pi bench-randomised LIB --record     # and write the figures into each gait's `measured`
 
 Each trial (seeded: trial k of any run is the same robot) draws servo gains kp and kd x0.6..1.4, foot friction
 x0.5..1.0, a payload of 0..0.45 kg (15 % of 3 kg), a calibration off by +-3 deg per joint, a start pose +-5 deg
@@ -14,16 +14,17 @@ a gait that wanders is one draw of a chaotic walk. Those figures are printed, no
 
 from __future__ import annotations
 
-import argparse
 import collections
 import dataclasses
 import multiprocessing as mp
+from pathlib import Path
 
 import numpy as np
 
 from sim_backend.backend import SimBackend
 from sim_backend.model import StochSpec
 from sim_backend.servo import ServoModel
+from stoch_pi.cli import Parser
 from stoch_pi.control.controller import Controller, ControllerConfig, Mode
 from stoch_pi.control.loop import Runtime
 from stoch_pi.control.odometry import TruthTracker
@@ -90,9 +91,9 @@ def _trial_job(job):
     return trial(*job)
 
 
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m sim_backend.randomised", description=__doc__.split("\n\n")[0])
-    p.add_argument("library", nargs="?", help="gait library (default: the shipped one)")
+def parser() -> Parser:
+    p = Parser(prog="stoch-pi bench-randomised", description=__doc__.split("\n\n")[0])
+    p.add_argument("library", type=Path, nargs="?", help="gait library (default: the shipped one)")
     p.add_argument("--trials", type=flag_number(1, 10000, integer=True), default=20,
                    help="randomised robots 0..N-1 per gait")  # fmt: skip
     p.add_argument("--seconds", type=flag_number(0.1, 3600.0), default=20.0, help="horizon of each randomised trial")
@@ -103,6 +104,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--record", action="store_true", help="write the figures into the library's gaits")
     p.add_argument("--open-loop", action="store_true", help="walk with the heading not held (hold_heading off)")
     p.add_argument("--workers", type=int, default=max(1, mp.cpu_count()))
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = parser()
     args = p.parse_args(argv)
     path = args.library or default_gait_library()
     library = load_library(path)
@@ -140,7 +146,3 @@ def main(argv: list[str] | None = None) -> int:
         library.save(path)
         print(f"{path}: measured figures recorded")
     return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

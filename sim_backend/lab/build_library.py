@@ -1,24 +1,24 @@
 """Build a gait library from nothing but the simulated robot: every step a command of the project.
 
-    python -m sim_backend.build_gaits --seed 0 --out-dir build/gaits      # the shipped one: --out-dir gaits
+    stoch-pi build-library --seed 0 --out-dir build/gaits      # the shipped one: --out-dir gaits
 
-1. ``sim_backend.search``   a scripted trot foot path, judged through 4 kMPs over 10 s -> sources/trot.yaml
+1. ``stoch-pi search-foot-path``   a scripted trot foot path, judged through 4 kMPs over 10 s -> sources/trot.yaml
    (``--skip-search``: start from the committed gaits/sources/trot.yaml instead)
 2. ``stoch-pi learn``       ARS from that foot path (the learned trot), ending in 4800 logged ticks of it
    -> sources/learned-trot/ (policy, checkpoint, reward curve, trot_log.npz); and a learned bound and gallop
    (``LEARNED``) -> sources/learned-bound/, sources/learned-gallop/
 3. ``stoch-pi kmp extract``  kMPs, the trot, plain phase-shifted derived gaits -> sources/phase_shifted.yaml
-4. ``sim_backend.reshape``  each derived gait reshaped until it walks -> sources/<gait>.yaml (the bound and the
+4. ``stoch-pi reshape``  each derived gait reshaped until it walks -> sources/<gait>.yaml (the bound and the
    gallop from the learned ones' cycles over the trot's kMPs, ``--cycle-from``, their synergies then searched,
    ``SYNERGY``; the walk's and the pace's searched from their shapes' files, sources/<gait>-shape.yaml,
    ``REFINED``), and the paper's two modified trots, the trot's own end-point paths reshaped (a longer stride, a
    higher step: ``MODIFIED``)
 5. ``stoch-pi kmp extract``  again, with the reshaped derive specs -> stoch.yaml
 6. every gait walked 10 s in simulation; a gait that falls is left out of the library, and said so.
-7. ``sim_backend.steering``  turning synergies, turning response and speed curve for every gait -> stoch.yaml
+7. ``stoch-pi search-turning``  turning synergies, turning response and speed curve for every gait -> stoch.yaml
    (some searched alone, with their own seed or flags: ``STEERING_SEED_OFFSET``, ``STEERING_FLAGS``; some
    synergies searched again, longer: ``STEERING_AGAIN``)
-8. ``sim_backend.randomised --record``  each gait's nominal 60 s speed and its figures over 20 randomised robots
+8. ``stoch-pi bench-randomised --record``  each gait's nominal 60 s speed and its figures over 20 randomised robots
 
 Nothing is written outside ``--out-dir``, which must be given: the tracked ``gaits/`` only when named. Each
 command's time is printed after it. ``--scale miniature`` runs the same chain in half a minute (``Scale``).
@@ -28,13 +28,13 @@ finished (an interrupted ``learn`` from its checkpoint), to the same library (``
 
 from __future__ import annotations
 
-import argparse
 import subprocess
 import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from stoch_pi.cli import Parser, output_dir
 from stoch_pi.fileio import write_atomic
 from stoch_pi.gait import load_library
 
@@ -159,16 +159,20 @@ class Ledger:
         self.path.unlink(missing_ok=True)
 
 
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m sim_backend.build_gaits", description=__doc__.split("\n\n")[0])
+def parser() -> Parser:
+    p = Parser(prog="stoch-pi build-library", description=__doc__.split("\n\n")[0])
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out-dir", type=Path, required=True, help="where the library and its sources go")
+    p.add_argument("--out-dir", type=output_dir, required=True, help="where the library and its sources go")
     p.add_argument("--skip-search", action="store_true", help="warm-start from the committed trot foot path")
     p.add_argument("--iterations", type=int, default=150, help="ARS iterations of the trot (default 150)")
     p.add_argument("--scale", choices=sorted(SCALES), default="full",
                    help="full (default): the shipped library; miniature: every step, in half a minute")  # fmt: skip
     p.add_argument("--resume", action="store_true", help="continue a build that was stopped, where it stopped")
-    args = p.parse_args(argv)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
     scale = SCALES[args.scale]
     py = sys.executable
     src = args.out_dir / "sources"
@@ -178,7 +182,7 @@ def main(argv: list[str] | None = None) -> int:
     seed = str(args.seed)
     foot_path = Path("gaits/sources/trot.yaml") if args.skip_search else src / "trot.yaml"
     if not args.skip_search:
-        run(py, "-m", "sim_backend.search", "--seed", seed, *scale.search, "--out", str(foot_path))
+        run(py, "-m", "stoch_pi", "search-foot-path", "--seed", seed, *scale.search, "--out", str(foot_path))
     learned = src / "learned-trot"
     for gait, iterations in {"trot": args.iterations, **LEARNED}.items():
         run(py, "-m", "stoch_pi", "learn", "--gait", gait, "--seed", seed,
@@ -193,21 +197,21 @@ def main(argv: list[str] | None = None) -> int:
         posture = ["--bound", POSTURE[gait]] if gait in POSTURE else []
         synergy = ["--synergy-iterations", str(scale.synergy_iterations or SYNERGY[gait])] if gait in SYNERGY else []
         shape = src / (f"{gait}-shape.yaml" if gait in REFINED else f"{gait}.yaml")
-        run(py, "-m", "sim_backend.reshape", first, "--gait", gait, *own, *posture, *synergy, "--seed", seed,
+        run(py, "-m", "stoch_pi", "reshape", first, "--gait", gait, *own, *posture, *synergy, "--seed", seed,
             *scale.reshape, "--out", str(shape))  # fmt: skip
         if gait in REFINED:
             iterations, span = REFINED[gait]
-            run(py, "-m", "sim_backend.reshape", first, "--gait", gait, "--from-spec", str(shape),
+            run(py, "-m", "stoch_pi", "reshape", first, "--gait", gait, "--from-spec", str(shape),
                 "--synergy-iterations", str(scale.synergy_iterations or iterations), "--synergy-span", str(span),
                 "--seed", seed, *scale.reshape, "--out", str(src / f"{gait}.yaml"))  # fmt: skip
     for name, bound in MODIFIED.items():
-        run(py, "-m", "sim_backend.reshape", first, "--gait", "trot", "--name", name, "--bound", bound,
+        run(py, "-m", "stoch_pi", "reshape", first, "--gait", "trot", "--name", name, "--bound", bound,
             "--seed", seed, *scale.reshape, "--out", str(src / f"{name}.yaml"))  # fmt: skip
     out = args.out_dir / "stoch.yaml"
     specs = [arg for g in (*DERIVED, *MODIFIED) for arg in ("--derive-spec", str(src / f"{g}.yaml"))]
     run(*extract, "--out", str(out), *specs)
     ledger.step(f"verify {out} {scale.verify_seconds:g}", lambda: verify(out, scale.verify_seconds))
-    steer = [py, "-m", "sim_backend.steering", str(out), "--out", str(out)]
+    steer = [py, "-m", "stoch_pi", "search-turning", str(out), "--out", str(out)]
     names = [g for g in load_library(out).names() if scale.steered is None or g in scale.steered]
     alone = [g for g in names if g in STEERING_SEED_OFFSET or g in STEERING_FLAGS]
     together = [g for g in names if g not in alone]
@@ -219,7 +223,7 @@ def main(argv: list[str] | None = None) -> int:
     for gait in (g for g in STEERING_AGAIN if g in names):
         run(*steer, *again_flags(gait), *scale.steering, "--gaits", gait,
             "--seed", str(args.seed + STEERING_SEED_OFFSET.get(gait, 0)))  # fmt: skip
-    run(py, "-m", "sim_backend.randomised", str(out), "--record", *scale.randomised)
+    run(py, "-m", "stoch_pi", "bench-randomised", str(out), "--record", *scale.randomised)
     ledger.close()
     return 0
 
@@ -232,7 +236,7 @@ def again_flags(gait: str) -> tuple[str, ...]:
 
 def verify(path: Path, seconds: float) -> None:
     """Walk every gait ``seconds``; rewrite the library without the ones that fall."""
-    from sim_backend.search import walk_gait
+    from sim_backend.lab.foot_path_search import walk_gait
 
     lib = load_library(path)
     fell = []
@@ -246,7 +250,3 @@ def verify(path: Path, seconds: float) -> None:
         lib.provenance["left_out"] = {name: "fell within 10 s in simulation" for name in fell}
         lib.save(path)
         print(f"left out (fell): {', '.join(fell)}")
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

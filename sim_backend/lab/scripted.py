@@ -7,7 +7,7 @@ Each leg's foot follows one closed path in (r, alpha) per cycle, delayed by the 
 * swing (psi in [D, 1)): alpha returns from bias - A to bias + A along a cubic whose end slopes match the
   stance rate (C¹ at both touch-down and lift-off), and the foot is raised by lift·sin(pi·s).
 
-The parameters are what the search (``sim_backend.search``) tunes against the model. The joint angles come
+The parameters are what the search (``stoch-pi search-foot-path``) tunes against the model. The joint angles come
 from robot.polar_to_joints; a path that leaves the action space (r in [15, 24] cm, alpha in [-30, 30] deg),
 the joint limits or 90 % of the servo speed limit is refused rather than clipped.
 """

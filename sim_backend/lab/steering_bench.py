@@ -1,17 +1,17 @@
 """How well the shipped gaits steer, in simulation, through the whole runtime: the figures of the steering work.
 
-    python -m sim_backend.steering_bench tracking            # yaw-rate command -> achieved: nominal, randomised
-    python -m sim_backend.steering_bench hold --trials 20    # heading hold: 30 s nominal and on randomised robots
-    python -m sim_backend.steering_bench course --trials 10  # square:2 closing error, nominal and randomised
-    python -m sim_backend.steering_bench step                # what bounds the hold: dead time and own wander
-    python -m sim_backend.steering_bench arcs                # the trot's fastest turns while walking on (vel)
-    python -m sim_backend.steering_bench trace --gaits pace --robot 15   # one walk, second by second: why it failed
+    stoch-pi bench-steering tracking            # yaw-rate command -> achieved: nominal, randomised
+    stoch-pi bench-steering hold --trials 20    # heading hold: 30 s nominal and on randomised robots
+    stoch-pi bench-steering course --trials 10  # square:2 closing error, nominal and randomised
+    stoch-pi bench-steering step                # what bounds the hold: dead time and own wander
+    stoch-pi bench-steering arcs                # the trot's fastest turns while walking on (vel)
+    stoch-pi bench-steering trace --gaits pace --robot 15   # one walk, second by second: why it failed
 
 Heading error is the true heading's largest deviation from the one walking started with (ground truth), while
 walking with its heading held, as ``walk`` does (and, to compare, open loop: ``hold_heading`` off):
 instantaneous, and cycle-averaged (the body yaws back and forth within every stride by the gait's own design; the
 average over one gait cycle is where the robot is heading; ``heading_errors``). Randomised robots are
-``sim_backend.randomised``'s (seeded: trial k is the same robot in every run); ``tracking``, ``hold`` and
+``stoch-pi bench-randomised``'s (seeded: trial k is the same robot in every run); ``tracking``, ``hold`` and
 ``course`` also walk the nominal robot nudged (``randomised.nudged``: every joint started within 1e-5 rad of the
 model's pose), because one nominal run of a gait that wanders is one draw of a chaotic walk, whose last bits
 differ from machine to machine with the BLAS kernel numpy runs on. Results are Markdown tables.
@@ -31,16 +31,16 @@ figures after a gait's row: which robots a median and a worst come from.
 
 from __future__ import annotations
 
-import argparse
 import math
 import multiprocessing as mp
 
 import numpy as np
 
 from sim_backend.backend import SimBackend
-from sim_backend.evaluate import heading_wander_deg
-from sim_backend.randomised import backend_for
-from sim_backend.steering import walk
+from sim_backend.lab.evaluate import heading_wander_deg
+from sim_backend.lab.randomised import backend_for
+from sim_backend.lab.turning_search import walk
+from stoch_pi.cli import Parser
 from stoch_pi.control.controller import Controller, ControllerConfig, Mode
 from stoch_pi.control.loop import Runtime
 from stoch_pi.control.odometry import TruthTracker
@@ -320,8 +320,8 @@ def course(args, pool) -> None:
               flush=True)  # fmt: skip
 
 
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m sim_backend.steering_bench", description=__doc__.split("\n\n")[0])
+def parser() -> Parser:
+    p = Parser(prog="stoch-pi bench-steering", description=__doc__.split("\n\n")[0])
     p.add_argument("figure", choices=["tracking", "hold", "course", "step", "arcs", "trace"])
     p.add_argument("--gaits", type=lambda s: [g for g in s.split(",") if g], default=[])
     p.add_argument("--trials", type=int, default=20, help="randomised robots (tracking, hold, course)")
@@ -333,12 +333,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--nudge", type=int, default=None, help="trace: the nominal robot nudged, draw K")
     p.add_argument("--turn", type=float, default=None, help="trace: a yaw-rate command (deg/s), not a held heading")
     p.add_argument("--workers", type=int, default=max(1, mp.cpu_count()))
-    args = p.parse_args(argv)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
     with mp.get_context("fork").Pool(args.workers) as pool:
         figures = {"tracking": tracking, "hold": hold, "course": course, "step": step, "arcs": arcs, "trace": trace}
         figures[args.figure](args, pool)
     return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

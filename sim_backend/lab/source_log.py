@@ -1,6 +1,6 @@
 """Record a scripted source gait in simulation as a joint-angle log for the kMP pipeline.
 
-    python -m sim_backend.record gaits/sources/trot.yaml --steps 4800 --out runs/trot.npz
+    stoch-pi log-source gaits/sources/trot.yaml --steps 4800 --out runs/trot.npz
 
 The paper records 4800 steps of the learned gait's joint angles in simulation. The log's ``q`` is the joint
 angles the source gait *commanded* at each control tick (what a policy outputs, and what the robot will be
@@ -12,17 +12,18 @@ measured-angle kMPs walked 0.31 m/s against 0.52 m/s for the commanded ones. The
 
 from __future__ import annotations
 
-import argparse
 import json
+from pathlib import Path
 
 import numpy as np
 
-from sim_backend.scripted import FootPath
+from sim_backend.lab.kmp.log import save_log
+from sim_backend.lab.scripted import FootPath
 from stoch_pi import robot
+from stoch_pi.cli import Parser, output_file
 from stoch_pi.errors import InputError
 from stoch_pi.fileio import invoked_command, load_yaml, provenance
 from stoch_pi.hal.base import Command
-from stoch_pi.kmp.log import save_log
 from stoch_pi.periodic import PeriodicTable
 
 
@@ -44,7 +45,7 @@ def record(path: FootPath, offsets: dict[str, float], steps: int, rate_hz: float
 def record_cycle(cycle: PeriodicTable, frequency_hz: float, steps: int, rate_hz: float = 100.0, seed: int = 0):
     """``steps`` ticks of a joint cycle on the nominal robot: times, commanded and measured angles, summary."""
     from sim_backend.backend import SimBackend
-    from sim_backend.evaluate import GaitMetrics
+    from sim_backend.lab.evaluate import GaitMetrics
 
     t = np.arange(steps) / rate_hz
     q = np.empty((steps, robot.N_JOINTS))
@@ -59,21 +60,21 @@ def record_cycle(cycle: PeriodicTable, frequency_hz: float, steps: int, rate_hz:
         return t, q, q_meas, metrics.summary()
 
 
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m sim_backend.record", description=__doc__.split("\n\n")[0])
-    p.add_argument("source", help="foot path YAML written by sim_backend.search")
+def parser() -> Parser:
+    p = Parser(prog="stoch-pi log-source", description=__doc__.split("\n\n")[0])
+    p.add_argument("source", type=Path, help="foot path YAML written by stoch-pi search-foot-path")
     p.add_argument("--steps", type=int, default=4800, help="control ticks to record (default 4800, the paper's)")
     p.add_argument("--rate", type=float, default=100.0, help="control rate, Hz")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", required=True)
-    args = p.parse_args(argv)
+    p.add_argument("--out", type=output_file, required=True)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
     path, offsets, _ = load_source(args.source)
     t, q, q_meas, summary = record(path, offsets, args.steps, args.rate, args.seed)
-    prov = provenance(invoked_command(), args.seed, source=args.source, walk=summary.as_dict())
+    prov = provenance(invoked_command(), args.seed, source=str(args.source), walk=summary.as_dict())
     save_log(args.out, t, q, q_measured=q_meas, provenance=np.array(json.dumps(prov)))
     print(f"{args.out}: {args.steps} steps, {json.dumps(summary.as_dict())}")
     return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

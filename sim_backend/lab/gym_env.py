@@ -12,7 +12,7 @@
   not"; ``reward_floor_m=0`` makes it count the distance.
 * Termination on a fall (the body tilted past 30 deg or its centre below 10 cm); episodes of 1000 steps (10 s).
 * Domain randomisation, seeded by ``reset(seed=...)``: each reset draws a new robot. ``randomise=True`` varies
-  everything in RANDOMISED, or name a subset. The robot draws are ``sim_backend.randomised``'s; the slope and the
+  everything in RANDOMISED, or name a subset. The robot draws are ``stoch-pi bench-randomised``'s; the slope and the
   pushes are drawn after them.
 """
 
@@ -26,7 +26,7 @@ import gymnasium as gym
 import numpy as np
 
 from sim_backend.backend import SimBackend
-from sim_backend.randomised import draw
+from sim_backend.lab.randomised import draw
 from stoch_pi import robot
 from stoch_pi.control.odometry import FALL_HEIGHT_M, FALL_UP_Z
 from stoch_pi.hal.base import Command
@@ -161,4 +161,4 @@ class StochEnv(gym.Env):
             self.backend = None
 
 
-gym.register(id="StochPi/Stoch-v0", entry_point="sim_backend.gym_env:StochEnv", max_episode_steps=None)
+gym.register(id="StochPi/Stoch-v0", entry_point="sim_backend.lab.gym_env:StochEnv", max_episode_steps=None)

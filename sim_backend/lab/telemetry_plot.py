@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from stoch_pi import robot
+from stoch_pi.cli import Parser, output_dir
 from stoch_pi.control.safety import SafetyConfig
 from stoch_pi.errors import InputError
 
@@ -138,3 +139,19 @@ def plot_telemetry(path: str | os.PathLike, out: str | os.PathLike) -> list[Path
     fig.savefig(written[-1], dpi=90)
     plt.close(fig)
     return written
+
+
+def parser() -> Parser:
+    p = Parser(prog="stoch-pi telemetry", description="look at a run's telemetry")
+    sub = p.add_subparsers(dest="telemetry_command", required=True, parser_class=Parser, metavar="{plot}")
+    t = sub.add_parser("plot", help="PNG figures: joints, tracking, attitude, modes, timing")
+    t.add_argument("file", type=Path, help="a run's telemetry: run.npz, or run.npz.partial after a kill")
+    t.add_argument("--out", type=output_dir, required=True)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    for path in plot_telemetry(args.file, args.out):
+        print(path)
+    return 0

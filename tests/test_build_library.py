@@ -1,4 +1,4 @@
-"""The gait build (``sim_backend.build_gaits``) end to end, in miniature: every tool of the chain runs, nothing is
+"""The gait build (``stoch-pi build-library``) end to end, in miniature: every tool of the chain runs, nothing is
 written outside ``--out-dir``, and the same seed builds the same library twice, once stopped and resumed."""
 
 import hashlib
@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from sim_backend.build_gaits import Ledger
+from sim_backend.lab.build_library import Ledger
 from tests.conftest import needs_pybullet, needs_scipy
 
 pytestmark = [needs_pybullet, needs_scipy]  # the lab
@@ -49,7 +49,7 @@ def test_a_miniature_build_runs_every_step_into_its_own_folder_and_repeats_exact
 
     before = _tracked_gaits()
     outs = [tmp_path / "a", tmp_path / "b"]
-    command = [sys.executable, "-m", "sim_backend.build_gaits", "--scale", "miniature", "--seed", "0", "--out-dir"]
+    command = [sys.executable, "-m", "stoch_pi", "build-library", "--scale", "miniature", "--seed", "0", "--out-dir"]
     pipe = {"stdout": subprocess.PIPE, "stderr": subprocess.STDOUT, "text": True}
     whole = subprocess.Popen([*command, str(outs[0])], cwd=ROOT, **pipe)  # side by side: a core each
     stopped = _stopped_at([*command, str(outs[1])], "--gait pace")
@@ -69,8 +69,8 @@ def test_a_miniature_build_runs_every_step_into_its_own_folder_and_repeats_exact
     again = lib["walk"].turning.provenance  # and the walk, its right arc searched again with the others kept
     assert "--search right_arc" in again["command"] and again["kept"] == ["left_arc", "left_spin", "right_spin"]
     assert all(lib[g].measured is not None for g in lib.names())  # and measures every gait
-    for step in ("sim_backend.search", "learn --gait bound", "sim_backend.reshape", "kmp extract",
-                 "sim_backend.steering", "sim_backend.randomised"):  # fmt: skip
+    for step in ("search-foot-path", "learn --gait bound", "reshape ", "kmp extract",
+                 "search-turning", "bench-randomised"):  # fmt: skip
         assert step in logs[0]
     assert "synergy_step:" in (outs[0] / "sources" / "bound.yaml").read_text()  # its synergy searched after its
     assert "synergy_step_max_rad" in lib["bound"].provenance  # shape, and the step carried into the gait
@@ -125,7 +125,8 @@ def test_an_interrupted_learn_continues_from_its_checkpoint_a_finished_or_later_
 
 
 def test_a_turning_searched_again_takes_its_own_flags_over_the_gaits_as_the_steering_tool_reads_them(monkeypatch):
-    from sim_backend import build_gaits, steering
+    from sim_backend.lab import build_library as build_gaits
+    from sim_backend.lab import turning_search as steering
 
     def parsed(gait):
         return steering.parser().parse_args(["lib.yaml", "--out", "lib.yaml", *build_gaits.again_flags(gait)])

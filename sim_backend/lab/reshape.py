@@ -1,7 +1,7 @@
 """Reshape a derived gait until it walks: the paper's "modify Q_s" step, done by search instead of by hand.
 
-    python -m sim_backend.reshape gaits/stoch.yaml --gait bound --seed 0 --out gaits/sources/bound.yaml
-    python -m sim_backend.reshape gaits/stoch.yaml --gait trot --name trot-long --bound hip_amplitude=1.15:1.6 \
+    stoch-pi reshape gaits/stoch.yaml --gait bound --seed 0 --out gaits/sources/bound.yaml
+    stoch-pi reshape gaits/stoch.yaml --gait trot --name trot-long --bound hip_amplitude=1.15:1.6 \
         --seed 0 --out gaits/sources/trot-long.yaml      # a modified trot: the source gait itself, reshaped
 
 A plain phase shift of the trot, projected back onto the trot's kMPs, is often not a gait that walks (the
@@ -27,19 +27,15 @@ gait's kMPs, is not the form that bounds fastest over them.
 
 from __future__ import annotations
 
-import argparse
 import multiprocessing as mp
 import time
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 
 import numpy as np
 
-from sim_backend.search import INFEASIBLE, WANDER_FREE_DEG, Scored, cross_entropy, judge
-from stoch_pi import robot
-from stoch_pi.errors import InputError
-from stoch_pi.fileio import dump_yaml, invoked_command, provenance, write_atomic
-from stoch_pi.gait import load_library
-from stoch_pi.kmp.derive import (
+from sim_backend.lab.foot_path_search import INFEASIBLE, WANDER_FREE_DEG, Scored, cross_entropy, judge
+from sim_backend.lab.kmp.derive import (
     CANONICAL_PHASE_OFFSETS,
     DeriveSpec,
     OwnSource,
@@ -49,7 +45,12 @@ from stoch_pi.kmp.derive import (
     load_derive_specs,
     spec_to_dict,
 )
-from stoch_pi.kmp.extract import derived_gait
+from sim_backend.lab.kmp.extract import derived_gait
+from stoch_pi import robot
+from stoch_pi.cli import Parser, output_file
+from stoch_pi.errors import InputError
+from stoch_pi.fileio import dump_yaml, invoked_command, provenance, write_atomic
+from stoch_pi.gait import load_library
 from stoch_pi.validate import flag_number
 
 
@@ -101,9 +102,9 @@ class ReshapeProblem:
             knee_amplitude=float(x[2]),
             hip_bias_rad=float(x[3]),
             knee_bias_rad=float(x[4]),
-            description=f"{name}: {self.source_name} reshaped by sim_backend.reshape"
+            description=f"{name}: {self.source_name} reshaped by stoch-pi reshape"
             if own
-            else f"{name} derived from {self.source_name}: phase shifts, reshaped by sim_backend.reshape",
+            else f"{name} derived from {self.source_name}: phase shifts, reshaped by stoch-pi reshape",
             source=self.own_source,
         )
 
@@ -206,9 +207,9 @@ def _shape_from(path: str, name: str) -> DeriveSpec:
     return specs[0]
 
 
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m sim_backend.reshape", description=__doc__.split("\n\n")[0])
-    p.add_argument("library", help="gait library with the source gait (its reference cycle) and the kMPs")
+def parser() -> Parser:
+    p = Parser(prog="stoch-pi reshape", description=__doc__.split("\n\n")[0])
+    p.add_argument("library", type=Path, help="gait library with the source gait (its reference cycle) and the kMPs")
     p.add_argument("--gait", required=True, choices=sorted(CANONICAL_PHASE_OFFSETS),
                    help="the footfall pattern; the source's own reshapes the source (give it a --name)")  # fmt: skip
     p.add_argument("--source", default="trot", help="the library's source gait (default trot)")
@@ -243,7 +244,12 @@ def main(argv: list[str] | None = None) -> int:
                    "with --synergy-iterations, refine a gait already found")  # fmt: skip
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=max(1, mp.cpu_count()))
-    p.add_argument("--out", required=True)
+    p.add_argument("--out", type=output_file, required=True)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = parser()
     args = p.parse_args(argv)
     if args.gait == args.source and args.name in ("", args.source):
         p.error(f"--gait {args.gait} reshapes the source gait itself: give the result a --name of its own")
@@ -290,7 +296,7 @@ def main(argv: list[str] | None = None) -> int:
         "provenance": provenance(
             invoked_command(),
             args.seed,
-            library=args.library,
+            library=str(args.library),
             search_wall_s=round(time.monotonic() - t0, 1),
             method=(
                 f"the shape of {args.from_spec}"
@@ -304,10 +310,6 @@ def main(argv: list[str] | None = None) -> int:
             + (f" within +-{args.synergy_span:g} rad" if args.synergy_span != STEP_SPAN_RAD else ""),
         ),
     }
-    write_atomic(args.out, dump_yaml(record), header="# a reshaped derived gait found by sim_backend.reshape\n")
+    write_atomic(args.out, dump_yaml(record), header="# a reshaped derived gait found by stoch-pi reshape\n")
     print(f"{args.out}: {scored.summary}")
     return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -3,7 +3,7 @@
     stoch-pi learn --gait trot --iterations 150 --workers 2 --seed 0 --out runs/learn-trot
 
 The policy is periodic, as a gait the kMP pipeline compresses must be: each leg group's polar action (see
-``sim_backend.gym_env``) is linear in the Fourier features of a phase clock, a(phi) = clip(W f(phi), -1, 1),
+``sim_backend.lab.gym_env``) is linear in the Fourier features of a phase clock, a(phi) = clip(W f(phi), -1, 1),
 f = [1, cos 2 pi k phi, sin 2 pi k phi for k = 1..K], phi = frequency * t; the cadence is learned too (a log
 scale). It starts from the scripted foot path in ``gaits/sources/trot.yaml`` by least squares, as the Stoch
 group warm-started their ARS policies from hand-tuned actions.
@@ -42,8 +42,9 @@ from pathlib import Path
 
 import numpy as np
 
-from sim_backend.scripted import SPEED_MARGIN  # a policy may command what the scripted source gait may
+from sim_backend.lab.scripted import SPEED_MARGIN  # a policy may command what the scripted source gait may
 from stoch_pi import robot
+from stoch_pi.cli import Parser, output_dir
 from stoch_pi.errors import InputError
 from stoch_pi.fileio import invoked_command, provenance
 
@@ -79,7 +80,7 @@ class PhasePolicy:
 
     def joint_cycle(self, samples: int = 128) -> np.ndarray:
         """The joint angles it commands over one cycle, (samples, 8)."""
-        from sim_backend.gym_env import polar_action_to_joints
+        from sim_backend.lab.gym_env import polar_action_to_joints
 
         gait = env_gait(self.gait)
         return np.array([polar_action_to_joints(gait, a) for a in self.actions(np.arange(samples) / samples)])
@@ -115,9 +116,9 @@ def env_gait(gait: str) -> str:
 def warm_start(gait: str, source: Path, harmonics: int) -> PhasePolicy:
     """The scripted foot path as a phase policy, by least squares on the Fourier features (a lagged gait's
     pairs start as those of the gait it lags)."""
-    from sim_backend.gym_env import GROUPS
-    from sim_backend.record import load_source
-    from stoch_pi.kmp.derive import CANONICAL_PHASE_OFFSETS
+    from sim_backend.lab.gym_env import GROUPS
+    from sim_backend.lab.kmp.derive import CANONICAL_PHASE_OFFSETS
+    from sim_backend.lab.source_log import load_source
 
     path, _, _ = load_source(str(source))
     pairs = LAGGED[gait][0] if gait in LAGGED else gait
@@ -139,7 +140,7 @@ def warm_start(gait: str, source: Path, harmonics: int) -> PhasePolicy:
 
 def rollout(policy: PhasePolicy, robot_seed: int, steps: int, w_energy: float) -> float:
     """One episode's return on a randomised robot."""
-    from sim_backend.gym_env import StochEnv
+    from sim_backend.lab.gym_env import StochEnv
 
     env = StochEnv(env_gait(policy.gait), max_steps=steps, w_energy=w_energy, reward_floor_m=0.0, randomise=True)
     try:
@@ -162,7 +163,7 @@ def _rollout_job(job) -> float:
 
 def shipped_gait(policy: PhasePolicy, components: int = 4):
     """The policy as the robot would replay it: its cycle compressed to kMPs, one synergy."""
-    from stoch_pi.kmp.pca import principal_kmps
+    from sim_backend.lab.kmp.pca import principal_kmps
 
     return principal_kmps(policy.joint_cycle(128), components)
 
@@ -170,8 +171,8 @@ def shipped_gait(policy: PhasePolicy, components: int = 4):
 def replay_speed(policy: PhasePolicy, k: int | None, seconds: float) -> tuple[float, bool]:
     """Forward speed (m/s) and whether it fell: the kMP replay through the whole runtime, on randomised robot
     ``k`` (None: the nominal robot)."""
-    from sim_backend.randomised import draw
-    from sim_backend.search import walk_gait
+    from sim_backend.lab.foot_path_search import walk_gait
+    from sim_backend.lab.randomised import draw
 
     fit = shipped_gait(policy)
     options = {} if k is None else {"seed": k, **draw(np.random.default_rng(1000 + k))}
@@ -362,10 +363,15 @@ def plot_rewards(history: list[dict], path: Path) -> Path | None:
     return path
 
 
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="stoch-pi learn", description=__doc__.split("\n\n")[0])
+def parser() -> Parser:
+    p = Parser(prog="stoch-pi learn", description=__doc__.split("\n\n")[0],
+               formatter_class=argparse.ArgumentDefaultsHelpFormatter)  # fmt: skip
     add_arguments(p)
-    return run(p.parse_args(argv))
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run(parser().parse_args(argv))
 
 
 DEFAULT_SOURCE = Path("gaits/sources/trot.yaml")  # the checkout's (the wheel carries the library only)
@@ -374,7 +380,7 @@ DEFAULT_SOURCE = Path("gaits/sources/trot.yaml")  # the checkout's (the wheel ca
 def add_arguments(p: argparse.ArgumentParser) -> None:
     d = ArsConfig()
     p.add_argument("--gait", choices=GAITS, default="trot", help="which symmetry the actions share")
-    p.add_argument("--out", type=Path, required=True, help="directory for the checkpoint, log, library, figure")
+    p.add_argument("--out", type=output_dir, required=True, help="directory for the checkpoint, log, library, figure")
     p.add_argument("--iterations", type=int, default=d.iterations, help="ARS iterations")
     p.add_argument("--workers", type=int, default=max(1, mp.cpu_count()), help="rollout processes")
     p.add_argument("--seed", type=int, default=0, help="the same seed gives the same policy")
@@ -391,7 +397,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from stoch_pi.kmp.log import save_log
+    from sim_backend.lab.kmp.log import save_log
 
     for name in ("iterations", "workers", "directions", "episode_steps", "eval_every", "eval_robots", "log_steps"):
         if getattr(args, name) < 1:
@@ -421,7 +427,7 @@ def run(args: argparse.Namespace) -> int:
                       learn_wall_s=wall, resumed_at_iteration=learner.resumed_at, kept_iteration=best["iteration"],
                       replay={k: best[k] for k in ("median_mps", "worst_mps", "falls")})  # fmt: skip
     (args.out / "policy.json").write_text(json.dumps({**policy.as_dict(), "provenance": prov}, indent=1) + "\n")
-    from sim_backend.record import record_cycle
+    from sim_backend.lab.source_log import record_cycle
     from stoch_pi.periodic import PeriodicTable
 
     t, q, q_meas, summary = record_cycle(PeriodicTable(policy.joint_cycle(128)), policy.frequency_hz, args.log_steps)
@@ -429,16 +435,12 @@ def run(args: argparse.Namespace) -> int:
     save_log(log_path, t, q, q_measured=q_meas, provenance=np.array(json.dumps({**prov, "walk": summary.as_dict()})))
     figure = plot_rewards(learner.history, args.out / "reward.png")
     library = args.out / "library.yaml"
-    from stoch_pi.cli import main as cli_main
+    from sim_backend.lab.kmp.cli import main as kmp_main
 
-    extract = ["kmp", "extract", str(log_path), "--components", "4", "--gait-name", args.gait, "--out", str(library)]
-    if cli_main(extract) != 0:
+    extract = ["extract", str(log_path), "--components", "4", "--gait-name", args.gait, "--out", str(library)]
+    if kmp_main(extract) != 0:
         raise InputError(f"{log_path}: the learned gait's log did not extract (see above)")
     print(f"{args.out}: learned {args.gait} at {policy.frequency_hz:.2f} Hz in {wall / 60:.1f} min, kept iteration "
           f"{best['iteration']} ({_fmt(best)} on held-out robots); {log_path.name}, {library.name}"
           + (f", {figure.name}" if figure else ""))  # fmt: skip
     return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

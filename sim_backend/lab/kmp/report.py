@@ -7,10 +7,10 @@ from pathlib import Path
 
 import numpy as np
 
+from sim_backend.lab.kmp.compare import similarity
+from sim_backend.lab.kmp.pca import principal_kmps
 from stoch_pi import robot
 from stoch_pi.gait import GaitLibrary
-from stoch_pi.kmp.compare import similarity
-from stoch_pi.kmp.pca import principal_kmps
 
 
 def _pyplot():

@@ -15,8 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
+from sim_backend.lab.kmp.compare import Similarity, resample_cycle, similarity
 from stoch_pi.gait import GaitLibrary
-from stoch_pi.kmp.compare import Similarity, resample_cycle, similarity
 
 PAPER_VARIANCE = (0.889, 0.958, 0.984, 0.999)
 PAPER_CROSS = {  # Table III B: (cross-covariance, delay) of the 1st..4th kMPs
@@ -25,7 +25,7 @@ PAPER_CROSS = {  # Table III B: (cross-covariance, delay) of the 1st..4th kMPs
     ("pace", "bound"): ((0.96, 0.92, 0.85, 0.72), (-0.01, 0.0, -0.08, 0.18)),
 }
 PAPER_SPEEDS = {"trot": 0.60, "walk": 0.51, "gallop": 0.51, "bound": 0.55, "trot-long": 0.62, "trot-high": 0.59}
-PAPER_NAMES = {"trot-long": "modified trot 1", "trot-high": "modified trot 2"}  # ours: sim_backend.build_gaits
+PAPER_NAMES = {"trot-long": "modified trot 1", "trot-high": "modified trot 2"}  # ours: sim_backend.lab.build_library
 SHORT = {"trot": "RT", "pace": "RP", "bound": "RB"}
 
 

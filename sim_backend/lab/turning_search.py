@@ -1,6 +1,6 @@
 """Give every gait of a library what the runtime needs to steer it, found against the simulated Stoch.
 
-    python -m sim_backend.steering gaits/stoch.yaml --out gaits/stoch.yaml --seed 0
+    stoch-pi search-turning gaits/stoch.yaml --out gaits/stoch.yaml --seed 0
 
 1. Turning synergies, per gait and direction, by cross-entropy search: each column of S is scaled
    (S_turn[:, j] = k_j·S[:, j]: the same kMPs, reweighted per joint) and the gait cycles at a frequency scale
@@ -35,11 +35,13 @@ import math
 import multiprocessing as mp
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
-from sim_backend.search import Scored, cross_entropy
+from sim_backend.lab.foot_path_search import Scored, cross_entropy
 from stoch_pi import robot
+from stoch_pi.cli import Parser, output_file
 from stoch_pi.errors import InputError
 from stoch_pi.fileio import invoked_command, provenance
 from stoch_pi.gait import (
@@ -78,7 +80,7 @@ def walk(library: GaitLibrary, gait: str, u: float | None, seconds: float, speed
     """Walk ``gait`` with the turning amount held at ``u`` (open loop) or, with ``yaw_rate_deg_s``, the closed
     loop tracking that command, or as ``vel VX WZ`` (``velocity``) asks; measured from ``settle_s`` on."""
     from sim_backend.backend import SimBackend
-    from sim_backend.evaluate import GaitMetrics
+    from sim_backend.lab.evaluate import GaitMetrics
     from stoch_pi.control.controller import Controller, Mode
     from stoch_pi.control.loop import Runtime
 
@@ -134,7 +136,7 @@ class TurnProblem:
     direction: float  # +1 left, -1 right
     knot: str
     seconds: float
-    robots: tuple[int, ...]  # randomised robot numbers (sim_backend.randomised), beside the nominal one
+    robots: tuple[int, ...]  # randomised robot numbers (sim_backend.lab.randomised), beside the nominal one
     start_x: np.ndarray
     arc: Synergy | None = None  # searching the spin: the arc found before it
     spin: Synergy | None = None  # searching an arc again: the spin kept with it (their blend must fit the servos)
@@ -168,7 +170,7 @@ class TurnProblem:
 
     def evaluate(self, x: np.ndarray) -> Scored:
         from sim_backend.backend import SimBackend
-        from sim_backend.randomised import robot as randomised_robot
+        from sim_backend.lab.randomised import robot as randomised_robot
 
         side = self.side(x)
         try:  # within the limits as the file will hold it, too: rounded, a turn at the servos' exact edge can go over
@@ -228,14 +230,14 @@ def search_turning(library: GaitLibrary, name: str, args, workers: int, log=prin
     """The four synergies of one gait's turning (left arc, left spin, right arc, right spin), and a record: those
     named in ``args.search`` searched, the others kept from the library (re-searching one weak turn)."""
     from sim_backend.backend import SimBackend
-    from sim_backend.randomised import robot as randomised_robot
+    from sim_backend.lab.randomised import robot as randomised_robot
 
     t0 = time.monotonic()
     gait = library[name]
     old = gait.turning
     kept = [k for k in KNOTS if k not in args.search]
     if kept and old is None:
-        raise SystemExit(f"{name}: has no turning synergies to keep ({', '.join(kept)}); search all four")
+        raise InputError(f"{name}: has no turning synergies to keep ({', '.join(kept)}); search all four")
     plain = with_turning(library, gait, *[TurnSide(Synergy(gait.S), Synergy(gait.S))] * 2)
     straight = tuple(walk(plain, name, 0.0, args.seconds, backend=SimBackend() if k is None else randomised_robot(k))
                      for k in (None, *args.robots))  # fmt: skip
@@ -266,7 +268,7 @@ def search_turning(library: GaitLibrary, name: str, args, workers: int, log=prin
         x, scored = cross_entropy(problem, args.iterations, args.population, args.elites, args.seed, workers,
                                   log=lambda m, s=side, k=knot: log(f"{name} {s} {k}: {m}"))  # fmt: skip
         if scored.problems:  # nothing it tried fits the servos and joints: no turning to give
-            raise SystemExit(
+            raise InputError(
                 f"{name} {side} {knot}: none of {args.iterations} x {args.population} candidates is within the "
                 f"servo speed and joint limits ({scored.problems[0]}); search longer (--iterations, --population)"
             )
@@ -332,9 +334,9 @@ def _knots(text: str) -> tuple[str, ...]:
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m sim_backend.steering", description=__doc__.split("\n\n")[0])
-    p.add_argument("library", help="gait library to add steering to")
-    p.add_argument("--out", required=True, help="where to write the library with steering")
+    p = Parser(prog="stoch-pi search-turning", description=__doc__.split("\n\n")[0])
+    p.add_argument("library", type=Path, help="gait library to add steering to")
+    p.add_argument("--out", type=output_file, required=True, help="where to write the library with steering")
     p.add_argument("--gaits", default="", help="comma-separated (default: every gait)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--iterations", type=int, default=8, help="per synergy and direction")
@@ -365,7 +367,7 @@ def main(argv: list[str] | None = None) -> int:
         gait = library[name]
         if args.measure_only:
             if gait.turning is None:
-                raise SystemExit(f"{args.library}: {name} has no turning synergies to measure")
+                raise InputError(f"{args.library}: {name} has no turning synergies to measure")
             t = gait.turning
             prov = {k: v for k, v in t.provenance.items() if k != "response"}
             left, right = t.left, t.right
@@ -375,7 +377,3 @@ def main(argv: list[str] | None = None) -> int:
         library.save(args.out)  # after each gait: a long build keeps what it has found
     print(f"{args.out}: steering for {', '.join(names)}")
     return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

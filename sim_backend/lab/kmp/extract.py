@@ -7,13 +7,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from sim_backend.lab.kmp.compare import resample_cycle
+from sim_backend.lab.kmp.cycles import CycleSet, segment_cycles
+from sim_backend.lab.kmp.derive import CANONICAL_PHASE_OFFSETS, DeriveSpec, derive_cycle, footfall_phases
+from sim_backend.lab.kmp.log import JointLog
+from sim_backend.lab.kmp.pca import KmpFit, principal_kmps, synergy
 from stoch_pi import robot
 from stoch_pi.gait import Gait, GaitLibrary, Kmps, build_table
-from stoch_pi.kmp.compare import resample_cycle
-from stoch_pi.kmp.cycles import CycleSet, segment_cycles
-from stoch_pi.kmp.derive import CANONICAL_PHASE_OFFSETS, DeriveSpec, derive_cycle, footfall_phases
-from stoch_pi.kmp.log import JointLog
-from stoch_pi.kmp.pca import KmpFit, principal_kmps, synergy
 
 SPEED_BUDGET = 0.98
 """A derived gait may use 98 % of the servo speed at its nominal frequency (the loader allows 100 %)."""
