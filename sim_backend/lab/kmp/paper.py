@@ -100,7 +100,40 @@ def _variance_figure(plt, libraries: dict[str, GaitLibrary], path: Path) -> Path
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)  # beside, covering nothing
     ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, bbox_inches="tight")  # the legends outside the axes included, no margin
+    plt.close(fig)
+    return path
+
+
+def _speed_figure(plt, lib: GaitLibrary, path: Path) -> Path:
+    """Per gait: the paper's hardware speed, ours on the nominal robot, and the randomised median with a bar down to
+    the worst robot."""
+    names = [n for n in lib.names() if lib.gaits[n].measured is not None]
+    y = np.arange(len(names))[::-1]
+    fig, ax = plt.subplots(figsize=(8.0, 0.45 * len(names) + 1.2))
+    for k, name in zip(y, names, strict=True):
+        m = lib.gaits[name].measured
+        ax.plot([m.worst_mps, m.median_mps], [k, k], color="C0", lw=2.5, solid_capstyle="butt")
+        ax.plot(
+            m.median_mps, k, "o", color="C0", label="randomised robots: median, bar to the worst" if k == y[0] else None
+        )
+        ax.plot(m.nominal_mps, k, "D", color="C1", label="nominal robot" if k == y[0] else None)
+        if name in PAPER_SPEEDS:
+            ax.plot(
+                PAPER_SPEEDS[name],
+                k,
+                "s",
+                mfc="none",
+                color="0.3",
+                label="paper, on hardware" if name == "trot" else None,
+            )
+    ax.set_yticks(y, [f"{n} ({PAPER_NAMES[n]})" if n in PAPER_NAMES else n for n in names])
+    ax.set_xlabel("forward speed (m/s), heading held")
+    ax.set_xlim(left=0)
+    ax.grid(axis="x", alpha=0.3)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110, bbox_inches="tight")  # the legends outside the axes included, no margin
     plt.close(fig)
     return path
 
@@ -121,10 +154,10 @@ def _match_figure(plt, learned: dict[str, GaitLibrary], matches: dict, path: Pat
         ax.set_xlabel("phase (cycles)")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.28), frameon=False)
-    axes[0].set_ylabel("normalised (inf-norm 1)")
+    axes[0].set_ylabel("kMP (each scaled to a peak of 1)")
     fig.suptitle("Best-matching kMPs of the separately learned gaits, shifted by their delay and sign-aligned")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, bbox_inches="tight")  # the legends outside the axes included, no margin
     plt.close(fig)
     return path
 
@@ -137,7 +170,8 @@ def write_paper_tables(library: GaitLibrary, learned: dict[str, GaitLibrary], ou
     matches = {pair: best_match(learned[pair[0]].kmps.P, learned[pair[1]].kmps.P) for pair in PAPER_CROSS}
     variance = {"shipped library": library, **{f"learned {g}": lib for g, lib in learned.items()}}
     figures = [_variance_figure(plt, variance, out / "variance.png"),
-               _match_figure(plt, learned, matches, out / "kmp_matches.png")]  # fmt: skip
+               _match_figure(plt, learned, matches, out / "kmp_matches.png"),
+               _speed_figure(plt, library, out / "speeds.png")]  # fmt: skip
     text = [
         "# The paper's tables on our data",
         "",
@@ -159,6 +193,8 @@ def write_paper_tables(library: GaitLibrary, learned: dict[str, GaitLibrary], ou
         "## Speeds (m/s)",
         "",
         *_speed_table(library),
+        "",
+        f"![speeds]({figures[2].name})",
         "",
     ]
     md = out / "paper.md"
