@@ -131,7 +131,8 @@ def _speed_figure(plt, lib: GaitLibrary, path: Path) -> Path:
     ax.set_xlabel("forward speed (m/s), heading held")
     ax.set_xlim(left=0)
     ax.grid(axis="x", alpha=0.3)
-    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
+    if names:
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
     fig.tight_layout()
     fig.savefig(path, dpi=110, bbox_inches="tight")  # the legends outside the axes included, no margin
     plt.close(fig)
