@@ -38,7 +38,8 @@ def _per_call_us(fn, calls: int, repeats: int) -> float:
 
 def bench_gait_eval(library: Path | None, repeats: int) -> dict[str, Any]:
     from stoch_pi.data import default_gait_library
-    from stoch_pi.gait import load_library, turn_weights
+    from stoch_pi.gait import turn_weights
+    from stoch_pi.gait_file import load_library
 
     path = library or default_gait_library()
     t0 = time.perf_counter()
@@ -61,7 +62,7 @@ def _vel_command_us(path: Path, repeats: int) -> dict[str, Any]:
     gets in a run (its cadences' turning worked out, on a freshly loaded library) and the ones after, on the
     first gait that can be steered."""
     from stoch_pi.control.controller import Controller
-    from stoch_pi.gait import load_library
+    from stoch_pi.gait_file import load_library
 
     lib = load_library(path)
     gait = next((g.name for g in lib if g.turning is not None and g.speed_curve is not None), None)
@@ -84,7 +85,7 @@ def _walking_runtime(library: Path | None, rate_hz: float, realtime: bool, gait:
     from stoch_pi.control.controller import Controller, Mode
     from stoch_pi.control.loop import Runtime
     from stoch_pi.data import default_gait_library
-    from stoch_pi.gait import load_library
+    from stoch_pi.gait_file import load_library
     from stoch_pi.hal.null import NullBackend
 
     lib = load_library(library or default_gait_library())
@@ -338,7 +339,7 @@ def bench_emulated(library: Path | None, repeats: int, ticks: int = 300) -> dict
     from stoch_pi.control.controller import Controller, Mode
     from stoch_pi.control.loop import Runtime
     from stoch_pi.data import default_gait_library
-    from stoch_pi.gait import load_library
+    from stoch_pi.gait_file import load_library
     from stoch_pi.hal.base import Command
     from stoch_pi.hal.registry import open_backend
 

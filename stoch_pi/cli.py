@@ -67,12 +67,14 @@ def _library_arg(p: argparse.ArgumentParser) -> None:
 
 def load_library_or_shipped(path: Path | None):
     from stoch_pi.data import default_gait_library
-    from stoch_pi.gait import load_library
+    from stoch_pi.gait_file import load_library
 
     return load_library(path or default_gait_library())
 
 
 def _gait_summary(gait, lib) -> dict:
+    from stoch_pi.gait_file import measured_to_dict
+
     return {
         "name": gait.name,
         "description": gait.description,
@@ -86,7 +88,7 @@ def _gait_summary(gait, lib) -> dict:
         "speed_curve": None
         if gait.speed_curve is None
         else {"frequency_scale": gait.speed_curve.frequency_scale, "speed_mps": gait.speed_curve.speed_mps},
-        "measured": None if gait.measured is None else gait.measured.as_stored(),
+        "measured": None if gait.measured is None else measured_to_dict(gait.measured),
         "provenance": gait.provenance,
         "library_provenance": lib.provenance,
     }

@@ -34,7 +34,7 @@ from stoch_pi.control.telemetry import Telemetry
 from stoch_pi.course import CourseDriver, closing_error, parse_course
 from stoch_pi.data import default_gait_library
 from stoch_pi.errors import InputError
-from stoch_pi.gait import load_library
+from stoch_pi.gait_file import load_library
 from stoch_pi.hal.registry import open_backend
 from stoch_pi.robot_lock import lock_if_robot
 from stoch_pi.service import Notifier

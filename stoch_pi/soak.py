@@ -36,7 +36,7 @@ def child(path: str, hours: float, rate_hz: float) -> None:
     from stoch_pi.control.loop import Runtime
     from stoch_pi.control.telemetry import Telemetry
     from stoch_pi.data import default_gait_library
-    from stoch_pi.gait import load_library
+    from stoch_pi.gait_file import load_library
     from stoch_pi.hal.null import NullBackend
 
     library = load_library(default_gait_library())

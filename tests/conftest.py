@@ -83,7 +83,7 @@ def synth_npz(tmp_path, synth):
 def synthetic_library():
     """A gait library made by the pipeline from a synthetic log: trot plus derived walk and bound, loaded from the
     shipped file (tests/fixture_library.py makes it), so no test needs scipy to have one."""
-    from stoch_pi.gait import load_library
+    from stoch_pi.gait_file import load_library
     from tests.fixture_library import PATH
 
     return load_library(PATH)

@@ -26,7 +26,7 @@ def test_the_backend_contract(name):
     from stoch_pi.control.controller import Controller, Mode
     from stoch_pi.control.loop import Runtime
     from stoch_pi.data import default_gait_library
-    from stoch_pi.gait import load_library
+    from stoch_pi.gait_file import load_library
 
     backend = open_backend(name, rate_hz=100.0)
     with backend:

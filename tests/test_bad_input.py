@@ -19,7 +19,7 @@ from stoch_pi.console.tcp import read_token
 from stoch_pi.data import default_gait_library, shipped_dir
 from stoch_pi.errors import InputError
 from stoch_pi.fileio import dump_yaml
-from stoch_pi.gait import load_library
+from stoch_pi.gait_file import load_library
 from stoch_pi.install import CONFIG
 from tests.conftest import stoch_pi
 

@@ -45,7 +45,7 @@ def _stopped_at(command: list[str], step: str) -> str:
 
 @pytest.mark.slow  # ~46 s: the suite's default run leaves it to its own step (.ci/run runs it)
 def test_a_miniature_build_runs_every_step_into_its_own_folder_and_repeats_exactly_stopped_or_not(tmp_path):
-    from stoch_pi.gait import load_library
+    from stoch_pi.gait_file import load_library
 
     before = _tracked_gaits()
     outs = [tmp_path / "a", tmp_path / "b"]

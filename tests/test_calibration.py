@@ -185,7 +185,7 @@ def _walk(mounting, calibration, seconds=10.5):
     from stoch_pi.control.loop import Runtime
     from stoch_pi.control.odometry import TruthTracker
     from stoch_pi.data import default_gait_library
-    from stoch_pi.gait import load_library
+    from stoch_pi.gait_file import load_library
 
     with EmulatedBackend(calibration=calibration, mounting=mounting) as backend:
         truth = TruthTracker(backend)

@@ -141,7 +141,7 @@ def test_a_switch_between_far_apart_gaits_never_outruns_the_servos():
     """The weights' own motion adds to the gaits': the shipped bound into the walk in one cycle asked 1.1 % more
     than the servos' 461 deg/s (the limiter would clamp it); the switch is lengthened instead."""
     from stoch_pi.data import default_gait_library
-    from stoch_pi.gait import load_library
+    from stoch_pi.gait_file import load_library
 
     lib = load_library(default_gait_library())
     rt, _ = _walking(lib, gait="bound")
@@ -178,7 +178,7 @@ def test_a_gait_switch_during_the_soft_start_moves_the_soft_start_to_the_new_sta
     17-23 deg from where it had gone, and the limiter clipped the jump. Now the move is turned to the new gait's
     stand pose: the limiter never has to step in. (The shipped gaits: their stand poses differ.)"""
     from stoch_pi.data import default_gait_library
-    from stoch_pi.gait import load_library
+    from stoch_pi.gait_file import load_library
 
     folded = np.radians([10.0, -40.0, -10.0, 40.0, 10.0, -40.0, -10.0, 40.0])
     rt, cmds = _runtime(load_library(default_gait_library()), initial_q=folded)

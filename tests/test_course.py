@@ -90,7 +90,7 @@ def test_the_trot_goes_round_a_2_m_square_by_dead_reckoning():
 
 def test_a_course_on_a_gait_that_makes_no_headway_is_refused_before_anything_moves(tmp_path):
     from stoch_pi.data import default_gait_library
-    from stoch_pi.gait import load_library
+    from stoch_pi.gait_file import load_library
 
     lib = load_library(default_gait_library())
     lib["trot"].speed_curve.speed_mps = [-0.02] * len(lib["trot"].speed_curve.speed_mps)  # held, it stalls
@@ -232,7 +232,7 @@ def test_a_course_ends_when_walking_does(steerable_library):
 
 def test_a_course_on_a_gait_that_cannot_turn_is_refused_before_anything_moves(tmp_path):
     from stoch_pi.data import default_gait_library
-    from stoch_pi.gait import load_library
+    from stoch_pi.gait_file import load_library
 
     lib = load_library(default_gait_library())
     lib["trot"].turning.max_yaw_rate_deg_s = 0.0  # measured: it turns neither way

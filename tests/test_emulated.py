@@ -32,7 +32,7 @@ def _runtime(calibration=None, walk_s=1.5, gait="trot", safety=None, **backend_o
     from stoch_pi.control.loop import Runtime
     from stoch_pi.control.safety import Safety
     from stoch_pi.data import default_gait_library
-    from stoch_pi.gait import load_library
+    from stoch_pi.gait_file import load_library
 
     backend = EmulatedBackend(calibration=calibration, **backend_options)
     rt = Runtime(backend, Controller(load_library(default_gait_library()), gait), Safety(safety))
@@ -263,7 +263,7 @@ def test_heading_hold_through_the_real_imu_driver_keeps_the_true_heading():
     from stoch_pi.control.loop import Runtime
     from stoch_pi.control.odometry import TruthTracker
     from stoch_pi.data import default_gait_library
-    from stoch_pi.gait import load_library
+    from stoch_pi.gait_file import load_library
 
     backend = EmulatedBackend()
     truth = TruthTracker(backend.sim)
@@ -291,7 +291,7 @@ def test_a_gyro_offset_that_could_not_be_measured_leaves_the_heading_unsteered(c
     from stoch_pi.control.controller import Controller, Mode
     from stoch_pi.control.loop import Runtime
     from stoch_pi.data import default_gait_library
-    from stoch_pi.gait import load_library
+    from stoch_pi.gait_file import load_library
 
     shaky = MPU9150Chip(noise_lsb=(30.0, 300.0), gyro_offset_dps=(0.4, -0.7, 1.3))  # ~2.3 deg/s RMS
     backend = EmulatedBackend(mpu=shaky)

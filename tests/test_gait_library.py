@@ -6,7 +6,7 @@ import yaml
 
 from stoch_pi import robot
 from stoch_pi.errors import InputError
-from stoch_pi.gait import load_library
+from stoch_pi.gait_file import load_library
 
 
 @pytest.fixture

@@ -223,7 +223,7 @@ def test_kmp_derive_adds_a_reshaped_gait_as_extract_would_and_keeps_the_rest(tmp
     """A modified trot added to a saved library by `kmp derive` is the gait `kmp extract --derive-spec` makes
     (to the file's precision); every other gait of the library is saved as it was."""
     from stoch_pi.cli import main
-    from stoch_pi.gait import load_library
+    from stoch_pi.gait_file import load_library
 
     plain, both, added = tmp_path / "plain.yaml", tmp_path / "both.yaml", tmp_path / "added.yaml"
     assert main(["kmp", "extract", str(synth_npz), "--derive", "walk", "--out", str(plain)]) == 0
@@ -339,7 +339,7 @@ def test_a_bad_number_in_a_derive_spec_is_one_line(tmp_path, field, bad):
 def test_a_cycle_is_aligned_to_the_start_the_kmps_reproduce():
     from sim_backend.lab.kmp.derive import aligned_to
     from stoch_pi.data import default_gait_library
-    from stoch_pi.gait import load_library
+    from stoch_pi.gait_file import load_library
 
     lib = load_library(default_gait_library())  # learned kMPs: their span is not shift-invariant (a sine's is)
     P = lib.kmps.P
@@ -506,7 +506,7 @@ def test_the_shipped_fixture_library_is_what_the_pipeline_makes():
     """tests/data/synthetic-library.yaml (the unit tests' library, so the runtime's tests need no scipy) is the
     pipeline's output to the precision the file keeps: if the pipeline changes it, regenerate it with
     ``python -m tests.fixture_library``."""
-    from stoch_pi.gait import load_library
+    from stoch_pi.gait_file import load_library
     from tests.fixture_library import PATH, build
 
     shipped, made = load_library(PATH), build()

@@ -108,7 +108,7 @@ def _policy(out):
 
 def test_learn_runs_end_to_end_and_ends_as_the_paper_did(tmp_path, capsys):
     from stoch_pi.cli import main
-    from stoch_pi.gait import load_library
+    from stoch_pi.gait_file import load_library
 
     out = tmp_path / "trot"
     assert main(["learn", *TINY, "--workers", "1", "--out", str(out)]) == 0

@@ -97,7 +97,7 @@ def test_a_recording_says_where_it_went_and_stays_out_of_the_loop_time(tmp_path,
     from stoch_pi.control import loop
     from stoch_pi.control.controller import Controller
     from stoch_pi.data import default_gait_library
-    from stoch_pi.gait import load_library
+    from stoch_pi.gait_file import load_library
 
     elapsed = [0.0]
 
@@ -143,7 +143,7 @@ def test_the_shipped_trots_own_telemetry_extracts(tmp_path):
     """The paper's workflow on a user's own run: 30 s of the shipped trot's telemetry, then kmp extract. Its
     measured angles overshoot (the cycle needs ~468 deg/s of the servos' 461): it had been refused; now the gait
     is kept at the frequency where it fits, and the note says so. --angles commanded takes what was sent."""
-    from stoch_pi.gait import load_library
+    from stoch_pi.gait_file import load_library
 
     tel = tmp_path / "trot30.npz"
     assert stoch_pi("run", "--backend", "sim", "--gait", "trot", "--seconds", "30", "--telemetry", tel).returncode == 0

@@ -16,7 +16,7 @@ def _runtime(initial_q=None, gait="trot", rate=100.0, config=None):
     from stoch_pi.control.loop import Runtime
     from stoch_pi.control.odometry import TruthTracker
     from stoch_pi.data import default_gait_library
-    from stoch_pi.gait import load_library
+    from stoch_pi.gait_file import load_library
 
     backend = SimBackend(rate_hz=rate, initial_q=initial_q)
     truth = TruthTracker(backend)

@@ -137,7 +137,7 @@ def test_the_shipped_trot_walks_forward_for_10_s():
 @pytest.mark.parametrize("gait", ["walk", "pace", "bound", "gallop", "trot-long", "trot-high"])
 def test_every_shipped_gait_walks_10_s_without_falling(gait):
     from stoch_pi.data import default_gait_library
-    from stoch_pi.gait import load_library
+    from stoch_pi.gait_file import load_library
 
     if gait not in load_library(default_gait_library()).names():
         pytest.skip(f"{gait} is not shipped (see the library's provenance)")
@@ -154,7 +154,7 @@ def test_joint_tracking_stays_within_its_bound(gait):
     24.2, pace 2.8 / 14.7, bound 3.7 / 18.8, gallop 2.6 / 15.3, trot-long 3.1 / 20.8, trot-high 3.3 / 14.6.)"""
     from sim_backend.lab.foot_path_search import walk_gait
     from stoch_pi.data import default_gait_library
-    from stoch_pi.gait import load_library
+    from stoch_pi.gait_file import load_library
 
     lib = load_library(default_gait_library())
     if gait not in lib.names():
@@ -274,7 +274,7 @@ def test_the_ground_goes_on_past_the_plane_s_edge(slope_deg):
     from stoch_pi.control.loop import Runtime
     from stoch_pi.control.odometry import TruthTracker
     from stoch_pi.data import default_gait_library
-    from stoch_pi.gait import load_library
+    from stoch_pi.gait_file import load_library
 
     with SimBackend(ground_slope_rad=math.radians(slope_deg)) as b:
         assert len(b.ground) == 1 and _ground_below(b, 100.5, 0.0) is None  # the old world's end
@@ -297,7 +297,7 @@ def test_a_search_judged_on_randomised_robots_scores_by_the_mean_and_the_worst()
     from sim_backend.lab.foot_path_search import judge, score_summary, walk_gait
     from sim_backend.lab.randomised import options
     from stoch_pi.data import default_gait_library
-    from stoch_pi.gait import load_library
+    from stoch_pi.gait_file import load_library
 
     lib = load_library(default_gait_library())
     trot = lib["trot"]

@@ -14,7 +14,8 @@ from stoch_pi.control.controller import Controller, Mode
 from stoch_pi.control.loop import Runtime
 from stoch_pi.control.steering import Steering, SteeringConfig, yaw_of
 from stoch_pi.errors import InputError
-from stoch_pi.gait import load_library, turn_weights
+from stoch_pi.gait import turn_weights
+from stoch_pi.gait_file import load_library
 from stoch_pi.hal.base import ImuSample
 from stoch_pi.hal.null import NullBackend
 
@@ -412,7 +413,9 @@ def _slow(t, scales, yaw):
 def test_a_bad_turning_field_is_refused_by_name(tmp_path, steerable_library, edit, field):
     from stoch_pi.fileio import dump_yaml
 
-    data = steerable_library.to_dict()
+    from stoch_pi.gait_file import library_to_dict
+
+    data = library_to_dict(steerable_library)
     edit(data["gaits"]["trot"]["turning"])
     path = tmp_path / "bad.yaml"
     path.write_text(dump_yaml(data))
@@ -423,7 +426,8 @@ def test_a_bad_turning_field_is_refused_by_name(tmp_path, steerable_library, edi
 def test_a_gait_given_turning_keeps_everything_else_and_saves(tmp_path):
     from sim_backend.lab.turning_search import with_turning
     from stoch_pi.data import default_gait_library
-    from stoch_pi.gait import Measured, Synergy, TurnSide, load_library
+    from stoch_pi.gait import Measured, Synergy, TurnSide
+    from stoch_pi.gait_file import load_library
 
     lib = load_library(default_gait_library())
     gait = lib["walk"]

@@ -101,7 +101,7 @@ def test_memory_stays_flat_over_a_long_run(tmp_path):
     from stoch_pi.control.controller import Controller
     from stoch_pi.control.loop import Runtime
     from stoch_pi.data import default_gait_library
-    from stoch_pi.gait import load_library
+    from stoch_pi.gait_file import load_library
     from stoch_pi.hal.null import NullBackend
 
     tel = Telemetry(tmp_path / "run.npz", ["trot"])  # lockstep outruns the 1 s writer: it must not lap

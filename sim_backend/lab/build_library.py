@@ -36,7 +36,7 @@ from pathlib import Path
 
 from stoch_pi.cli import Parser, output_dir
 from stoch_pi.fileio import write_atomic
-from stoch_pi.gait import load_library
+from stoch_pi.gait_file import load_library
 
 DERIVED = ("walk", "pace", "bound", "gallop")
 LEARNED = {"bound": 150, "gallop": 450}  # derived gaits reshaped from a gait learned on its own (ARS iterations):

@@ -32,7 +32,8 @@ from stoch_pi.control.steering import SteeringConfig
 from stoch_pi.data import default_gait_library
 from stoch_pi.errors import InputError
 from stoch_pi.fileio import invoked_command, provenance
-from stoch_pi.gait import Measured, load_library
+from stoch_pi.gait import Measured
+from stoch_pi.gait_file import load_library
 from stoch_pi.validate import flag_number
 
 

@@ -50,7 +50,7 @@ from stoch_pi import robot
 from stoch_pi.cli import Parser, output_file
 from stoch_pi.errors import InputError
 from stoch_pi.fileio import dump_yaml, invoked_command, provenance, write_atomic
-from stoch_pi.gait import load_library
+from stoch_pi.gait_file import load_library
 from stoch_pi.validate import flag_number
 
 

@@ -47,7 +47,7 @@ from stoch_pi.control.odometry import TruthTracker
 from stoch_pi.control.steering import SteeringConfig
 from stoch_pi.course import CourseDriver, closing_error, parse_course
 from stoch_pi.data import default_gait_library
-from stoch_pi.gait import load_library
+from stoch_pi.gait_file import load_library
 
 STEP_AT_S, STEP_SECONDS = 8.0, 14.0
 TRACK_SECONDS = 6.0

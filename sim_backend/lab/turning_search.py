@@ -44,17 +44,8 @@ from stoch_pi import robot
 from stoch_pi.cli import Parser, output_file
 from stoch_pi.errors import InputError
 from stoch_pi.fileio import invoked_command, provenance
-from stoch_pi.gait import (
-    Gait,
-    GaitLibrary,
-    SpeedCurve,
-    Synergy,
-    Turning,
-    TurnSide,
-    as_stored,
-    build_table,
-    load_library,
-)
+from stoch_pi.gait import Gait, GaitLibrary, SpeedCurve, Synergy, Turning, TurnSide, build_table
+from stoch_pi.gait_file import as_stored, load_library
 from stoch_pi.validate import flag_number
 
 SETTLE_S = 2.5  # soft start and fade-in are over, the gait has found its rhythm
