@@ -12,6 +12,7 @@ COMMANDS = {
     "search-turning": ("sim_backend.lab.turning_search", "turning synergies and speed curves for a library"),
     "bench-randomised": ("sim_backend.lab.randomised", "every gait's speed, nominal and on randomised robots"),
     "bench-steering": ("sim_backend.lab.steering_bench", "steering figures: tracking, hold, course, step, arcs"),
+    "bench-stanford": ("sim_backend.lab.stanford_bench", "the whole tick beside StanfordQuadruped's controller"),
     "build-library": ("sim_backend.lab.build_library", "build the whole gait library from the simulator alone"),
     "emulated-calibration": ("sim_backend.emulated", "write the emulated robot's own calibration file"),
     "write-urdf": ("sim_backend.model", "regenerate the simulated robot's URDF from its model"),

@@ -81,7 +81,7 @@ def _vel_command_us(path: Path, repeats: int) -> dict[str, Any]:
     return {"vel_first_command_us": round(statistics.median(firsts) * 1e6, 1), "vel_command_us": round(after, 1)}
 
 
-def _walking_runtime(library: Path | None, rate_hz: float, realtime: bool, gait: str = "trot", steering=True):
+def walking_runtime(library: Path | None, rate_hz: float, realtime: bool, gait: str = "trot", steering=True):
     from stoch_pi.control.controller import Controller, Mode
     from stoch_pi.control.loop import Runtime
     from stoch_pi.data import default_gait_library
@@ -98,7 +98,7 @@ def _walking_runtime(library: Path | None, rate_hz: float, realtime: bool, gait:
     return rt
 
 
-class _SwitchingWalk:
+class SwitchingWalk:
     """A walking runtime that starts a gait switch whenever the last one has lasted as long as the plain ticks
     after it (half the ticks inside a blend), timed a chunk at a time: two of them alternate chunk by chunk, so
     the machine's mood of the moment hits both alike."""
@@ -151,13 +151,13 @@ def bench_tick(library: Path | None, repeats: int, ticks: int = 10_000, rate_hz:
     with tempfile.TemporaryDirectory() as d:
         runs = {}
         for steering in (True, False):
-            rt = _walking_runtime(library, rate_hz, realtime=False, steering=steering)
+            rt = walking_runtime(library, rate_hz, realtime=False, steering=steering)
             telemetry = Telemetry(Path(d) / f"bench-{steering}.npz", rt.controller.library.names())
             rt.observers.append(telemetry)
             rt.run(3.0)  # soft start done, walking at full amplitude
             if steering:
                 rt.controller.request_turn(5.0)
-            runs[steering] = (_SwitchingWalk(rt), telemetry)
+            runs[steering] = (SwitchingWalk(rt), telemetry)
         samples = {steering: np.empty(ticks) for steering in runs}
         blending = {steering: np.zeros(ticks, bool) for steering in runs}
         for _ in range(repeats):
@@ -172,7 +172,7 @@ def bench_tick(library: Path | None, repeats: int, ticks: int = 10_000, rate_hz:
                 apart[steering].append((np.median(t[~b]) * 1e6, np.median(t[b]) * 1e6))
         for _, telemetry in runs.values():
             telemetry.close()
-    parts = _walking_runtime(library, rate_hz, realtime=False)  # its own loop: its clock must not be rewound
+    parts = walking_runtime(library, rate_hz, realtime=False)  # its own loop: its clock must not be rewound
     parts.run(3.0)
     c, backend, t = parts.controller, parts.backend, parts.t
     names = c.library.names()
@@ -211,7 +211,7 @@ def bench_switch_storm(library: Path | None, repeats: int, ticks: int = 2000, ra
     gait switch in 72 % of ticks (723 requests in 10 s, a client repeating ``gait X``), beside
     ``tick_no_switch_us_p50``, the same run's runtime with no requests, interleaved a chunk at a time."""
     rng = np.random.default_rng(0)
-    runs = {storm: _walking_runtime(library, rate_hz, realtime=False) for storm in (True, False)}
+    runs = {storm: walking_runtime(library, rate_hz, realtime=False) for storm in (True, False)}
     for rt in runs.values():
         rt.run(3.0)
     names = runs[True].controller.library.names()
@@ -235,7 +235,7 @@ def bench_switch_storm(library: Path | None, repeats: int, ticks: int = 2000, ra
 
 def bench_jitter(library: Path | None, rate_hz: float, seconds: float) -> dict[str, Any]:
     """The real-time loop on the null backend: how far each period strays from 1/rate."""
-    rt = _walking_runtime(library, rate_hz, realtime=True)
+    rt = walking_runtime(library, rate_hz, realtime=True)
     periods = []
     last = [None]
 

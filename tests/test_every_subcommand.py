@@ -70,6 +70,7 @@ BASE = {  # a valid call of each subcommand, from which one argument at a time i
     ("search-turning",): ["{lib}", "--out", "{out}/steered.yaml"],
     ("bench-randomised",): ["{missing}"],
     ("bench-steering",): ["tracking", "--gaits", "nosuchgait"],
+    ("bench-stanford",): ["{dir}"],
     ("build-library",): ["--out-dir", "{out}/build", "--scale", "nosuchscale"],
     ("emulated-calibration",): ["--write-calibration", "{out}/emulated.yaml"],
     ("bench",): ["--repeats", "1", "--jitter-seconds", "0.2"],

@@ -412,7 +412,6 @@ def _slow(t, scales, yaw):
 )
 def test_a_bad_turning_field_is_refused_by_name(tmp_path, steerable_library, edit, field):
     from stoch_pi.fileio import dump_yaml
-
     from stoch_pi.gait_file import library_to_dict
 
     data = library_to_dict(steerable_library)
