@@ -184,7 +184,7 @@ def bench_tick(library: Path | None, repeats: int, ticks: int = 10_000, rate_hz:
                 c.request_gait(names[(k // 400 + r) % len(names)])
             t += backend.period
             t0 = time.perf_counter()
-            calibration.counts(parts.safety.limit(c.update(state, t), state, backend.period).q)
+            calibration.counts(parts.safety.limit(c.update(state, t, backend.period), state, backend.period).q)
             part[k] = time.perf_counter() - t0
         parts_p50.append(np.percentile(part, 50) * 1e6)
     steered, plain = np.array(whole[True]), np.array(whole[False])

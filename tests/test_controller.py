@@ -114,7 +114,7 @@ def test_turning_replays_the_steered_cycle_at_the_steering_u(steerable_library):
     c = rt.controller
     c.steering.open_loop_u = 0.7
     rt.run(0.5)
-    q = c.update(rt.backend.read(), rt.t + 1.0 / RATE).q
+    q = c.update(rt.backend.read(), rt.t + 1.0 / RATE, 1.0 / RATE).q
     assert np.allclose(q, gait.pose(c.phase, turn_weights(0.7)), atol=1e-9)
     assert not np.allclose(q, gait.q(c.phase), atol=1e-3)
 

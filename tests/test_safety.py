@@ -59,8 +59,8 @@ def _tilted(deg):
 
 def test_tilt_beyond_the_limit_is_a_limp_fault_once():
     safety = Safety(SafetyConfig(tilt_limit_deg=40))
-    assert safety.check(_state(np.zeros(8), _tilted(30)), 0.0) is None
-    fault = safety.check(_state(np.zeros(8), _tilted(50)), 0.01)
+    assert safety.check(_state(np.zeros(8), _tilted(30)), 0.0, 0.0) is None
+    fault = safety.check(_state(np.zeros(8), _tilted(50)), 0.01, 0.01)
     assert fault.kind == "tilt" and fault.limp and "50 deg" in fault.detail
 
 
@@ -69,28 +69,28 @@ def test_tracking_error_must_last_the_window():
     safety.limit(Command(q=np.zeros(8)), _state(np.zeros(8)), 0.01)
     off = np.zeros(8)
     off[3] = math.radians(25)
-    assert safety.check(_state(off), 0.0) is None
-    assert safety.check(_state(off), 0.2) is None
-    fault = safety.check(_state(off), 0.31)
+    assert safety.check(_state(off), 0.0, 0.0) is None
+    assert safety.check(_state(off), 0.2, 0.2) is None
+    fault = safety.check(_state(off), 0.31, 0.11)
     assert fault.kind == "tracking" and "RF_knee" in fault.detail
     # a blip shorter than the window is not a fault
     safety2 = Safety(SafetyConfig(tracking_limit_deg=20, tracking_window_s=0.3))
     safety2.limit(Command(q=np.zeros(8)), _state(np.zeros(8)), 0.01)
-    assert safety2.check(_state(off), 0.0) is None
-    assert safety2.check(_state(np.zeros(8)), 0.1) is None
-    assert safety2.check(_state(off), 0.35) is None
+    assert safety2.check(_state(off), 0.0, 0.0) is None
+    assert safety2.check(_state(np.zeros(8)), 0.1, 0.1) is None
+    assert safety2.check(_state(off), 0.35, 0.25) is None
 
 
 def test_stale_sensors_and_repeated_overruns_lead_to_rest():
     safety = Safety(SafetyConfig(stale_ticks=3))
     bad = np.ones(8, bool)
     bad[5] = False
-    faults = [safety.check(_state(np.zeros(8), valid=bad), 0.01 * k) for k in range(3)]
+    faults = [safety.check(_state(np.zeros(8), valid=bad), 0.01 * k, 0.01) for k in range(3)]
     assert faults[:2] == [None, None] and faults[2].kind == "sensor" and not faults[2].limp
     assert "LH_knee" in faults[2].detail
     s2 = Safety(SafetyConfig(overrun_limit=4))
-    assert s2.check(_state(np.zeros(8)), 0.0, overruns=3) is None
-    f = s2.check(_state(np.zeros(8)), 0.5, overruns=1)
+    assert s2.check(_state(np.zeros(8)), 0.0, 0.0, overruns=3) is None
+    f = s2.check(_state(np.zeros(8)), 0.5, 0.5, overruns=1)
     assert f.kind == "overrun" and not f.limp
 
 
@@ -98,10 +98,11 @@ def test_a_reading_outside_the_mechanical_range_is_invalid_data():
     safety = Safety(SafetyConfig(stale_ticks=2))
     q = np.zeros(8)
     q[4] = math.pi  # an encoder zero off by half a turn
-    state = _state(q)
-    assert safety.check(state, 0.0) is None and not state.q_valid[4] and state.q_valid.sum() == 7
-    assert "LH_hip" in safety.blocking()
-    fault = safety.check(_state(q), 0.01)
+    raw = _state(q)
+    state = safety.validate(raw)
+    assert not state.q_valid[4] and state.q_valid.sum() == 7 and raw.q_valid.all()  # the backend's own: as it was
+    assert safety.check(state, 0.0, 0.0) is None and "LH_hip" in safety.blocking()
+    fault = safety.check(_state(q), 0.01, 0.01)
     assert fault.kind == "sensor" and "LH_hip" in fault.detail
 
 
@@ -112,8 +113,8 @@ def test_a_reading_that_never_changes_while_its_command_moves_is_frozen():
         cmd = np.full(8, math.radians(0.5 * k))  # every joint commanded along, 0.5 deg per tick
         measured = cmd.copy()
         measured[1] = 0.0  # LF_knee's reading never changes
-        state = _state(measured)
-        safety.check(state, 0.01 * k)
+        state = safety.validate(_state(measured))
+        safety.check(state, 0.01 * k, 0.01)
         safety.limit(Command(q=cmd), state, 0.01)
         stuck = ~state.q_valid
     assert stuck.tolist() == [j == "LF_knee" for j in robot.JOINTS]
@@ -121,12 +122,12 @@ def test_a_reading_that_never_changes_while_its_command_moves_is_frozen():
 
 def test_causes_that_persist_block_powering_and_clear_when_they_go():
     safety = Safety(SafetyConfig(tilt_limit_deg=40))
-    assert safety.check(_state(np.zeros(8), _tilted(70)), 0.0).kind == "tilt"
-    assert safety.check(_state(np.zeros(8), _tilted(70)), 0.01) is None  # latched: fires once
+    assert safety.check(_state(np.zeros(8), _tilted(70)), 0.0, 0.0).kind == "tilt"
+    assert safety.check(_state(np.zeros(8), _tilted(70)), 0.01, 0.01) is None  # latched: fires once
     assert "tilt" in safety.blocking()
-    safety.check(_state(np.zeros(8), _tilted(38)), 0.02)  # inside the hysteresis band: still present
+    safety.check(_state(np.zeros(8), _tilted(38)), 0.02, 0.01)  # inside the hysteresis band: still present
     assert "tilt" in safety.blocking()
-    safety.check(_state(np.zeros(8), _tilted(10)), 0.03)
+    safety.check(_state(np.zeros(8), _tilted(10)), 0.03, 0.01)
     assert safety.blocking() is None
 
 
@@ -249,12 +250,12 @@ def test_an_imu_sample_that_cannot_be_true_is_invalid_data(quaternion, gyro):
     is a sensor fault (rest). The backend's own sample is left as it was (backends may share theirs)."""
     safety = Safety(SafetyConfig(stale_ticks=2))
     shared = ImuSample(quaternion=np.array(quaternion, float), gyro=np.array(gyro, float), accel=np.zeros(3))
-    state = _state(np.zeros(8), shared)
-    assert safety.check(state, 0.0) is None and not state.imu.valid and shared.valid
+    state = safety.validate(_state(np.zeros(8), shared))
+    assert safety.check(state, 0.0, 0.0) is None and not state.imu.valid and shared.valid
     assert safety.blocking() == "sensor: IMU invalid"
-    fault = safety.check(_state(np.zeros(8), shared), 0.01)
+    fault = safety.check(_state(np.zeros(8), shared), 0.01, 0.01)
     assert fault.kind == "sensor" and "IMU" in fault.detail and not fault.limp
-    assert safety.check(_state(np.zeros(8), level_imu()), 0.02) is None and safety.blocking() is None
+    assert safety.check(_state(np.zeros(8), level_imu()), 0.02, 0.01) is None and safety.blocking() is None
 
 
 def _walking_null_runtime(library):

@@ -375,8 +375,8 @@ class Controller:
 
     # --------------------------------------------------------------------------------------- update
 
-    def update(self, state: State, t: float) -> Command:
-        dt = 0.0 if self._t is None else t - self._t
+    def update(self, state: State, t: float, dt: float) -> Command:
+        """This tick's command from its validated state; ``dt`` is the tick's (0 on the first)."""
         self._t = t
         cfg = self.config
         if self._pending is not None:  # a move starts where the joints are: last command, or measured if limp

@@ -1,14 +1,16 @@
 """The fixed-rate loop. One tick, in this order (the numbers mark the code below):
 
-1. clock.wait_next()            absolute deadline; overruns counted, never caught up in a burst; a pause
-                                (stopped process) counted apart, the loop's time held over it
+1. t = clock.wait_next()        absolute deadline; overruns counted, never caught up in a burst; a pause
+                                (stopped process) counted apart, the loop's time held over it. The tick's one
+                                dt (0 on the first) is passed to every step below
 2. state = backend.read()       joint angles, IMU, fault flags
 3. inbox                        console commands, applied here and only here (thread-safe queue)
-4. safety.check(state)          a new fault hands the controller its safe action
-5. command = controller.update  q = P·S + Z, blended, faded, turned; modes
-6. command = safety.limit       joint limits, rate limit, soft start from the measured pose
-7. backend.write(command)       one bus transaction for the 8 servos where the hardware allows
-8. observers (telemetry...)     preallocated; nothing here blocks
+4. state = safety.validate      readings that cannot be true marked invalid: what every step below sees
+5. safety.check(state)          a new fault hands the controller its safe action
+6. command = controller.update  q = P·S + Z, blended, faded, turned; modes
+7. command = safety.limit       joint limits, rate limit (dt, at most a period), soft start from the measured pose
+8. backend.write(command)       one bus transaction for the 8 servos where the hardware allows
+9. observers (telemetry...)     preallocated; nothing here blocks
 
 Any exception inside a tick ends in ``stop_outputs`` (documented never to raise), then re-raises.
 """
@@ -101,29 +103,30 @@ class Runtime:
                 observe(self, state, cut)
 
     def _tick(self) -> None:
-        self.t = self.clock.wait_next()  # 1
+        t = self.t = self.clock.wait_next()  # 1
+        dt = 0.0 if self._last_t is None else t - self._last_t
+        self._last_t = t
         t0 = time.perf_counter()
         state = self.backend.read()  # 2
         try:
             self._drain_inbox()  # 3
+            state = self.safety.validate(state)  # 4
             overruns = self.clock.stats.overruns - self._overruns_seen
             self._overruns_seen = self.clock.stats.overruns
-            fault = self.safety.check(state, self.t, overruns, self.controller.starting)  # 4
+            fault = self.safety.check(state, t, dt, overruns, self.controller.starting)  # 5
             if fault is not None:
                 self.controller.enter_fault(f"{fault.kind}: {fault.detail}", limp=fault.limp)
-            command = self.controller.update(state, self.t)  # 5
-            period = self.backend.period  # a late tick's step is still one period's: the limit holds per tick
-            gap = period if self._last_t is None else self.t - self._last_t
-            self._last_t = self.t
-            command = self.safety.limit(command, state, gap if gap < period else period)  # 6
-            self.backend.write(command)  # 7
+            command = self.controller.update(state, t, dt)  # 6
+            period = self.backend.period  # a late tick's step is still one period's, and so is the first's
+            command = self.safety.limit(command, state, dt if 0.0 < dt < period else period)  # 7
+            self.backend.write(command)  # 8
         except BusError as exc:  # (free until raised) the cut's telemetry row wants this tick's state
             exc.state = state
             raise
         self.clock.stats.add_compute(time.perf_counter() - t0)
         self.ticks += 1
         self.backend.after_tick()
-        for observe in self.observers:  # 8
+        for observe in self.observers:  # 9
             observe(self, state, command)
 
     def _drain_inbox(self) -> None:

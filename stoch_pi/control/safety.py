@@ -109,7 +109,8 @@ class Safety:
         self._frozen_travel = math.radians(self.config.frozen_travel_deg)
         self._wiring = WiringCheck(offset_limit_deg=self.config.offset_limit_deg)
         self._start_limit = math.radians(self.config.start_tracking_deg)
-        self._t_prev: float | None = None
+        self._validated: State | None = None  # the state validate() returned last, and what it found in it
+        self._valid, self._up = False, None
         self._n = 0
         self._frozen: np.ndarray | None = None
         self._still_looks = [0] * robot.N_JOINTS  # per joint: looks in a row with no change
@@ -119,11 +120,25 @@ class Safety:
 
     # ---------------------------------------------------------------------------------------- checks
 
-    def _validate(self, state: State) -> bool:
-        """Narrow ``state.q_valid`` to readings that can be true (a new array: backends may share theirs);
-        returns whether every joint is valid. Changes are noted every tick; the frozen verdict is renewed every
-        FROZEN_EVERY ticks (cost), so a frozen joint is caught a few ticks later than a single tick could.
-        The usual tick (all is well) stays in plain floats and C-level maps: numpy calls on 8 values cost more."""
+    def validate(self, state: State) -> State:
+        """This tick's readings as far as they can be true: the state itself when they all can (the usual tick),
+        else a copy with the joints that cannot (out of range, frozen) and an IMU sample that cannot (not a unit
+        quaternion, a rate not finite) marked invalid. What the controller, the limiter and the observers see;
+        ``check`` looks for faults in it."""
+        up = _up_z(state.imu) if state.imu.valid else None
+        joints_valid, q_valid = self._joints_valid(state)
+        if state.imu.valid and up is None:
+            state = dataclasses.replace(state, imu=dataclasses.replace(state.imu, valid=False))
+        if not joints_valid:
+            state = dataclasses.replace(state, q_valid=q_valid)
+        self._validated, self._valid, self._up = state, joints_valid and state.imu.valid, up
+        return state
+
+    def _joints_valid(self, state: State) -> tuple[bool, np.ndarray]:
+        """Whether every joint reading can be true, and per joint which can. Changes are noted every tick; the
+        frozen verdict is renewed every FROZEN_EVERY ticks (cost), so a frozen joint is caught a few ticks later
+        than a single tick could. The usual tick (all is well) stays in plain floats and C-level maps: numpy
+        calls on 8 values cost more."""
         readings = state.q.tolist()
         last = self._last_read
         if last is not None and readings != last:
@@ -133,14 +148,11 @@ class Safety:
         if self._n % FROZEN_EVERY == 0:
             self._look_for_frozen(state.q)
         if self._frozen is None and all(map(le, map(abs, readings), _PLAUSIBLE)) and all(state.q_valid.tolist()):
-            return True  # abs(NaN) <= bound is False: a NaN reading takes the per-joint path below
+            return True, state.q_valid  # abs(NaN) <= bound is False: a NaN reading takes the per-joint path below
         ok = robot.plausible(state.q) & state.q_valid
         if self._frozen is not None:
             ok &= ~self._frozen
-        if ok.all():
-            return True
-        state.q_valid = ok
-        return False
+        return bool(ok.all()), ok
 
     def _look_for_frozen(self, q: np.ndarray) -> None:
         """Renew the frozen verdict, in plain floats (eight numpy calls on 8 values cost ~5 us a look)."""
@@ -161,17 +173,15 @@ class Safety:
             self._frozen = None
         self._changed = [False] * robot.N_JOINTS
 
-    def check(self, state: State, t: float, overruns: int = 0, starting: bool = False) -> Fault | None:
-        """Look for a new fault in this tick's state; returns it (once) so the loop can act on it. ``starting``:
-        the first moments of a soft start from limp (controller.POWER_ON_S), when the encoders must prove the pose."""
+    def check(self, state: State, t: float, dt: float, overruns: int = 0, starting: bool = False) -> Fault | None:
+        """Look for a new fault in this tick's validated state (one not validated this tick is validated first);
+        returns it (once) so the loop can act on it. ``dt``: the tick's, 0 on the first. ``starting``: the first
+        moments of a soft start from limp (controller.POWER_ON_S), when the encoders must prove the pose."""
+        if state is not self._validated:
+            state = self.validate(state)
         cfg = self.config
         fault = None
-        dt = 0.0 if self._t_prev is None else t - self._t_prev
-        self._t_prev = t
-        up = _up_z(state.imu) if state.imu.valid else None
-        if state.imu.valid and up is None:  # a sample that cannot be true; a new one: backends may share theirs
-            state.imu = dataclasses.replace(state.imu, valid=False)
-        valid = self._validate(state) and state.imu.valid
+        valid, up = self._valid, self._up
         present, latched = self.present, self._latched
         if present:
             present.clear()
