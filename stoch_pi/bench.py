@@ -239,7 +239,7 @@ def bench_jitter(library: Path | None, rate_hz: float, seconds: float) -> dict[s
     periods = []
     last = [None]
 
-    def observe(runtime, state, command):
+    def observe(record):
         now = time.monotonic()
         if last[0] is not None:
             periods.append(now - last[0])

@@ -84,10 +84,12 @@ def near(angle: float, to: float) -> float:
 
 
 class CourseDriver:
-    """Observer: walks to each waypoint, turning toward the next between them; stands at the end."""
+    """Observer that drives its controller: walks to each waypoint, turning toward the next between them; stands
+    at the end."""
 
-    def __init__(self, course: Course):
+    def __init__(self, course: Course, controller, period: float):
         self.course, self.vx = course, course.vx
+        self.controller, self.period = controller, period  # the controller it drives
         self.position = DeadReckoning()
         self.index = 0  # the waypoint walked to
         self.turning = False
@@ -105,11 +107,11 @@ class CourseDriver:
     def over(self) -> bool:
         return self.done or self.abandoned
 
-    def __call__(self, runtime, state, command) -> None:
-        c = runtime.controller
+    def __call__(self, record) -> None:
+        c = self.controller
         if self.over:
             return
-        steering, t = c.steering, runtime.t
+        steering, t = c.steering, record.t
         if self._start is None:
             if not (c.mode is Mode.WALK and not c.pose_move):
                 return  # wait for the soft start to finish walking
@@ -123,7 +125,7 @@ class CourseDriver:
             self.abandoned = True
             return
         heading = self._goal if steering.yaw is None else steering.yaw - self._start
-        self.position.update(c.expected_forward_mps(), heading, runtime.backend.period)
+        self.position.update(c.expected_forward_mps(), heading, self.period)
         if math.hypot(self.position.x, self.position.y) > self._fence:
             self._stand(c, done=False)
             return

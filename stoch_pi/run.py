@@ -27,7 +27,7 @@ from stoch_pi.calibration import load_calibration
 from stoch_pi.config import RunOptions
 from stoch_pi.console.tcp import TcpConsole, check_bind, listen_socket, parse_listen, read_token
 from stoch_pi.control.controller import Controller, Mode, limit_mps
-from stoch_pi.control.loop import Runtime
+from stoch_pi.control.loop import Runtime, TickRecord
 from stoch_pi.control.odometry import TruthTracker
 from stoch_pi.control.safety import Safety
 from stoch_pi.control.telemetry import Telemetry
@@ -51,8 +51,8 @@ class WalkTimer:
     """Observer: the time spent walking, the IMU's yaw rate and the heading error meanwhile, and the distance
     covered (ground truth, where known)."""
 
-    def __init__(self, tracker: TruthTracker | None):
-        self.tracker = tracker
+    def __init__(self, tracker: TruthTracker | None, period: float):
+        self.tracker, self.period = tracker, period
         self.walk_s = 0.0
         self.walk_distance = 0.0
         self.yaw_rate_sum = 0.0
@@ -61,16 +61,15 @@ class WalkTimer:
         self._d_prev = 0.0
         self.first_tick: float | None = None
 
-    def __call__(self, runtime: Runtime, state, command) -> None:
+    def __call__(self, record: TickRecord) -> None:
         if self.first_tick is None:
             self.first_tick = time.monotonic()
-        c = runtime.controller
-        walking = c.mode is Mode.WALK
+        walking = record.mode is Mode.WALK
         if walking:
-            self.walk_s += runtime.backend.period
+            self.walk_s += self.period
             self._walk_ticks += 1
-            self.yaw_rate_sum += c.steering.yaw_rate_deg_s
-            self.heading_error_max = max(self.heading_error_max, abs(c.steering.error_deg))
+            self.yaw_rate_sum += record.yaw_rate_deg_s
+            self.heading_error_max = max(self.heading_error_max, abs(record.heading_error_deg))
         if self.tracker is None:
             return
         self.tracker.after_tick()
@@ -106,8 +105,8 @@ class FaultMarker:
         except OSError as exc:
             log.error("cannot leave the fault marker %s: %s", self.path, exc.strerror or exc)
 
-    def __call__(self, runtime: Runtime, state, command) -> None:
-        if self.pending and command.enabled:
+    def __call__(self, record: TickRecord) -> None:
+        if self.pending and record.command.enabled:
             self.pending = False
             with contextlib.suppress(OSError):
                 self.path.unlink()
@@ -118,25 +117,19 @@ class FaultLogger:
     """Observer: one log line per new fault, per pause of the loop, and per mode change (never per tick)."""
 
     def __init__(self):
-        self._faults = 0
         self._mode = None
         self._pauses = 0
 
-    def __call__(self, runtime: Runtime, state, command) -> None:
-        safety = runtime.safety
-        new = safety.fault_count - self._faults
-        for f in safety.faults[-new:] if new > 0 else ():
+    def __call__(self, record: TickRecord) -> None:
+        for f in record.faults:
             log.warning("fault %s at t=%.2f s: %s", f.kind, f.t, f.detail)
-        self._faults = safety.fault_count
-        stats = runtime.clock.stats
-        if stats.pauses != self._pauses:
-            self._pauses = stats.pauses
+        if record.pauses != self._pauses:
+            self._pauses = record.pauses
             log.warning("the loop was paused (%d so far, %.1f s in all): resumed where it was held",
-                        stats.pauses, stats.paused_s)  # fmt: skip
-        mode = runtime.controller.mode
-        if mode is not self._mode:
-            log.info("mode %s (gait %s)", mode, runtime.controller.gait)
-            self._mode = mode
+                        record.pauses, record.paused_s)  # fmt: skip
+        if record.mode is not self._mode:
+            log.info("mode %s (gait %s)", record.mode, record.gait)
+            self._mode = record.mode
 
 
 def _backend_options(options: RunOptions) -> dict:
@@ -168,7 +161,7 @@ def run(options: RunOptions) -> dict:
         controller.request_speed(options.speed)
     if options.turn is not None:  # a gait that cannot turn refuses it here, before anything moves
         controller.request_turn(options.turn)
-    course = CourseDriver(parse_course(options.course)) if options.course else None
+    course = CourseDriver(parse_course(options.course), controller, 1.0 / options.rate_hz) if options.course else None
     if course is not None:
         v_max = controller.require_forward_speed("--course")  # the course needs the speed curve and turning
         if not controller.require_steering().turning.max_yaw_rate_deg_s > 0.0:
@@ -211,7 +204,7 @@ def _run(options: RunOptions, library, controller, notifier, telemetry, console_
                  f"{options.rate_hz:g}", mode, f", {options.seconds:g} s" if options.seconds else "",
                  f", telemetry {options.telemetry}" if options.telemetry else "")  # fmt: skip
         truth = TruthTracker(backend) if backend.ground_truth() is not None else None
-        timer = WalkTimer(truth)
+        timer = WalkTimer(truth, backend.period)
         observers = [timer, FaultLogger(), notifier] + [o for o in (course, telemetry) if o is not None]
         if marker.pending:
             observers.append(marker)

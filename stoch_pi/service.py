@@ -44,7 +44,7 @@ class Notifier:
     def stopping(self) -> None:
         self.send("STOPPING=1")
 
-    def __call__(self, runtime, state, command) -> None:
+    def __call__(self, record) -> None:
         """Loop observer: WATCHDOG=1 at half the watchdog interval, only while ticks happen."""
         if self.interval is None:
             return

@@ -106,11 +106,12 @@ def test_no_tick_steps_further_than_one_nominal_period_allows_after_a_stall(synt
     rt.request_mode(Mode.WALK)
     steps, phases, last = [], [], [None]
 
-    def watch(runtime, state, command):
+    def watch(record):
+        command = record.command
         if command.enabled and last[0] is not None:
             steps.append(float(np.abs(command.q - last[0]).max()))
         last[0] = command.q.copy() if command.enabled else None
-        phases.append(runtime.controller.cycles)
+        phases.append(rt.controller.cycles)
 
     rt.observers.append(watch)
     for _ in range(300):

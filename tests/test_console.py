@@ -196,7 +196,7 @@ def test_the_watchdog_pings_while_ticking_and_stops_when_the_loop_stalls(synthet
     notifier = Notifier({"NOTIFY_SOCKET": path, "WATCHDOG_USEC": "200000"})  # ping every 0.1 s
     stall = threading.Event()
 
-    def staller(rt, state, command):
+    def staller(record):
         while stall.is_set() and not rt.stop_requested.is_set():
             time.sleep(0.01)
 

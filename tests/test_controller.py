@@ -21,7 +21,8 @@ RATE = 200.0
 def _runtime(lib, initial_q=None, gait="trot", config=None):
     backend = NullBackend(rate_hz=RATE, initial_q=initial_q)
     commands = []
-    rt = Runtime(backend, Controller(lib, gait, config), observers=[lambda r, s, c: commands.append(c.q.copy())])
+    watch = [lambda record: commands.append(record.command.q.copy())]
+    rt = Runtime(backend, Controller(lib, gait, config), observers=watch)
     return rt, commands
 
 
@@ -59,7 +60,7 @@ def test_speed_changes_keep_the_phase_continuous(synthetic_library):
     rt, _ = _walking(synthetic_library)
     f0 = synthetic_library["trot"].frequency_hz
     phases = []
-    rt.observers.append(lambda r, s, c: phases.append(r.controller.phase))
+    rt.observers.append(lambda record: phases.append(record.phase))
     for speed in (1.3, 0.5, 1.0):
         rt.controller.request_speed(speed)
         rt.run(1.5)
@@ -146,7 +147,7 @@ def test_a_switch_between_far_apart_gaits_never_outruns_the_servos():
     lib = load_library(default_gait_library())
     rt, _ = _walking(lib, gait="bound")
     asked = []  # the controller's own commands, before the limiter
-    rt.observers.append(lambda r, s, c: asked.append(r.controller.last_q.copy()))
+    rt.observers.append(lambda record: asked.append(rt.controller.last_q.copy()))
     lengths = []
     for gait in ("walk", "trot", "bound", "pace", "gallop", "walk", "bound"):
         lengths.append(rt.controller.switch_cycles(lib[gait]))

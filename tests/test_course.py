@@ -131,7 +131,7 @@ def test_a_robot_that_walks_as_measured_goes_round_the_square_and_back_to_its_st
     """The course's geometry alone: each side's waypoint reached, three left corners, the start found again."""
     controller = Controller(steerable_library, "trot")
     robot = ObedientRobot(controller)
-    course = CourseDriver(parse_course("square:2:0.3"))
+    course = CourseDriver(parse_course("square:2:0.3"), controller, 0.01)
     corners = []
     rt = Runtime(robot, controller, observers=[course, lambda *_: corners.append((course.index, robot.x, robot.y))])
     controller.request_mode(Mode.WALK)
@@ -152,7 +152,7 @@ def test_a_gait_whose_speed_peaks_at_its_own_cadence_walks_the_course_at_the_mos
     ``vel`` takes, and the course asked for it: a traceback, not a walk."""
     controller = peaked_off_the_cadence_grid(synthetic_library)
     assert controller.fastest_mps() < controller.library["trot"].speed_curve.speed(1.0)
-    course = CourseDriver(parse_course("square:2"))
+    course = CourseDriver(parse_course("square:2"), controller, 0.01)
     rt = Runtime(ObedientRobot(controller), controller, observers=[course])
     controller.request_mode(Mode.WALK)
     rt.run(10.0, until=lambda r: controller.velocity is not None)  # the first side begun
@@ -172,7 +172,7 @@ def test_a_side_not_walked_in_time_is_given_up_and_the_robot_stands(steerable_li
     """A robot veering left at 30 deg/s (more than its turning corrects) circles within 0.6 m of where it is:
     inside the fence, never at its waypoint; after 10x the side's time at VX, plus 10 s, it is stood."""
     controller = Controller(steerable_library, "trot")
-    course = CourseDriver(parse_course("square:2:0.3"))
+    course = CourseDriver(parse_course("square:2:0.3"), controller, 0.01)
     rt = Runtime(ObedientRobot(controller, veer_deg_s=30.0), controller, observers=[course])
     controller.request_mode(Mode.WALK)
     rt.run(300.0, until=lambda r: course.over)
@@ -189,7 +189,7 @@ def test_a_robot_that_wanders_off_its_fence_is_stood(synthetic_library):
     6.8 m for square:2, the course stands it, long before any side's time is up."""
     controller = Controller(with_test_steering(synthetic_library, response=(-3.9, -3.9, 0.0, 11.6, 2.7)), "trot")
     robot = ObedientRobot(controller, turn_gain=0.2)
-    course = CourseDriver(parse_course("square:2:0.3"))
+    course = CourseDriver(parse_course("square:2:0.3"), controller, 0.01)
     rt = Runtime(robot, controller, observers=[course])
     controller.request_mode(Mode.WALK)
     rt.run(300.0, until=lambda r: course.over)
@@ -207,7 +207,7 @@ def test_a_gait_switch_ends_the_course_standing(synthetic_library, other):
     lib["walk"].speed_curve = dataclasses.replace(lib["walk"].speed_curve, speed_mps=[0.1, 0.2, 0.25])  # slower
     lib.add(dataclasses.replace(synthetic_library["walk"], name="plain"))  # no turning, no speed curve
     controller = Controller(lib, "trot")
-    course = CourseDriver(parse_course("square:2"))
+    course = CourseDriver(parse_course("square:2"), controller, 0.01)
     rt = Runtime(NullBackend(rate_hz=100.0), controller, observers=[course])
     controller.request_mode(Mode.WALK)
     rt.run(5.0)
@@ -218,7 +218,7 @@ def test_a_gait_switch_ends_the_course_standing(synthetic_library, other):
 
 def test_a_course_ends_when_walking_does(steerable_library):
     controller = Controller(steerable_library, "trot")
-    course = CourseDriver(parse_course("square:2"))
+    course = CourseDriver(parse_course("square:2"), controller, 0.01)
     rt = Runtime(NullBackend(rate_hz=100.0), controller, observers=[course])
     controller.request_mode(Mode.WALK)
     rt.run(5.0)

@@ -22,7 +22,7 @@ def _runtime(initial_q=None, gait="trot", rate=100.0, config=None):
     truth = TruthTracker(backend)
     commands = []
 
-    def observe(rt, state, command):
+    def observe(record):
         truth.after_tick()
         commands.append(rt.controller.last_q.copy())  # the controller's own output, before the safety limiter
 
@@ -101,7 +101,7 @@ def test_turn_0_holds_the_trots_heading_for_30_s():
 
     rt, truth, _ = _runtime(gait="trot")
     worst = []
-    rt.observers.append(lambda r, s, c: worst.append(abs(math.degrees(truth.yaw_unwrapped))))
+    rt.observers.append(lambda record: worst.append(abs(math.degrees(truth.yaw_unwrapped))))
     with rt.backend:
         rt.controller.request_mode(Mode.WALK)
         rt.controller.request_turn(0.0)

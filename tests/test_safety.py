@@ -281,7 +281,7 @@ def test_a_limp_fault_absorbs_every_later_fault(synthetic_library):
     rt.run(0.1)
     assert rt.controller.mode is Mode.FAULT and not backend.enabled
     powered = []
-    rt.observers.append(lambda runtime, state, command: powered.append(command.enabled))
+    rt.observers.append(lambda record: powered.append(record.command.enabled))
     for _ in range(3):  # parity errors come and go: each burst is a sensor fault of its own
         backend._valid = np.array([False] + [True] * 7)
         rt.run(0.06)
@@ -301,7 +301,7 @@ def test_late_ticks_during_a_limp_fault_do_not_power_it_and_overrun_is_latched(s
     rt.run(0.1)
     backend._imu = level_imu()  # righted by hand; still limp until someone says otherwise
     powered = []
-    rt.observers.append(lambda runtime, state, command: powered.append(command.enabled))
+    rt.observers.append(lambda record: powered.append(record.command.enabled))
     for _ in range(2):
         rt.clock.stats.overruns += 12
         rt.run(0.5)
@@ -340,6 +340,6 @@ def test_the_orderly_stop_does_not_power_a_robot_left_limp_by_a_fault(synthetic_
     backend._imu = _tilted(70)
     rt.run(0.1)
     powered = []
-    rt.observers.append(lambda runtime, state, command: powered.append(command.enabled))
+    rt.observers.append(lambda record: powered.append(record.command.enabled))
     rt.settle_to_rest(timeout_s=1.5)
     assert powered and not any(powered) and str(rt.controller.mode) in ("fault", "limp")

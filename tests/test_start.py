@@ -50,7 +50,7 @@ def test_the_start_mode_is_refused_like_a_console_command_while_the_robot_is_til
     backend._imu = _tilted(37)
     rt = Runtime(backend, Controller(synthetic_library, "trot"))
     powered = []
-    rt.observers.append(lambda runtime, state, command: powered.append(command.enabled))
+    rt.observers.append(lambda record: powered.append(record.command.enabled))
     _start(rt, mode)
     rt.run(1.0)
     assert not any(powered) and rt.controller.mode is Mode.LIMP

@@ -43,10 +43,10 @@ def test_a_kill_9_loses_at_most_the_last_two_seconds(tmp_path):
 def test_a_torn_last_row_is_left_out_and_a_leftover_stream_is_kept_at_the_next_start(tmp_path):
     path = tmp_path / "run.npz"
     tel = Telemetry(path, ["trot"], flush_s=60)
-    rt = _FakeRuntime()
+    record = _record()
     for k in range(50):
-        rt.t = 0.01 * k
-        tel(rt, rt.state, rt.command)
+        record.t = 0.01 * k
+        tel(record)
     tel.flush()
     with open(partial_path(path), "ab") as f:
         f.write(b"\x00" * 100)  # half a row: the process died mid-write
@@ -58,35 +58,24 @@ def test_a_torn_last_row_is_left_out_and_a_leftover_stream_is_kept_at_the_next_s
     assert not path.exists() and not partial_path(path).exists()
 
 
-class _FakeRuntime:
-    """What the telemetry observer reads from a runtime, nothing more."""
+def _record():
+    """A tick's record as the loop hands it to its observers (the telemetry reads nothing else)."""
+    from stoch_pi.control.controller import Mode
+    from stoch_pi.control.loop import TickRecord
+    from stoch_pi.hal.base import Command, State, level_imu
 
-    def __init__(self):
-        from stoch_pi.control.clock import SimulatedClock
-        from stoch_pi.control.safety import Safety
-        from stoch_pi.hal.base import Command, State, level_imu
-
-        self.t = 0.0
-        from stoch_pi.control.controller import Mode
-        from stoch_pi.control.steering import Steering
-
-        self.controller = type("C", (), {"phase": 0.0, "gait": "trot", "steering": Steering()})()
-
-        self.controller.mode = Mode.WALK
-        self.safety = Safety()
-        self.clock = SimulatedClock(100.0)
-        self.state = State(t=0.0, q=np.zeros(8), q_valid=np.ones(8, bool), imu=level_imu())
-        self.command = Command(q=np.zeros(8))
+    state = State(t=0.0, q=np.zeros(8), q_valid=np.ones(8, bool), imu=level_imu())
+    return TickRecord(state=state, command=Command(q=np.zeros(8)), mode=Mode.WALK, gait="trot")
 
 
 def test_the_stream_is_capped_on_disk_and_keeps_the_latest_rows(tmp_path):
     path = tmp_path / "run.npz"
     row_bytes = 8 * 45
     tel = Telemetry(path, ["trot"], capacity=1024, flush_s=60, max_bytes=200 * row_bytes)
-    rt = _FakeRuntime()
+    record = _record()
     for k in range(5000):
-        rt.t = 0.01 * k
-        tel(rt, rt.state, rt.command)
+        record.t = 0.01 * k
+        tel(record)
         if k % 50 == 49:
             tel.flush()
             on_disk = sum(p.stat().st_size for p in tmp_path.glob("run.npz.partial*"))
@@ -159,10 +148,10 @@ def test_a_conversion_killed_half_way_leaves_no_temp_file_after_the_next_start(t
 
 def _recorded(path, rows=50, **kwargs):
     tel = Telemetry(path, ["trot"], flush_s=60, **kwargs)
-    rt = _FakeRuntime()
+    record = _record()
     for k in range(rows):
-        rt.t = 0.01 * k
-        tel(rt, rt.state, rt.command)
+        record.t = 0.01 * k
+        tel(record)
     tel.flush()
     return tel
 
@@ -179,9 +168,9 @@ def test_a_disk_that_fills_mid_run_keeps_the_rows_so_far_and_close_does_not_rais
     path = tmp_path / "run.npz"
     tel = _recorded(path)
     tel._file = open("/dev/full", "wb")  # noqa: SIM115 - from here on, every write finds the disk full
-    rt = _FakeRuntime()
+    record = _record()
     for _ in range(20):
-        tel(rt, rt.state, rt.command)
+        tel(record)
     tel.flush()
     monkeypatch.setattr(np, "savez_compressed", _disk_full)
     assert tel.close() is None and tel.dropped == 20

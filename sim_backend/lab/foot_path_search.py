@@ -68,7 +68,8 @@ def walk_gait(P: np.ndarray, S: np.ndarray, Z: np.ndarray, frequency_hz: float, 
     library = GaitLibrary(Kmps(P, [1.0] * P.shape[1]), {"candidate": gait})
     with SimBackend(**backend_options) as b:
         metrics = GaitMetrics(b, settle_s=1.0, frequency_hz=frequency_hz)
-        rt = Runtime(b, Controller(library, "candidate"), observers=[lambda r, st, c: metrics.after_tick(c.q)])
+        watch = [lambda record: metrics.after_tick(record.command.q)]
+        rt = Runtime(b, Controller(library, "candidate"), observers=watch)
         rt.controller.request_mode(Mode.WALK)
         rt.run(seconds, until=lambda r: metrics.fell)
         return metrics.summary()

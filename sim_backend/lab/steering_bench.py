@@ -88,7 +88,7 @@ def _hold(job):
     controller = Controller(_library(), gait, ControllerConfig(steering=SteeringConfig(hold_heading=hold)))
     yaw = []
 
-    def observe(rt, state, command):
+    def observe(record):
         truth.after_tick()
         if controller.mode is Mode.WALK and not controller.status()["pose_move"]:
             yaw.append(math.degrees(truth.yaw_unwrapped))
@@ -128,9 +128,9 @@ def _step(job):
     controller = Controller(_library(), gait)
     yaw = []
 
-    def observe(rt, state, command):
+    def observe(record):
         truth.after_tick()
-        controller.steering.open_loop_u = 0.0 if rt.t < STEP_AT_S else u
+        controller.steering.open_loop_u = 0.0 if record.t < STEP_AT_S else u
         yaw.append(math.degrees(truth.yaw_unwrapped))
 
     rt = Runtime(backend, controller, observers=[observe])
@@ -151,7 +151,7 @@ def trace_rows(gait: str, which, seconds: float, turn_deg_s: float | None = None
     controller = Controller(_library(), gait)
     ticks: list[tuple[float, ...]] = []
 
-    def observe(rt, state, command):
+    def observe(record):
         truth.after_tick()
         s, gt = controller.steering, truth.last
         forward = float(gt.velocity[0] * math.cos(gt.yaw) + gt.velocity[1] * math.sin(gt.yaw))
@@ -197,8 +197,8 @@ def _course(job):
     gait, k, spec = job
     backend = backend_for(k)
     truth = TruthTracker(backend)
-    course = CourseDriver(parse_course(spec))
     controller = Controller(_library(), gait)
+    course = CourseDriver(parse_course(spec), controller, backend.period)
     rt = Runtime(backend, controller, observers=[lambda *_: truth.after_tick(), course])
     controller.request_mode(Mode.WALK)
     with backend:

@@ -79,8 +79,8 @@ def walk(library: GaitLibrary, gait: str, u: float | None, seconds: float, speed
     metrics = GaitMetrics(b, settle_s=settle_s)
     acc = {"forward": 0.0, "n": 0, "yaw0": None}
 
-    def observe(rt, state, command):
-        metrics.after_tick(command.q)
+    def observe(record):
+        metrics.after_tick(record.command.q)
         if metrics.t >= settle_s:
             gt = metrics.last
             if acc["yaw0"] is None:

@@ -15,35 +15,27 @@ q(t) = Z_mix + a(t) · (Q_mix(phase, u) - Z_mix), with
   ``Steering`` loop sets it every tick from the yaw-rate command and the IMU's heading. ``vel VX WZ`` picks the
   frequency scale and yaw rate that give both, from the gait's measured speed curve and turning response.
 
-Modes: ``limp`` (outputs off), ``stand``, ``walk``, ``rest`` (crouched, powered), ``fault`` (the safety layer's
-action). Leaving ``limp`` (power-on included) is a *soft start*: from the measured pose the joints move to the
-stand pose along a smoothstep whose peak speed is ``soft_start_speed``. In its first ``POWER_ON_S``
-(``starting``) the safety layer holds each reading to its command tightly: a pose read wrong (an encoder off, or
-mirrored away from the zero pose, a servo zero off) shows at power-on as the servo's jump toward its true pulse,
-and is cut.
+Modes (``modes.Modes``, where every change of mode is): ``limp`` (outputs off), ``stand``, ``walk``, ``rest``
+(crouched, powered), ``fault`` (the safety layer's action). Leaving ``limp`` (power-on included) is a *soft
+start*: from the measured pose the joints move to the stand pose along a smoothstep whose peak speed is
+``soft_start_speed``. In its first ``POWER_ON_S`` (``starting``) the safety layer holds each reading to its
+command tightly: a pose read wrong (an encoder off, or mirrored away from the zero pose, a servo zero off) shows
+at power-on as the servo's jump toward its true pulse, and is cut.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from enum import StrEnum
 
 import numpy as np
 
 from stoch_pi import robot
+from stoch_pi.control.modes import FAULT, LIMP, REST, STAND, WALK, Mode, Modes, smoothstep
 from stoch_pi.control.steering import Steering, SteeringConfig, approach
 from stoch_pi.errors import InputError
 from stoch_pi.gait import Gait, GaitLibrary, turn_weights
 from stoch_pi.hal.base import Command, State
-
-
-class Mode(StrEnum):
-    LIMP = "limp"
-    STAND = "stand"
-    WALK = "walk"
-    REST = "rest"
-    FAULT = "fault"
 
 
 def limit_mps(v_max: float) -> str:
@@ -63,38 +55,11 @@ class ControllerConfig:
     steering: SteeringConfig = field(default_factory=SteeringConfig)
 
 
-def smoothstep(u: float) -> float:
-    u = 0.0 if u < 0.0 else 1.0 if u > 1.0 else u  # as min(max(u, 0), 1), NaN included, at a fifth of the cost
-    return u * u * (3.0 - 2.0 * u)
-
-
-class PoseMove:
-    """From one pose to another along a smoothstep, timed so the fastest joint peaks at ``speed`` rad/s."""
-
-    def __init__(self, start: np.ndarray, goal: np.ndarray, t0: float, speed: float):
-        self.start, self.goal, self.t0 = np.array(start, float), np.array(goal, float), t0
-        distance = float(np.abs(self.goal - self.start).max())
-        self.duration = 1.5 * distance / speed  # peak slope of smoothstep is 1.5
-        self._delta = self.goal - self.start
-
-    def at(self, t: float) -> np.ndarray:
-        if self.duration <= 0.0:
-            return self.goal.copy()
-        return self.start + smoothstep((t - self.t0) / self.duration) * self._delta
-
-    def done(self, t: float) -> bool:
-        return t - self.t0 >= self.duration
-
-
 def rest_pose(r: float) -> np.ndarray:
     hip, knee = robot.polar_to_joints(r, 0.0)
     return np.tile([float(hip), float(knee)], len(robot.LEGS))
 
 
-# The tick compares modes often: an enum's class attribute costs ~140 ns a lookup here, a module global ~10.
-LIMP, STAND, WALK, REST, FAULT = Mode.LIMP, Mode.STAND, Mode.WALK, Mode.REST, Mode.FAULT
-POWER_ON_S = 0.15  # a soft start's first moments: its command has barely left the measured pose (a smoothstep
-# starts flat), so a reading that leaves it then is a pose read wrong, not a loaded servo's lag
 MAX_TURN_DEG_S = 360.0  # a yaw-rate command beyond this is a typo, not a request (gaits cap far lower)
 
 
@@ -102,7 +67,7 @@ class Controller:
     def __init__(self, library: GaitLibrary, gait: str, config: ControllerConfig | None = None):
         self.library = library
         self.config = config or ControllerConfig()
-        self.mode = Mode.LIMP
+        self.modes = Modes()
         self.phase = 0.0
         self._mix: dict[str, float] = {library[gait].name: 1.0}
         self._blend_from: dict[str, float] | None = None
@@ -112,17 +77,12 @@ class Controller:
         self._blend_c0 = 0.0
         self._blend_cycles = self.config.blend_cycles  # this switch's length
         self.cycles = 0.0  # unwrapped phase: gait cycles since start
-        self._amp_u = 0.0  # 0 = stand, 1 = walk (a = smoothstep(u))
+        self._walk_amount = 0.0  # the gait's amplitude a = smoothstep(this): 0 in stand, 1 walking
         self.speed = self.speed_target = 1.0
         self._speed_cap: float | None = None  # the mix's servo-speed cap; None: its gaits changed, recompute
         self._switch_need: dict[tuple[str, str, float], float] = {}  # _pair_cycles, per gait pair and cadence
         self.steering = Steering(self.config.steering)
         self.velocity: tuple[float, float] | None = None  # the last `vel` command, while it stands
-        self._move: PoseMove | None = None
-        self.starting = False  # the first POWER_ON_S of a soft start from the measured pose
-        self._pending: np.ndarray | None = None  # goal of a move that starts on the next tick
-        self._walk_after_move = False
-        self._fault_limp = False
         self._enabled = False
         self._t: float | None = None
         self.last_q: np.ndarray | None = None
@@ -137,7 +97,7 @@ class Controller:
         latest replacing any queued before: a storm of requests costs the tick no more than one switch does
         (at most two gaits are ever mixed)."""
         gait = self.library[name]
-        if self.pose_move or self.mode not in (STAND, WALK):
+        if self.modes.pose_move or self.modes.mode not in (STAND, WALK):
             self._switch_now(gait)
         elif self._blend_from is not None:
             self._next_gait = None if gait.name == self._blend_to else gait.name
@@ -160,12 +120,7 @@ class Controller:
         self._mix, self._blend_from, self._blend_to, self._next_gait = {gait.name: 1.0}, None, gait.name, None
         self.gait = gait.name
         self._speed_cap = None
-        if self.mode is not STAND:
-            return  # rest and fault moves go to the rest pose, whatever the gait
-        if self._pending is not None:
-            self._pending = gait.Z.copy()
-        elif self._move is not None and self._t is not None:
-            self._move = PoseMove(self._move.at(self._t), gait.Z, self._t, self.config.soft_start_speed)
+        self.modes.retarget(gait.Z, self._t, self.config.soft_start_speed)
 
     def request_speed(self, scale: float) -> None:
         lo, hi = self.config.speed_range
@@ -228,7 +183,7 @@ class Controller:
         if isinstance(vx_mps, bool) or not (isinstance(vx_mps, (int, float)) and 0.0 <= vx_mps <= v_max):
             raise InputError(f"vel: forward speed must be in 0..{limit_mps(v_max)} m/s for {gait.name}, got {vx_mps}")
         if vx_mps == 0.0 and wz_deg_s == 0.0:
-            if self.mode is Mode.WALK:
+            if self.modes.mode is WALK:
                 self.request_mode(Mode.STAND)
             self.request_turn(0.0)
             self.speed_target = 1.0
@@ -255,11 +210,11 @@ class Controller:
         amplitude; 0 outside the gait (soft start, rest, limp). Dead reckoning, for a course: the turn on the
         spot that ``vel 0 W`` plans is not on the spot (the trot's spin backs off at 0.18 m/s)."""
         gait = self.require_steering()
-        if self._move is not None or self.mode not in (Mode.WALK, Mode.STAND):
+        if self.modes.move is not None or self.modes.mode not in (WALK, STAND):
             return 0.0
         scale = round(self.speed, 2)  # at_cadence keeps what it works out per scale: a few dozen, not one a tick
         slowdown = gait.turning.at_cadence(scale).speed_at(self.steering.u)
-        return gait.speed_curve.speed(scale) * slowdown * smoothstep(self._amp_u)
+        return gait.speed_curve.speed(scale) * slowdown * smoothstep(self._walk_amount)
 
     def stopping_distance_m(self) -> float:
         """How far the fade to ``stand`` walks on from now: half the fade's length at the present speed (the
@@ -274,49 +229,36 @@ class Controller:
         if mode is not Mode.WALK:  # a later walk must not resume an old turn or speed
             self.steering.reset()
             self.speed_target, self.velocity = 1.0, None
-        if mode is Mode.LIMP:
-            self.mode, self._move, self._pending, self.starting = Mode.LIMP, None, None, False
-        elif mode is Mode.REST:
-            self._begin_move(self._rest, Mode.REST)
-        elif self.mode in (Mode.LIMP, Mode.REST, Mode.FAULT):  # stand or walk: soft start first
-            self._begin_move(self._stand_pose(), Mode.STAND, walk_after=mode is Mode.WALK)
-        elif self._move is not None or self._pending is not None:
-            self._walk_after_move = mode is Mode.WALK
-        else:
-            self.mode = mode  # stand <-> walk: the amplitude fades
+        self.modes.request(mode, self._stand_pose, self._rest)
 
     @property
     def walking_next(self) -> bool:
         """A move under way (a soft start) ends in walking."""
-        return self._walk_after_move and self.pose_move
+        return self.modes.walk_after and self.modes.pose_move
 
     @property
     def outputs_off(self) -> bool:
         """The servos are unpowered now: limp, a limp fault, or a soft start still waiting for a pose."""
-        return not self._enabled or (self.mode is FAULT and self._fault_limp)
+        return not self._enabled or (self.modes.mode is FAULT and self.modes.fault_limp)
 
     def enter_fault(self, reason: str, limp: bool) -> None:
         """The safety layer's call: crouch into the rest pose and hold it, or (``limp``) cut the outputs.
         A fault only ever moves the robot toward safer: with the outputs off it stays limp (a crouch would
         power a robot that may lie on its side), and a crouch already under way is not started again."""
-        if self.mode is FAULT and self._fault_limp:
+        if not self.modes.fault(limp, self.outputs_off, self._rest):
             return  # limp absorbs every later fault; only an operator's command leaves it
-        limp = limp or self.outputs_off
-        resting = self.mode is FAULT and not limp
         self.fault_reason = reason
-        self._fault_limp = limp
         self.steering.reset()
         self.speed_target, self.velocity = 1.0, None
-        if limp:
-            self.mode, self._move, self._pending, self.starting = Mode.FAULT, None, None, False
-        elif not resting:
-            self._begin_move(self._rest, Mode.FAULT)
 
-    def _begin_move(self, goal: np.ndarray, then: Mode, walk_after: bool = False) -> None:
-        self.mode = then
-        self._pending = goal
-        self._move = None
-        self._walk_after_move = walk_after
+    @property
+    def mode(self) -> Mode:
+        return self.modes.mode
+
+    @property
+    def starting(self) -> bool:
+        """The first moments of a soft start from the measured pose (``modes.POWER_ON_S``)."""
+        return self.modes.starting
 
     # -------------------------------------------------------------------------------------- helpers
 
@@ -379,16 +321,15 @@ class Controller:
         """This tick's command from its validated state; ``dt`` is the tick's (0 on the first)."""
         self._t = t
         cfg = self.config
-        if self._pending is not None:  # a move starts where the joints are: last command, or measured if limp
+        modes = self.modes
+        if modes.goal is not None:  # a move starts where the joints are: last command, or measured if limp
             if self._enabled and self.last_q is not None:
                 start, measured = self.last_q, False
             elif state.q_valid.all():
                 start, measured = state.q, True
             else:  # no pose to start from: the outputs stay off, and the move waits for valid readings
                 return self._out(state.q.copy(), False)
-            self._move = PoseMove(start, self._pending, t, cfg.soft_start_speed)
-            self.starting = measured  # from the measured pose, just powered: the encoders have yet to prove it
-            self._pending = None
+            modes.start_move(start, t, cfg.soft_start_speed, measured)
         mix = self._mix if self._blend_from is None else self._weights()
         if self._speed_cap is None:  # once per mix of gaits, not every tick of a blend
             self._speed_cap = self.max_speed_scale()
@@ -398,8 +339,8 @@ class Controller:
         target = gaits[self._blend_to]
         steering = self.steering
         steering.sense(state.imu, dt)
-        mode = self.mode
-        walking = mode is WALK and self._move is None
+        mode = modes.mode
+        walking = mode is WALK and modes.move is None
         turn = turn_weights(steering.update(target, self.speed, walking, state.imu.valid, dt))
         if len(mix) > 1:  # a switch: each gait's cadence, weighted (a loop: sum() rounds differently from 3.12)
             base = 0.0
@@ -412,29 +353,21 @@ class Controller:
         self.cycles += frequency * dt
         self.phase = self.cycles % 1.0
 
-        if self._move is not None:
-            q = self._move.at(t)
-            if self.starting and t - self._move.t0 >= POWER_ON_S:
-                self.starting = False
-            if self._move.done(t):
-                self._move = None
-                self.starting = False
-                if mode is STAND:
-                    self._amp_u = 0.0
-                    if self._walk_after_move:
-                        self.mode = WALK
-                self._walk_after_move = False
+        if modes.move is not None:
+            q, standing = modes.pose(t)
+            if standing:
+                self._walk_amount = 0.0
             return self._out(q, True)
-        if mode is LIMP or (mode is FAULT and self._fault_limp):
+        if mode is LIMP or (mode is FAULT and modes.fault_limp):
             return self._out(state.q.copy(), False)
         if mode is REST or mode is FAULT:
             return self._out(self._rest.copy(), True)
 
         # stand and walk: the gait, faded by the amplitude
         target_u = 1.0 if mode is WALK else 0.0
-        if self._amp_u != target_u:  # (walking on at full amplitude, the usual tick, skips the fade)
-            self._amp_u = approach(self._amp_u, target_u, dt / cfg.amplitude_s)
-        a = smoothstep(self._amp_u)
+        if self._walk_amount != target_u:  # (walking on at full amplitude, the usual tick, skips the fade)
+            self._walk_amount = approach(self._walk_amount, target_u, dt / cfg.amplitude_s)
+        a = smoothstep(self._walk_amount)
         if len(mix) == 1:  # the usual tick: one gait, no blend
             return self._out(target.pose(self.phase, turn, a), True)
         q = None
@@ -483,4 +416,4 @@ class Controller:
     @property
     def pose_move(self) -> bool:
         """A move to a pose is under way or waiting (soft start, rest): not walking the gait."""
-        return self._move is not None or self._pending is not None
+        return self.modes.pose_move

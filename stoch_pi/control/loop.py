@@ -18,6 +18,7 @@ Any exception inside a tick ends in ``stop_outputs`` (documented never to raise)
 from __future__ import annotations
 
 import contextlib
+import math
 import queue
 import threading
 import time
@@ -29,11 +30,36 @@ import numpy as np
 from stoch_pi import robot
 from stoch_pi.control.clock import RealtimeClock, SimulatedClock
 from stoch_pi.control.controller import Controller, Mode
-from stoch_pi.control.safety import Safety
+from stoch_pi.control.safety import Fault, Safety
 from stoch_pi.errors import BusError, InputError
 from stoch_pi.hal.base import Backend, Command, ImuSample, State
 
-Observer = Callable[["Runtime", State, Command], None]
+
+@dataclass(slots=True)
+class TickRecord:
+    """What one tick did, for the observers (telemetry, the run's summary, the watchdog, a course): the loop
+    fills the same record every tick, so watching costs no allocation; an observer copies what it keeps."""
+
+    n: int = 0  # the tick's number, from 0
+    t: float = 0.0  # loop time, s (pauses left out)
+    dt: float = 0.0  # since the tick before (0 on the first)
+    state: State | None = None  # validated
+    command: Command | None = None  # as written (after the limiter)
+    mode: Mode = Mode.LIMP
+    gait: str = ""  # the gait asked for last (a switch to it may be under way)
+    phase: float = 0.0
+    turn_command_deg_s: float = math.nan  # the yaw-rate command; NaN while the steering is not engaged
+    yaw_rate_deg_s: float = 0.0  # measured (IMU, low-passed)
+    heading_error_deg: float = 0.0
+    turn_u: float = 0.0
+    faults: tuple[Fault, ...] = ()  # recorded in this tick (usually none)
+    compute_s: float = 0.0  # the tick's own time, waiting left out
+    pauses: int = 0  # of the loop so far (a stopped process), and their time
+    paused_s: float = 0.0
+    realtime: bool = False  # paced on the wall clock (else lockstep)
+
+
+Observer = Callable[[TickRecord], None]
 
 
 @dataclass
@@ -69,10 +95,13 @@ class Runtime:
             SimulatedClock(backend.rate_hz) if backend.simulated_clock else RealtimeClock(backend.rate_hz)
         )
         self.observers = list(observers or [])
+        self.record = TickRecord(realtime=self.clock.realtime)
+        self._faults_seen = 0
         self.inbox: queue.SimpleQueue[Request] = queue.SimpleQueue()
         self.ticks = 0
         self.t = 0.0
         self._last_t: float | None = None
+        self._dt = 0.0
         self._overruns_seen = 0
         self.started = time.monotonic()
         self.stop_requested = threading.Event()
@@ -97,14 +126,14 @@ class Runtime:
             q = np.full(robot.N_JOINTS, np.nan)
             imu = ImuSample(np.full(4, np.nan), np.full(3, np.nan), np.full(3, np.nan), valid=False)
             state = State(t=self.t, q=q, q_valid=np.zeros(robot.N_JOINTS, bool), imu=imu)
-        cut = Command(q=state.q, enabled=False)
+        self._fill_record(self.ticks, state, Command(q=state.q, enabled=False))
         for observe in self.observers:
             with contextlib.suppress(Exception):  # the loop is ending on the fault: record what can be recorded
-                observe(self, state, cut)
+                observe(self.record)
 
     def _tick(self) -> None:
         t = self.t = self.clock.wait_next()  # 1
-        dt = 0.0 if self._last_t is None else t - self._last_t
+        dt = self._dt = 0.0 if self._last_t is None else t - self._last_t
         self._last_t = t
         t0 = time.perf_counter()
         state = self.backend.read()  # 2
@@ -126,8 +155,23 @@ class Runtime:
         self.clock.stats.add_compute(time.perf_counter() - t0)
         self.ticks += 1
         self.backend.after_tick()
-        for observe in self.observers:  # 9
-            observe(self, state, command)
+        if self.observers:  # 9
+            self._fill_record(self.ticks - 1, state, command)
+            for observe in self.observers:
+                observe(self.record)
+
+    def _fill_record(self, n: int, state: State, command: Command) -> None:
+        r, c, stats, safety = self.record, self.controller, self.clock.stats, self.safety
+        steering = c.steering
+        r.n, r.t, r.dt, r.state, r.command = n, self.t, self._dt, state, command
+        r.mode, r.gait, r.phase, r.compute_s = c.mode, c.gait, c.phase, stats.last_compute_s
+        r.turn_command_deg_s = steering.command_deg_s if steering.engaged else math.nan
+        r.yaw_rate_deg_s, r.heading_error_deg, r.turn_u = steering.yaw_rate_deg_s, steering.error_deg, steering.u
+        new = safety.fault_count - self._faults_seen
+        if new or r.faults:
+            self._faults_seen = safety.fault_count
+            r.faults = tuple(safety.faults[-new:]) if new else ()
+        r.pauses, r.paused_s = stats.pauses, stats.paused_s
 
     def _drain_inbox(self) -> None:
         while not self.inbox.empty():  # only this thread takes from it: not empty means a request is there

@@ -176,7 +176,7 @@ class Safety:
     def check(self, state: State, t: float, dt: float, overruns: int = 0, starting: bool = False) -> Fault | None:
         """Look for a new fault in this tick's validated state (one not validated this tick is validated first);
         returns it (once) so the loop can act on it. ``dt``: the tick's, 0 on the first. ``starting``: the first
-        moments of a soft start from limp (controller.POWER_ON_S), when the encoders must prove the pose."""
+        moments of a soft start from limp (modes.POWER_ON_S), when the encoders must prove the pose."""
         if state is not self._validated:
             state = self.validate(state)
         cfg = self.config

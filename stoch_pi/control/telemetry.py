@@ -36,7 +36,6 @@ import datetime as _dt
 import fcntl
 import json
 import logging
-import math
 import os
 import shutil
 import struct
@@ -106,7 +105,6 @@ class Telemetry:
         self.dropped = 0
         self._failed = False
         self._flush_s = flush_s
-        self._last_fault_count = 0
         self._thread = threading.Thread(target=self._writer, name="telemetry", daemon=True)
         self._thread.start()
 
@@ -187,29 +185,25 @@ class Telemetry:
 
     # ------------------------------------------------------------------------------------------ the tick
 
-    def __call__(self, runtime, state, command) -> None:
+    def __call__(self, record) -> None:
         """The loop's observer: one row per tick, a flat tuple in COLUMNS order; the writer thread turns rows
         into numbers (in the tick, the numpy row assignment cost twice as much as the tuple)."""
-        c = runtime.controller
-        safety = runtime.safety
-        fault = 0
-        if safety.fault_count != self._last_fault_count:
-            self._last_fault_count = safety.fault_count
-            fault = 1 + FAULT_KINDS.index(safety.faults[-1].kind)
-        imu, st = state.imu, c.steering  # the yaw-rate command is NaN while the steering is not engaged
+        fault = 1 + FAULT_KINDS.index(record.faults[-1].kind) if record.faults else 0
+        state, command = record.state, record.command
+        imu = state.imu
         self._ring[self._written % self.capacity] = (
-            runtime.t, *state.q.tolist(), *command.q.tolist(), command.enabled, c.phase,
-            self._mode_index[c.mode], self._gait_index.get(c.gait, -1),
+            record.t, *state.q.tolist(), *command.q.tolist(), command.enabled, record.phase,
+            self._mode_index[record.mode], self._gait_index.get(record.gait, -1),
             *imu.quaternion.tolist(), *imu.gyro.tolist(), *imu.accel.tolist(),
-            fault, runtime.clock.stats.last_compute_s * 1e6,
-            st.command_deg_s if st.engaged else math.nan, st.yaw_rate_deg_s, st.error_deg, st.u,
+            fault, record.compute_s * 1e6,
+            record.turn_command_deg_s, record.yaw_rate_deg_s, record.heading_error_deg, record.turn_u,
         )  # fmt: skip
         self._written += 1
         pending = self._written - self._collected
         if fault or pending >= self._half:
             if not self._flush_now.is_set():  # set() takes a lock: once per wake-up is enough
                 self._flush_now.set()  # a fault's rows reach the disk now; a filling ring is emptied early
-            if pending >= self.capacity - 1 and not runtime.clock.realtime:
+            if pending >= self.capacity - 1 and not record.realtime:
                 self._append()  # lockstep outruns the writer: wait for it (a real-time loop never waits)
 
     # ------------------------------------------------------------------------------------------ writer
