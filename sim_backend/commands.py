@@ -14,6 +14,7 @@ COMMANDS = {
     "bench-steering": ("sim_backend.lab.steering_bench", "steering figures: tracking, hold, course, step, arcs"),
     "bench-stanford": ("sim_backend.lab.stanford_bench", "the whole tick beside StanfordQuadruped's controller"),
     "build-library": ("sim_backend.lab.build_library", "build the whole gait library from the simulator alone"),
+    "check-library": ("sim_backend.lab.check_library", "which shipped gait files a rebuild would change"),
     "emulated-calibration": ("sim_backend.emulated", "write the emulated robot's own calibration file"),
     "write-urdf": ("sim_backend.model", "regenerate the simulated robot's URDF from its model"),
 }

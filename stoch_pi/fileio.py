@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import contextlib
 import datetime as _dt
+import functools
 import glob
 import os
 import platform
 import shutil
 import stat
+import subprocess
 import sys
 import tempfile
 from collections.abc import Iterator
@@ -219,8 +221,25 @@ def _version(dist: str) -> str | None:
         return None
 
 
+@functools.cache
+def source_commit() -> str | None:
+    """The commit of the checkout this code runs from (``-dirty`` with tracked files changed), or None outside
+    one (an installed wheel): what a rebuild of a shipped file starts from."""
+    root = Path(__file__).resolve().parents[1]
+    if not (root / ".git").exists():
+        return None
+    try:
+        git = ["git", "-C", str(root)]
+        head = subprocess.run([*git, "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10, check=True)
+        changed = subprocess.run([*git, "status", "--porcelain", "--untracked-files=no"], capture_output=True,
+                                 text=True, timeout=10, check=True)  # fmt: skip
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return head.stdout.strip() + ("-dirty" if changed.stdout.strip() else "")
+
+
 def provenance(command: str | list[str], seed: int | None = None, **extra: Any) -> dict[str, Any]:
-    """What produced a file: the command, the seed, the versions of what computed it, and the date."""
+    """What produced a file: the command, the seed, the commit and versions of what computed it, and the date."""
     if isinstance(command, list):
         command = " ".join(command)
     versions = {"python": platform.python_version()}
@@ -231,6 +250,7 @@ def provenance(command: str | list[str], seed: int | None = None, **extra: Any) 
     record: dict[str, Any] = {
         "command": command,
         "seed": seed,
+        "commit": source_commit(),
         "versions": versions,
         "date": _dt.datetime.now(_dt.UTC).replace(microsecond=0).isoformat(),
     }

@@ -5,6 +5,7 @@ import hashlib
 import json
 import os
 import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -13,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from sim_backend.lab.build_library import Ledger
-from tests.conftest import needs_pybullet, needs_scipy
+from tests.conftest import needs_pybullet, needs_scipy, needs_sim_distribution
 
 pytestmark = [needs_pybullet, needs_scipy]  # the lab
 ROOT = Path(__file__).resolve().parents[1]
@@ -135,3 +136,21 @@ def test_a_turning_searched_again_takes_its_own_flags_over_the_gaits_as_the_stee
     assert (pace.search, pace.iterations, pace.seconds, pace.robots) == (("left_arc", "right_arc"), 16, 8.0, [100])
     monkeypatch.setitem(build_gaits.STEERING_AGAIN, "pace", ("--search", "right_arc", "--robots", "100,109"))
     assert parsed("pace").robots == [100, 109] and parsed("pace").seconds == 8.0  # (the gait's robot was 100)
+
+
+@needs_sim_distribution
+def test_the_check_finds_the_shipped_library_as_its_pipeline_makes_it_and_names_what_a_rebuild_would_change(
+    tmp_path, capsys
+):
+    from stoch_pi.cli import main
+    from stoch_pi.gait_file import load_library
+
+    assert main(["check-library", "--gaits", str(ROOT / "gaits")]) == 0
+    assert capsys.readouterr().out.count("as the pipeline makes it") == 6
+    shutil.copytree(ROOT / "gaits", tmp_path / "gaits", ignore=shutil.ignore_patterns("checkpoint.npz", "*.png"))
+    lib = load_library(tmp_path / "gaits" / "stoch.yaml")
+    lib["pace"].S[0, 0] += 1e-3  # a synergy the extraction would not make: as if the pipeline had changed
+    lib.save(tmp_path / "gaits" / "stoch.yaml")
+    assert main(["check-library", "--gaits", str(tmp_path / "gaits")]) == 1
+    out = capsys.readouterr().out
+    assert "stoch.yaml: a rebuild would change pace: S" in out and out.count("as the pipeline makes it") == 5

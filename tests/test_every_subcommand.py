@@ -72,6 +72,7 @@ BASE = {  # a valid call of each subcommand, from which one argument at a time i
     ("bench-steering",): ["tracking", "--gaits", "nosuchgait"],
     ("bench-stanford",): ["{dir}"],
     ("build-library",): ["--out-dir", "{out}/build", "--scale", "nosuchscale"],
+    ("check-library",): ["--gaits", "{dir}"],
     ("emulated-calibration",): ["--write-calibration", "{out}/emulated.yaml"],
     ("bench",): ["--repeats", "1", "--jitter-seconds", "0.2"],
 }
