@@ -131,6 +131,11 @@ class SimBackend(Backend):
 
             self._recorder = GifRecorder(self, record)
 
+    def label_recording(self, label) -> None:
+        """What the recording's captions say the robot is doing (a callable returning a short text)."""
+        if self._recorder is not None:
+            self._recorder.label = label
+
     # ------------------------------------------------------------------------------------------ physics
 
     def _lay_tile(self, i: int, j: int) -> int:

@@ -1,11 +1,14 @@
 """Headless video of a simulated run: PyBullet's TinyRenderer, a camera that follows the robot, a GIF file.
 
 For a person without a display: ``stoch-pi run --backend sim --gait trot --seconds 10 --record trot.gif``.
-Needs Pillow (it comes with matplotlib, the ``analysis`` extra).
+Needs Pillow (it comes with matplotlib, the ``analysis`` extra). Each frame is captioned with the time, the
+ground-truth forward speed and, when the run gives one (``label``: the gait and mode), what the robot is doing.
 """
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
 from pathlib import Path
 
 import pybullet as pb
@@ -22,7 +25,10 @@ class GifRecorder:
                 "--record needs Pillow, with stoch-pi-sim's analysis extra (in a checkout: pip install "
                 "-e './sim_backend[analysis]')"
             ) from None
-        self._image = Image
+        from PIL import ImageDraw
+
+        self._image, self._draw = Image, ImageDraw
+        self.label: Callable[[], str] | None = None  # what the robot is doing, for the caption
         self.path = Path(path)
         if self.path.suffix.lower() != ".gif":
             raise InputError(f"--record: only .gif is supported, got {self.path.name}")
@@ -38,7 +44,7 @@ class GifRecorder:
         if self._ticks % self.every:
             return
         c = self.backend.client
-        pos, _ = pb.getBasePositionAndOrientation(self.backend.body, physicsClientId=c)
+        pos, orn = pb.getBasePositionAndOrientation(self.backend.body, physicsClientId=c)
         view = pb.computeViewMatrixFromYawPitchRoll(
             cameraTargetPosition=[pos[0], pos[1], 0.15], distance=1.0, yaw=40, pitch=-22, roll=0, upAxisIndex=2
         )
@@ -46,7 +52,20 @@ class GifRecorder:
         _, _, rgba, _, _ = pb.getCameraImage(
             w, h, view, self._projection, renderer=pb.ER_TINY_RENDERER, physicsClientId=c
         )
-        self.frames.append(self._image.frombytes("RGBA", (w, h), bytes(rgba)).convert("RGB"))
+        frame = self._image.frombytes("RGBA", (w, h), bytes(rgba)).convert("RGB")
+        self._caption(frame, orn, c)
+        self.frames.append(frame)
+
+    def _caption(self, frame, orientation, client) -> None:
+        vel, _ = pb.getBaseVelocity(self.backend.body, physicsClientId=client)
+        yaw = pb.getEulerFromQuaternion(orientation)[2]
+        forward = vel[0] * math.cos(yaw) + vel[1] * math.sin(yaw)
+        text = f"{self._ticks / self.backend.rate_hz:5.1f} s   {forward:+.2f} m/s"
+        if self.label is not None:
+            text += f"   {self.label()}"
+        draw = self._draw.Draw(frame)
+        draw.rectangle((0, 0, frame.width, 16), fill=(255, 255, 255))
+        draw.text((5, 2), text, fill=(0, 0, 0))
 
     def save(self) -> Path | None:
         if not self.frames:

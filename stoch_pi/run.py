@@ -204,11 +204,15 @@ def _run(options: RunOptions, library, controller, notifier, telemetry, console_
                  f"{options.rate_hz:g}", mode, f", {options.seconds:g} s" if options.seconds else "",
                  f", telemetry {options.telemetry}" if options.telemetry else "")  # fmt: skip
         truth = TruthTracker(backend) if backend.ground_truth() is not None else None
+        if telemetry is not None and truth is not None:
+            telemetry.ground_truth = backend.ground_truth  # the body's path, for telemetry plot's path.png
         timer = WalkTimer(truth, backend.period)
         observers = [timer, FaultLogger(), notifier] + [o for o in (course, telemetry) if o is not None]
         if marker.pending:
             observers.append(marker)
         runtime = Runtime(backend, controller, Safety(options.safety), observers=observers)
+        if options.record is not None:  # the sim's recording (the emulated backend's is its sim's) is captioned
+            getattr(backend, "sim", backend).label_recording(lambda: f"{controller.gait}   {controller.mode}")
         stop = runtime.stop_requested
         previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in STOP_SIGNALS}
         keyboard = None

@@ -299,6 +299,7 @@ class Learner:
                 if self.iteration == 0 and self.best is None:
                     score = self.evaluate(pool)
                     self.best = {**score, "iteration": 0, "theta": self.theta.copy()}
+                    self.history.append({"iteration": 0, "replay": score})  # where learning starts from
                     self.log(f"start (the scripted foot path): replay {_fmt(score)}")
                 while self.iteration < self.cfg.iterations:
                     record = self.step(pool)
@@ -336,29 +337,37 @@ def progress(record: dict, total: int, elapsed_s: float, best: dict | None, eta_
 # ------------------------------------------------------------------------------------------------ the ending
 
 
-def plot_rewards(history: list[dict], path: Path) -> Path | None:
+def plot_rewards(history: list[dict], path: Path, kept: int | None = None) -> Path | None:
+    """The learning curve: each iteration's returns, and the replays the kept policy was chosen by (iteration 0:
+    the starting foot path), with the kept iteration marked."""
     try:
         import matplotlib
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+        from matplotlib.ticker import MaxNLocator
     except ImportError:
         return None
-    it = [h["iteration"] for h in history]
-    fig, (a, b) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
-    a.plot(it, [h["reward_mean"] for h in history], label="mean of the iteration's rollouts")
-    a.plot(it, [h["reward_best"] for h in history], label="best rollout", alpha=0.6)
+    steps = [h for h in history if "reward_mean" in h]
+    it = [h["iteration"] for h in steps]
+    fig, (a, b) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    a.plot(it, [h["reward_mean"] for h in steps], label="mean of the\niteration's rollouts")
+    a.plot(it, [h["reward_best"] for h in steps], label="best rollout", alpha=0.6)
     a.set_ylabel("episode return")
-    a.legend(loc="lower right")
     ev = [h for h in history if "replay" in h]
     b.plot([h["iteration"] for h in ev], [h["replay"]["median_mps"] for h in ev], "o-", label="median")
     b.plot([h["iteration"] for h in ev], [h["replay"]["worst_mps"] for h in ev], "s--", label="worst")
-    b.set_ylabel("kMP replay speed (m/s)")
+    b.set_ylabel("kMP replay speed (m/s)\non held-out robots")
     b.set_xlabel("ARS iteration")
-    b.legend(loc="lower right")
+    for ax in (a, b):
+        if kept is not None:
+            ax.axvline(kept, color="tab:green", lw=1.2, ls=":", label=f"kept: iteration {kept}")
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)  # beside, covering nothing
     a.set_title("Learning: episode return, and the shipped replay on held-out robots")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
     return path
 
@@ -433,7 +442,7 @@ def run(args: argparse.Namespace) -> int:
     t, q, q_meas, summary = record_cycle(PeriodicTable(policy.joint_cycle(128)), policy.frequency_hz, args.log_steps)
     log_path = args.out / f"{args.gait}_log.npz"
     save_log(log_path, t, q, q_measured=q_meas, provenance=np.array(json.dumps({**prov, "walk": summary.as_dict()})))
-    figure = plot_rewards(learner.history, args.out / "reward.png")
+    figure = plot_rewards(learner.history, args.out / "reward.png", kept=best["iteration"])
     library = args.out / "library.yaml"
     from sim_backend.lab.kmp.cli import main as kmp_main
 

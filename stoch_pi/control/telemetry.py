@@ -25,8 +25,9 @@ File keys: ``t`` (s), ``q`` (measured joint angles, rad: what ``stoch-pi kmp ext
 experimental kMPs), ``q_commanded``, ``enabled``, ``phase``, ``mode`` and ``gait`` (indices into ``modes`` and
 ``gaits``), ``imu_quaternion`` (w, x, y, z), ``imu_gyro``, ``imu_accel``, ``fault`` (0 none, else 1 + index into
 ``fault_kinds``), ``compute_us``, ``yaw_rate_command`` and ``yaw_rate`` (deg/s: the steering's command and the
-measured, low-passed IMU rate), ``heading_error`` (deg), ``turn_u`` (the turning amount), ``joints``, ``lapped``
-(rows the writer missed), ``dropped`` (rows not written).
+measured, low-passed IMU rate), ``heading_error`` (deg), ``turn_u`` (the turning amount), ``body_pose`` (x, y in
+m and yaw in rad of the body in the world, where the backend knows it: sim and emulated; NaN on the robot),
+``joints``, ``lapped`` (rows the writer missed), ``dropped`` (rows not written).
 """
 
 from __future__ import annotations
@@ -59,8 +60,9 @@ INT_KEYS = ("enabled", "mode", "gait", "fault")
 COLUMNS: dict[str, int] = {  # name -> width, in row order
     "t": 1, "q": 8, "q_commanded": 8, "enabled": 1, "phase": 1, "mode": 1, "gait": 1,
     "imu_quaternion": 4, "imu_gyro": 3, "imu_accel": 3, "fault": 1, "compute_us": 1,
-    "yaw_rate_command": 1, "yaw_rate": 1, "heading_error": 1, "turn_u": 1,
+    "yaw_rate_command": 1, "yaw_rate": 1, "heading_error": 1, "turn_u": 1, "body_pose": 3,
 }  # fmt: skip
+UNKNOWN_POSE = (np.nan, np.nan, np.nan)
 WIDTH = sum(COLUMNS.values())
 
 
@@ -102,6 +104,7 @@ class Telemetry:
         self._stop = threading.Event()
         self._flush_now = threading.Event()
         self.lapped = 0
+        self.ground_truth = None  # the backend's ground_truth, where it has one: each row's body_pose
         self.dropped = 0
         self._failed = False
         self._flush_s = flush_s
@@ -197,6 +200,7 @@ class Telemetry:
             *imu.quaternion.tolist(), *imu.gyro.tolist(), *imu.accel.tolist(),
             fault, record.compute_s * 1e6,
             record.turn_command_deg_s, record.yaw_rate_deg_s, record.heading_error_deg, record.turn_u,
+            *(UNKNOWN_POSE if self.ground_truth is None else self._pose()),
         )  # fmt: skip
         self._written += 1
         pending = self._written - self._collected
@@ -205,6 +209,10 @@ class Telemetry:
                 self._flush_now.set()  # a fault's rows reach the disk now; a filling ring is emptied early
             if pending >= self.capacity - 1 and not record.realtime:
                 self._append()  # lockstep outruns the writer: wait for it (a real-time loop never waits)
+
+    def _pose(self) -> tuple[float, float, float]:
+        truth = self.ground_truth()
+        return float(truth.position[0]), float(truth.position[1]), truth.yaw
 
     # ------------------------------------------------------------------------------------------ writer
 

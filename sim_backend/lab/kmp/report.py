@@ -47,17 +47,17 @@ def _kmp_figure(plt, lib: GaitLibrary, path: Path) -> Path:
     n, nc = lib.kmps.P.shape
     phase = np.arange(n) / n
     fig, axes = plt.subplots(1, nc, figsize=(3.2 * nc, 3.0), sharey=True, squeeze=False)
+    for i, ax in enumerate(axes[0]):  # a wide band behind: the source gait's own kMPs are the library's
+        ax.plot(phase, lib.kmps.P[:, i], color="0.75", lw=6, solid_capstyle="round", label="library kMP", zorder=1)
+        ax.set_title(f"kMP {i + 1}")
+        ax.set_xlabel("phase (cycles)")
+        ax.grid(alpha=0.3)
     for gait in lib:
         own = principal_kmps(_cycle(gait, n), nc).P
         for i, ax in enumerate(axes[0]):
             sign = similarity(own[:, i], lib.kmps.P[:, i]).sign
-            ax.plot(phase, sign * own[:, i], lw=1.2, label=f"{gait.name}")
-    for i, ax in enumerate(axes[0]):
-        ax.plot(phase, lib.kmps.P[:, i], "k", lw=2.5, alpha=0.6, label="library kMP")
-        ax.set_title(f"kMP {i + 1}")
-        ax.set_xlabel("phase (cycles)")
-        ax.grid(alpha=0.3)
-    axes[0][0].set_ylabel("normalised (inf-norm 1)")
+            ax.plot(phase, sign * own[:, i], lw=1.1, label=f"{gait.name}", zorder=2)
+    axes[0][0].set_ylabel("kMP (each scaled to a peak of 1)")
     handles, labels = axes[0][0].get_legend_handles_labels()
     fig.legend(handles, labels, fontsize=8, loc="lower center", ncol=len(labels), frameon=False)
     fig.suptitle("Library kMPs, and each gait's own kMPs (PCA of its cycle; sign aligned)")
