@@ -131,6 +131,15 @@ class SimBackend(Backend):
 
             self._recorder = GifRecorder(self, record)
 
+    def mark_points(self, points) -> None:
+        """A red post at each ground point (x, y), for a recording to show (a course's waypoints): visual only,
+        nothing collides with it."""
+        c = self._client
+        for x, y in points:
+            post = pb.createVisualShape(pb.GEOM_CYLINDER, radius=0.02, length=0.3, rgbaColor=[0.85, 0.15, 0.1, 1],
+                                        physicsClientId=c)  # fmt: skip
+            pb.createMultiBody(baseMass=0, baseVisualShapeIndex=post, basePosition=[x, y, 0.15], physicsClientId=c)
+
     def label_recording(self, label) -> None:
         """What the recording's captions say the robot is doing (a callable returning a short text)."""
         if self._recorder is not None:

@@ -212,7 +212,10 @@ def _run(options: RunOptions, library, controller, notifier, telemetry, console_
             observers.append(marker)
         runtime = Runtime(backend, controller, Safety(options.safety), observers=observers)
         if options.record is not None:  # the sim's recording (the emulated backend's is its sim's) is captioned
-            getattr(backend, "sim", backend).label_recording(lambda: f"{controller.gait}   {controller.mode}")
+            sim = getattr(backend, "sim", backend)
+            sim.label_recording(lambda: f"{controller.gait}   {controller.mode}")
+            if course is not None:  # where walking starts, heading along x: the course's frame
+                sim.mark_points(course.course.waypoints)
         stop = runtime.stop_requested
         previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in STOP_SIGNALS}
         keyboard = None
