@@ -88,10 +88,7 @@ def plot_telemetry(path: str | os.PathLike, out: str | os.PathLike, window: tupl
         ax.set_xlabel("t (s)")
     fig.suptitle(f"{path.name}: joint angles (deg), t = {start:.1f}..{end:.1f} s of {t[0]:.1f}..{t[-1]:.1f} "
                  f"(--window START:END for others)")  # fmt: skip
-    fig.tight_layout()
-    written.append(out / "joints.png")
-    fig.savefig(written[-1], dpi=90)
-    plt.close(fig)
+    written.append(_save(plt, fig, out / "joints.png"))
 
     enabled = d.get("enabled", np.ones_like(t)).astype(bool)
     err = np.degrees(np.abs(d["q"] - d["q_commanded"]))
@@ -141,10 +138,7 @@ def plot_telemetry(path: str | os.PathLike, out: str | os.PathLike, window: tupl
     for ax in axes:
         ax.grid(alpha=0.3)
     fig.suptitle(f"{path.name}: tracking, attitude, {'steering, ' if steer else ''}mode/gait timeline (red: faults)")
-    fig.tight_layout()
-    written.append(out / "timeline.png")
-    fig.savefig(written[-1], dpi=90)
-    plt.close(fig)
+    written.append(_save(plt, fig, out / "timeline.png"))
 
     fig, (a, b) = plt.subplots(1, 2, figsize=(10, 3.5))
     a.hist(d["compute_us"], bins=60)
@@ -168,10 +162,7 @@ def plot_telemetry(path: str | os.PathLike, out: str | os.PathLike, window: tupl
     for ax in (a, b):
         ax.grid(alpha=0.3)
     fig.suptitle(f"compute p50 {p50:.0f} us, p99 {p99:.0f} us; {period_text}")
-    fig.tight_layout()
-    written.append(out / "timing.png")
-    fig.savefig(written[-1], dpi=90)
-    plt.close(fig)
+    written.append(_save(plt, fig, out / "timing.png"))
     if "body_pose" in d and np.isfinite(d["body_pose"]).all():
         written.append(_path_figure(plt, path.name, t, d["body_pose"], out / "path.png"))
     return written
@@ -194,6 +185,10 @@ def _path_figure(plt, name: str, t: np.ndarray, pose: np.ndarray, path: Path) ->
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="best")
     ax.set_title(f"{name}: the body's path from above, heading every second (simulation's ground truth)", fontsize=9)
+    return _save(plt, fig, path)
+
+
+def _save(plt, fig, path: Path) -> Path:
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
