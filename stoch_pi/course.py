@@ -29,11 +29,9 @@ TURN_RATE_FRACTION = 0.8  # turn at this fraction of the gait's capped yaw rate 
 AIM_UNTIL_M = 0.4  # a side steers for its waypoint until this close, then holds its heading (no swing at the end)
 SIDE_TIME_FACTOR, SIDE_TIME_EXTRA_S = 10.0, 10.0  # a side that takes longer than this many times its distance
 # at VX, plus this, is given up and the robot stands: its waypoint is not being reached (a robot held on a stand,
-# or whose IMU does not see it turn, would otherwise walk on for ever; at 3x + 5 s, 5 of 11 trot-highs that
-# steered slowly onto their line, and got there, were stopped)
+# or whose IMU does not see it turn, would otherwise walk on for ever); generous: slow steerers get there
 FENCE_SIDES = 2.0  # the course stands once the robot (dead reckoned) is this many sides further from the start
-# than any waypoint: a gait whose turning cannot bring it onto a waypoint walks wide loops (a bound ended 36 m
-# away); the bound's corners are arcs of ~3 m radius (it turns only at u 0.5, walking on at 0.27 m/s)
+# than any waypoint: a gait whose turning cannot bring it onto a waypoint walks wide loops
 
 
 @dataclass(frozen=True)

@@ -91,8 +91,8 @@ class Turning:
     max_yaw_rate_deg_s: float
     provenance: dict[str, Any] = field(default_factory=dict)
     # the response measured again at slower cadences (frequency scales below 1), one row of each per scale: turning
-    # does not scale with the cadence (the trot at x0.7 yaws 4.1 deg/s at u = 0.5, not x0.7 of its 12.0); read
-    # at construction (at_cadence keeps what it works out from them): change them with dataclasses.replace
+    # does not scale with the cadence; read at construction (at_cadence keeps what it works out from them): change
+    # them with dataclasses.replace
     cadence_scales: list[float] = field(default_factory=list)
     cadence_yaw_rate_deg_s: list[list[float]] = field(default_factory=list)
     cadence_speed_mps: list[list[float]] = field(default_factory=list)

@@ -57,7 +57,7 @@ class PeriodicTable:
             x = 0.0
         i = int(x)
         t = x - i
-        return np.dot((1.0, t, t * t, t * t * t), self._coef[i])  # one numpy call: ~2 us here
+        return np.dot((1.0, t, t * t, t * t * t), self._coef[i])  # one numpy call
 
     def derivative(self, phase: float) -> np.ndarray:
         """dy/dphase (per cycle) at one scalar phase."""

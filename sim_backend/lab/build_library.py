@@ -40,37 +40,23 @@ from stoch_pi.gait_file import load_library
 
 DERIVED = ("walk", "pace", "bound", "gallop")
 LEARNED = {"bound": 150, "gallop": 450}  # derived gaits reshaped from a gait learned on its own (ARS iterations):
-# the learned trot's kMPs phase-shifted into a bound or a gallop made no headway (0.08 and 0.00 m/s); the
-# separately learned gait's cycle over them does. The gallop learned on: kept iteration 420 replays at a median
-# 0.57 m/s (worst 0.52) on held-out robots, 300's at 0.48 (0.40), 150's at 0.33 (0.19); the bound learned to 300
-# replayed no better
+# the trot's kMPs phase-shifted into them made no headway; a separately learned gait's cycle over them does
 OWN_FOOTFALLS = {"gallop"}  # reshaped about the learned cycle's own footfalls (``reshape --own-footfalls``): the
-# learned gallop's hind legs fall at 0.61 / 0.71 cycle, beyond the canonical 0.5 / 0.6 +- 0.1 searched; about the
-# canonical ones its best shape walked 0.37 m/s over 10 s nominal, about its own 0.51 (held over 60 s: 0.55). The
-# bound's own (0.67 / 0.67) gave a shape no faster than the shipped bound's (0.38 against 0.39 m/s over 10 s)
-POSTURE = {g: "knee_bias_rad=-0.15:0.15" for g in LEARNED}  # near the trot's posture: a bound whose knees folded
-# 23 deg more fell in 5 of 12 switches from the trot (the posture is blended in one cycle)
-SYNERGY = {"bound": 40, "gallop": 40}  # iterations of the synergy search after the shape's: the shape alone left
-# the learned bound over the trot's kMPs at 0.35 m/s, and a gallop learned from scratch (450 iterations, kept 350)
-# at 0.35 m/s over 10 s nominal; its synergy searched, 0.57 (score 0.33 -> 0.54; steered and held over 60 s, 0.64
-# nominal, 0.42 / 0.29 on randomised robots). The shipped gallop, learned by resumption, is its shape alone
+# learned gallop's hind legs fall beyond the canonical phases' search range
+POSTURE = {g: "knee_bias_rad=-0.15:0.15" for g in LEARNED}  # near the trot's posture: switches from it blend the
+# posture in one cycle
+SYNERGY = {"bound": 40, "gallop": 40}  # iterations of the synergy search after the shape's (a shape alone scales
+# and shifts a cycle but cannot change its form)
 REFINED = {g: (16, 0.04) for g in ("walk", "pace")}  # a synergy search from the shape's own file (``reshape
-# --from-spec``, iterations and span): both shapes were shipped before their synergy was searched; within +-0.15 rad
-# a search found nothing better than the walk's in 24 iterations, within +-0.04 it walked 0.585 m/s over 10 s
-# against 0.526 (the pace 0.625 against 0.540)
-STEERING_SEED_OFFSET = {"bound": 1, "gallop": 1}  # the turning searches restarted with the next seed: seed 0's
-# gave the gallop a right arc that turned left at u = -0.25 (its measured cap 0: no right turn at all) and the
-# bound a cap of 4.5 deg/s; the next seed's turn both ways, capped at 5.9 and 6.2 deg/s
-STEERING_FLAGS = {g: ("--seconds", "8", "--robots", "100") for g in ("trot", "pace")}  # turning searches not on
-# the tool's defaults (12 s walks on robots 100, 101), which were these when the trot and the pace were first
-# steered: the pace's so peaks at +14.9 and -15.0 deg/s nominal (capped at 11.9) and tracks all six nominal commands
-# within 20 %; over 12 s on two robots it tracked +5 deg/s as +3.2
-STEERING_AGAIN = {  # then searched again for 16 iterations, the others kept (``again_flags``):
-    "walk": ("--search", "right_arc", "--iterations", "16"),  # its right arc starts from its left's mirror and,
-    # the walk being lopsided, turned -7.5 deg/s at u = -0.5 after 8 iterations (seed 1: -7.1), capped at 6.0
-    # deg/s; after 16, -16.9 and 11.1 deg/s
-    "pace": ("--search", "left_arc,right_arc", "--iterations", "16"),  # after 8, +8.5 and -7.2 deg/s at u = +-0.5,
-    # capped at 5.8; after 16, +10.7 and -10.8, capped at 8.5
+# --from-spec``, iterations and span): a narrow span, as a wide one found nothing better than the shape
+STEERING_SEED_OFFSET = {"bound": 1, "gallop": 1}  # turning searched with the next seed: seed 0's could not turn
+# these both ways
+STEERING_FLAGS = {g: ("--seconds", "8", "--robots", "100") for g in ("trot", "pace")}  # turning searches on the
+# settings these gaits were first steered with (the tool's defaults are 12 s walks on robots 100, 101)
+STEERING_AGAIN = {  # then searched again for 16 iterations, the others kept (``again_flags``): after 8 these arcs
+    # turned too little (the walk is lopsided, and its right arc starts from its left's mirror)
+    "walk": ("--search", "right_arc", "--iterations", "16"),
+    "pace": ("--search", "left_arc,right_arc", "--iterations", "16"),
 }
 MODIFIED = {  # the paper's modified trots 1 and 2: the trot reshaped within these ranges
     "trot-long": "hip_amplitude=1.15:1.6",  # a longer stride: the hips swing at least 15 % further

@@ -45,8 +45,7 @@ def limit_mps(v_max: float) -> str:
 
 @dataclass
 class ControllerConfig:
-    blend_cycles: float = 1.0  # gait switch duration, in gait cycles (a mixture of two gaits is rarely a good
-    # gait itself: in simulation a 1 s trot->bound blend fell where one cycle, ~0.35 s, did not)
+    blend_cycles: float = 1.0  # gait switch duration, in gait cycles: short, a mix of two gaits is rarely a gait
     amplitude_s: float = 0.8  # stand <-> walk fade
     soft_start_speed: float = math.radians(60.0)  # peak joint speed of soft start and rest moves
     speed_range: tuple[float, float] = (0.3, 1.5)  # frequency scale accepted by `speed`

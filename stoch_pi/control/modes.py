@@ -58,7 +58,7 @@ class PoseMove:
 POWER_ON_S = 0.15  # a soft start's first moments: its command has barely left the measured pose (a smoothstep
 # starts flat), so a reading that leaves it then is a pose read wrong, not a loaded servo's lag
 
-# The tick compares modes often: an enum's class attribute costs ~140 ns a lookup here, a module global ~10.
+# The tick compares modes often: a module global is a far cheaper lookup than an enum's class attribute.
 LIMP, STAND, WALK, REST, FAULT = Mode.LIMP, Mode.STAND, Mode.WALK, Mode.REST, Mode.FAULT
 
 

@@ -61,8 +61,7 @@ TILT_HYSTERESIS_DEG = 5.0
 KEEP_FAULTS = 100
 QUATERNION_NORM_TOL = 0.1  # |q|^2 within 1 +- this: every backend's orientation is normalised
 FROZEN_EVERY = 5  # ticks between two looks for a frozen reading
-FROZEN_LOOKS = 4  # looks in a row without a change before a reading counts as frozen (a turning trot's loaded
-# hip stalled for 50 ms in simulation, and the single look it took then made it a sensor fault)
+FROZEN_LOOKS = 4  # looks in a row without a change before a reading counts as frozen (a loaded joint may stall)
 
 
 @dataclass
@@ -71,8 +70,8 @@ class SafetyConfig:
     tilt_limit_deg: float = 40.0
     tracking_limit_deg: float = 30.0
     tracking_window_s: float = 0.5
-    start_tracking_deg: float = 10.0  # in a soft start (simulated, a whole one: 3.5 nominal, 7.8 randomised)
-    offset_limit_deg: float = 15.0  # 1 s mean reading - mean command (the bound, simulated: 6.5, randomised 10.5)
+    start_tracking_deg: float = 10.0  # a soft start's readings: sound robots stay well within it
+    offset_limit_deg: float = 15.0  # 1 s mean reading - mean command: sound robots' gaits stay well within it
     stale_ticks: int = 5
     overrun_limit: int = 10
     frozen_travel_deg: float = 8.0

@@ -92,7 +92,7 @@ class Telemetry:
         except OSError as exc:  # a read-only file system, a permission: one line, before anything moves
             raise InputError(f"{self.path}: cannot write telemetry there: {exc.strerror or exc}") from None
         self._gait_index = {g: i for i, g in enumerate(self.gaits)}
-        self._mode_index = {m: i for i, m in enumerate(Mode)}  # by member: an enum's .value costs ~190 ns
+        self._mode_index = {m: i for i, m in enumerate(Mode)}  # by member: cheaper in the tick than by .value
         self._ring: list[tuple | None] = [None] * capacity  # rows as the tick made them; numbers in the writer
         self.capacity = capacity
         self._half = capacity // 2
