@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import math
 import multiprocessing as mp
+from pathlib import Path
 
 import numpy as np
 
@@ -40,13 +41,14 @@ from sim_backend.backend import SimBackend
 from sim_backend.lab.evaluate import heading_wander_deg
 from sim_backend.lab.randomised import backend_for
 from sim_backend.lab.turning_search import walk
-from stoch_pi.cli import Parser
+from stoch_pi.cli import Parser, output_dir
 from stoch_pi.control.controller import Controller, ControllerConfig, Mode
 from stoch_pi.control.loop import Runtime
 from stoch_pi.control.odometry import TruthTracker
 from stoch_pi.control.steering import SteeringConfig
 from stoch_pi.course import CourseDriver, closing_error, parse_course
 from stoch_pi.data import default_gait_library
+from stoch_pi.fileio import invoked_command, provenance
 from stoch_pi.gait_file import load_library
 
 STEP_AT_S, STEP_SECONDS = 8.0, 14.0
@@ -244,29 +246,73 @@ def hold(args, pool) -> None:
     """A row per gait and steering: the nominal robot, the nominal one nudged (``args.nudges`` draws: a gait whose
     heading wanders is chaotic, and its one nominal figure is a draw of these), the randomised robots."""
     lib = _library()
-    print(f"| gait | steering | max heading error ({args.seconds:g} s), instantaneous / cycle-averaged: nominal | "
-          f"nominal nudged, median / worst of {args.nudges} | randomised median | worst ({args.trials} trials) | "
-          "speed nominal / randomised median / worst m/s | backwards | falls | faults |")  # fmt: skip
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    lines = [f"| gait | steering | max heading error ({args.seconds:g} s), instantaneous / cycle-averaged: nominal | "
+             f"nominal nudged, median / worst of {args.nudges} | randomised median | worst ({args.trials} trials) | "
+             "speed nominal / randomised median / worst m/s | backwards | falls | faults |",
+             "|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    print("\n".join(lines))
     robots = _robots(args)
+    walked = {}  # (gait, held) -> rows, for the results page
     for gait in args.gaits or lib.names():
         for hold in (True, False):
-            rows = pool.map(_hold, [(gait, k, args.seconds, hold) for k in robots])
+            rows = walked[gait, hold] = pool.map(_hold, [(gait, k, args.seconds, hold) for k in robots])
             nominal, near, rand = rows[0], rows[1 : 1 + args.nudges], rows[1 + args.nudges :]
             errs, averaged = [r[2] for r in rand], [r[3] for r in rand]
             faults = sorted({f for r in rows for f in r[6]})
             speeds = [r[4] for r in rand]
             spread = _median_worst([r[2] for r in near], [r[3] for r in near])
-            print(f"| {gait} | {'held' if hold else 'off'} | {nominal[2]:.1f} / {nominal[3]:.1f} deg | {spread} | "
-                  f"{np.median(errs):.1f} / {np.median(averaged):.1f} deg | "
-                  f"{max(errs):.1f} / {max(averaged):.1f} deg | "
-                  f"{nominal[4]:.2f} / {np.median(speeds):.2f} / {min(speeds):.2f} | "
-                  f"{sum(v < 0.0 for v in speeds)} | {sum(r[5] for r in rows)} | {faults or 'none'} |",
-                  flush=True)  # fmt: skip
+            lines.append(f"| {gait} | {'held' if hold else 'off'} | {nominal[2]:.1f} / {nominal[3]:.1f} deg | "
+                         f"{spread} | {np.median(errs):.1f} / {np.median(averaged):.1f} deg | "
+                         f"{max(errs):.1f} / {max(averaged):.1f} deg | "
+                         f"{nominal[4]:.2f} / {np.median(speeds):.2f} / {min(speeds):.2f} | "
+                         f"{sum(v < 0.0 for v in speeds)} | {sum(r[5] for r in rows)} | "
+                         f"{faults or 'none'} |")  # fmt: skip
+            print(lines[-1], flush=True)
             if args.per_robot:
                 for _, k, worst, averaged, speed, fell, kinds in rows:
                     print(f"|  | {_robot_name(k)} | {worst:.1f} / {averaged:.1f} deg | | | | {speed:.2f} | | "
                           f"{fell} | {kinds or 'none'} |")  # fmt: skip
+
+    if args.out is not None:
+        for path in _hold_page(args, lines, walked):
+            print(path)
+
+
+def _hold_page(args, lines: list[str], walked: dict) -> list[Path]:
+    """``hold``'s results page: the table as printed, and a figure of every robot's largest heading error."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    args.out.mkdir(parents=True, exist_ok=True)
+    gaits = list(dict.fromkeys(g for g, _ in walked))
+    fig, ax = plt.subplots(figsize=(8.5, 0.55 * len(gaits) + 1.4))
+    for k, gait in enumerate(gaits):
+        y = len(gaits) - 1 - k
+        for held, dy, colour in ((True, 0.15, "tab:blue"), (False, -0.15, "0.55")):
+            rows = walked[gait, held]
+            rand = [r[2] for r in rows[1 + args.nudges :]]
+            label = ("heading held" if held else "open loop") + ": randomised robots" if k == 0 else None
+            ax.plot(rand, [y + dy] * len(rand), "|", color=colour, ms=9, mew=1.5, label=label)
+            ax.plot(rows[0][2], y + dy, "D", color=colour, ms=6, label="nominal robot" if k == 0 and held else None)
+    ax.set_yticks(range(len(gaits)), gaits[::-1])
+    ax.set_xscale("log")
+    ax.set_xlabel(f"largest heading error over {args.seconds:g} s (deg, log scale)")
+    ax.grid(axis="x", alpha=0.3, which="both")
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
+    figure = args.out / "heading-hold.png"
+    fig.savefig(figure, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    page = args.out / "heading-hold.md"
+    text = [f"# Heading hold, {args.seconds:g} s, written by `{invoked_command()}`", "",
+            f"Each gait walks straight {args.seconds:g} s on the nominal robot, the nominal one nudged "
+            f"({args.nudges} draws) and {args.trials} randomised robots, with the heading held (as `walk` walks) and "
+            "open loop (as the gaits were searched). Made from commit "
+            f"{provenance(invoked_command())['commit']}.", "", *lines, "",
+            f"![heading hold]({figure.name})", ""]  # fmt: skip
+    page.write_text("\n".join(text))
+    return [page, figure]
 
 
 def _robot_name(k) -> str:
@@ -329,6 +375,7 @@ def parser() -> Parser:
     p.add_argument("--nudges", type=int, default=10, help="nominal robots nudged (randomised.nudged)")
     p.add_argument("--course", default="square:2", help="course spec (see stoch-pi run --help)")
     p.add_argument("--per-robot", action="store_true", help="hold: every robot's figures after its gait's row")
+    p.add_argument("--out", type=output_dir, help="hold: also write heading-hold.md and heading-hold.png here")
     p.add_argument("--robot", type=int, default=None, help="trace: randomised robot K (default the nominal one)")
     p.add_argument("--nudge", type=int, default=None, help="trace: the nominal robot nudged, draw K")
     p.add_argument("--turn", type=float, default=None, help="trace: a yaw-rate command (deg/s), not a held heading")
