@@ -154,3 +154,18 @@ def test_the_check_finds_the_shipped_library_as_its_pipeline_makes_it_and_names_
     assert main(["check-library", "--gaits", str(tmp_path / "gaits")]) == 1
     out = capsys.readouterr().out
     assert "stoch.yaml: a rebuild would change pace: S" in out and out.count("as the pipeline makes it") == 5
+
+
+def test_a_build_over_an_earlier_one_is_refused_up_front_and_a_failed_step_is_one_line(tmp_path, capsys):
+    from stoch_pi.cli import main
+    from stoch_pi.errors import InputError
+
+    (tmp_path / "sources" / "learned-trot").mkdir(parents=True)
+    (tmp_path / "sources" / "learned-trot" / "policy.json").write_text("{}")
+    assert main(["build-library", "--out-dir", str(tmp_path), "--skip-search"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "holds an earlier build's learned gaits" in err[0] and "--resume" in err[0]
+    assert not (tmp_path / "build-steps.txt").exists()  # refused before any step
+    ledger = Ledger(tmp_path, resume=False)
+    with pytest.raises(InputError, match=r"the build stopped at a failed step \(python -c .*\).*--resume"):
+        ledger.run(sys.executable, "-c", "raise SystemExit(3)")

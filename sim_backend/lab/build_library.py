@@ -35,6 +35,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from stoch_pi.cli import Parser, output_dir
+from stoch_pi.errors import InputError
 from stoch_pi.fileio import write_atomic
 from stoch_pi.gait_file import load_library
 
@@ -122,8 +123,14 @@ class Ledger:
         interrupted ``learn``, continues from its checkpoint (to the same policy)."""
         out = Path(args[args.index("--out") + 1]) if "learn" in args and "--out" in args else None
         resumed = (*args, "--resume") if self.skipping and out and (out / "checkpoint.npz").exists() else args
-        self.step(" ".join(("python", *args[1:])) if args[0] == sys.executable else " ".join(args),
-                  lambda: subprocess.run(resumed, check=True))  # fmt: skip
+        line = " ".join(("python", *args[1:])) if args[0] == sys.executable else " ".join(args)
+        self.step(line, lambda: self._run(line, resumed))
+
+    @staticmethod
+    def _run(line: str, args) -> None:
+        if subprocess.run(args).returncode != 0:  # its own output says why, above
+            raise InputError(f"the build stopped at a failed step ({line}): fix what it said and run the same "
+                             "command with --resume to go on from that step")  # fmt: skip
 
     def step(self, line: str, action) -> None:
         if self.skipping and self.done[len(self.finished) : len(self.finished) + 1] == [line]:
@@ -162,6 +169,10 @@ def main(argv: list[str] | None = None) -> int:
     scale = SCALES[args.scale]
     py = sys.executable
     src = args.out_dir / "sources"
+    earlier = [str(d) for d in (src / f"learned-{g}" for g in ("trot", *LEARNED)) if (d / "policy.json").exists()]
+    if earlier and not args.resume:  # (learn would refuse to overwrite each, a step at a time)
+        raise InputError(f"{args.out_dir}: holds an earlier build's learned gaits ({', '.join(earlier)}): --resume "
+                         "goes on with that build; to build again from scratch, remove them first")  # fmt: skip
     src.mkdir(parents=True, exist_ok=True)
     ledger = Ledger(args.out_dir, args.resume)
     run = ledger.run
