@@ -126,15 +126,15 @@ def test_an_interrupted_learn_continues_from_its_checkpoint_a_finished_or_later_
 
 
 def test_a_turning_searched_again_takes_its_own_flags_over_the_gaits_as_the_steering_tool_reads_them(monkeypatch):
-    from sim_backend.lab import build_library as build_gaits
+    from sim_backend.lab import build_library
     from sim_backend.lab import turning_search as steering
 
     def parsed(gait):
-        return steering.parser().parse_args(["lib.yaml", "--out", "lib.yaml", *build_gaits.again_flags(gait)])
+        return steering.parser().parse_args(["lib.yaml", "--out", "lib.yaml", *build_library.again_flags(gait)])
 
     pace = parsed("pace")  # the shipped entry: its search, and the pace's own walks and robot
     assert (pace.search, pace.iterations, pace.seconds, pace.robots) == (("left_arc", "right_arc"), 16, 8.0, [100])
-    monkeypatch.setitem(build_gaits.STEERING_AGAIN, "pace", ("--search", "right_arc", "--robots", "100,109"))
+    monkeypatch.setitem(build_library.STEERING_AGAIN, "pace", ("--search", "right_arc", "--robots", "100,109"))
     assert parsed("pace").robots == [100, 109] and parsed("pace").seconds == 8.0  # (the gait's robot was 100)
 
 

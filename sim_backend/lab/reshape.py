@@ -125,7 +125,7 @@ class ReshapeProblem:
 
 
 STEP_SPAN_RAD = 0.15  # each entry of a synergy step searched within +-this (the shipped bound's largest: 0.085;
-# a refinement from a shape found may want less: build_gaits.REFINED)
+# a refinement from a shape found may want less: build_library.REFINED)
 SHARED_WITHIN = 0.05  # legs whose footfalls are this close (cycles) share their step
 TRACKING_RMS_DEG, TRACKING_WORST_DEG = 4.5, 25.0  # the servos' tracking error a synergy may cost, nominal
 TRACKING_CHARGE = 0.05  # m/s per deg beyond them: searched on nominal speed alone, the bound found 0.46 m/s
