@@ -336,8 +336,8 @@ def _run_epilog() -> str:
     except InputError as exc:
         gaits = f"(the shipped library did not load: {exc})"
     return (
-        f"backends: {', '.join(available_backends())} (sim and emulated need the sim extra, hardware the pi "
-        f"extra and a Raspberry Pi). Shipped gaits: {gaits}. Without --seconds a simulated run is paced in real "
+        f"backends: {', '.join(available_backends())} (sim and emulated come with stoch-pi-sim, hardware needs the "
+        f"pi extra and a Raspberry Pi). Shipped gaits: {gaits}. Without --seconds a simulated run is paced in real "
         "time and runs until Ctrl-C or SIGTERM."
     )
 

@@ -295,7 +295,7 @@ def _hold_page(args, lines: list[str], walked: dict) -> list[Path]:
             rand = [r[2] for r in rows[1 + args.nudges :]]
             label = ("heading held" if held else "open loop") + ": randomised robots" if k == 0 else None
             ax.plot(rand, [y + dy] * len(rand), "|", color=colour, ms=9, mew=1.5, label=label)
-            ax.plot(rows[0][2], y + dy, "D", color=colour, ms=6, label="nominal robot" if k == 0 and held else None)
+            ax.plot(rows[0][2], y + dy, "D", color=colour, ms=6, label="its nominal robot" if k == 0 else None)
     ax.set_yticks(range(len(gaits)), gaits[::-1])
     ax.set_xscale("log")
     ax.set_xlabel(f"largest heading error over {args.seconds:g} s (deg, log scale)")

@@ -1,4 +1,4 @@
-"""``stoch-pi telemetry plot``: what a person looks at after a run (PNG; matplotlib, the analysis extra)."""
+"""``stoch-pi telemetry plot``: what a person looks at after a run (PNG; matplotlib, stoch-pi-sim's analysis extra)."""
 
 from __future__ import annotations
 
