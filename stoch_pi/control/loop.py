@@ -159,6 +159,8 @@ class Runtime:
             self._fill_record(self.ticks - 1, state, command)
             for observe in self.observers:
                 observe(self.record)
+        else:  # an observer added later sees the faults of its own ticks only
+            self._faults_seen = self.safety.fault_count
 
     def _fill_record(self, n: int, state: State, command: Command) -> None:
         r, c, stats, safety = self.record, self.controller, self.clock.stats, self.safety
