@@ -261,8 +261,8 @@ def cmd_install_service(args: argparse.Namespace) -> int:
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
-    from stoch_pi.calibrate.tool import calibrate, check_table
     from stoch_pi.calibration import load_calibration
+    from stoch_pi.calibration_tool.tool import calibrate, check_table
 
     if args.check:
         for i, path in enumerate(args.check):  # every file is checked, and each one's table printed

@@ -92,7 +92,7 @@ def test_the_calibration_tool_finds_its_rig_through_the_registry():
     """calibrate --backend emulated without pybullet: the registry's one line, not an import traceback."""
     code = (
         "import sys; sys.modules['pybullet'] = None\n"
-        "from stoch_pi.calibrate.tool import open_rig\nfrom stoch_pi.calibration import load_calibration\n"
+        "from stoch_pi.calibration_tool.tool import open_rig\nfrom stoch_pi.calibration import load_calibration\n"
         "from stoch_pi.data import shipped_dir\nfrom stoch_pi.errors import InputError\n"
         "try:\n    open_rig('emulated', load_calibration(shipped_dir('calibration') / 'template.yaml'), None)\n"
         "except InputError as exc:\n    print(exc)\n"

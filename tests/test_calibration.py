@@ -13,8 +13,8 @@ import pytest
 import yaml
 
 from stoch_pi import robot
-from stoch_pi.calibrate.fit import fit_sweep, from_sweep, unwrap_counts
 from stoch_pi.calibration import load_calibration, save_calibration
+from stoch_pi.calibration_tool.fit import fit_sweep, from_sweep, unwrap_counts
 from stoch_pi.data import shipped_dir
 from stoch_pi.errors import InputError
 from tests.calibration_person import Person, read
@@ -155,7 +155,7 @@ def _assert_recovered(cal, truth, start):
 @pytest.mark.sim
 def test_the_two_pose_session_recovers_a_hidden_calibration_and_walks_as_well(tmp_path):
     from sim_backend.emulated import EmulatedBackend
-    from stoch_pi.calibrate.session import Session
+    from stoch_pi.calibration_tool.session import Session
 
     truth, _ = _hidden(tmp_path)
     start = load_calibration(shipped_dir("calibration") / "template.yaml")

@@ -17,8 +17,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from stoch_pi import robot
-from stoch_pi.calibrate.fit import fit_sweep, from_sweep, from_two_poses
 from stoch_pi.calibration import Calibration, JointCalibration
+from stoch_pi.calibration_tool.fit import fit_sweep, from_sweep, from_two_poses
 from stoch_pi.errors import InputError
 
 SLEW_US_PER_S = 400.0

@@ -9,8 +9,8 @@ import time
 from pathlib import Path
 
 from stoch_pi import robot
-from stoch_pi.calibrate.session import Session
 from stoch_pi.calibration import Calibration, load_calibration, save_calibration
+from stoch_pi.calibration_tool.session import Session
 from stoch_pi.errors import InputError
 from stoch_pi.fileio import invoked_command, provenance
 from stoch_pi.robot_lock import lock_if_robot
