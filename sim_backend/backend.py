@@ -9,6 +9,7 @@ state (orientation, body-frame gyro, body-frame specific force). Deterministic f
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import logging
 import math
@@ -58,14 +59,26 @@ class SimBackend(Backend):
         on_stand: bool = False,
         calibration_error_rad: np.ndarray | None = None,
         ground_slope_rad: float = 0.0,
+        latency_s=None,
+        robot_profile: str | Path | None = None,
         **_,
     ):
+        if robot_profile is not None:  # the robot a profile describes (sim_backend.profile), on these options
+            from sim_backend.profile import load_profile
+
+            made = load_profile(robot_profile).backend_options()
+            servo, latency_s, spec = made["servo"], made["latency_s"], made["spec"]
+            calibration_error_rad, payload_kg = made["calibration_error_rad"], made["payload_kg"]
         super().__init__(rate_hz)
         self._client = None
         self.simulated_clock = not realtime
         self.substeps = max(1, round(physics_hz / self.rate_hz))
         self.dt = self.period / self.substeps
         self.servo = servo or ServoModel()
+        # per joint: substeps between a pulse and the servo answering it (a profile's latency; 0: at once)
+        delays = [round(s / self.dt) for s in latency_s] if latency_s is not None else []
+        self._delays = delays if any(delays) else []
+        self._sent: collections.deque[list[float]] = collections.deque(maxlen=1 + max(self._delays, default=0))
         self.spec = spec or StochSpec()
         built = dataclasses.replace(self.spec, foot_friction=StochSpec.foot_friction)
         if built != StochSpec():  # the committed URDF is the default spec; only the friction is set at load
@@ -191,7 +204,8 @@ class SimBackend(Backend):
             states = pb.getJointStates(body, ids, physicsClientId=c)
             q = [s[0] for s in states]
             qd = [s[1] for s in states]
-            tau = self.servo.torque(target, q, qd) if self._enabled else [-0.02 * v for v in qd]  # limp: drag
+            answered = self._answered(target) if self._delays else target
+            tau = self.servo.torque(answered, q, qd) if self._enabled else [-0.02 * v for v in qd]  # limp: drag
             pb.setJointMotorControlArray(body, ids, pb.TORQUE_CONTROL, forces=tau, physicsClientId=c)
             if self._push is not None:
                 self._apply_push()
@@ -205,6 +219,14 @@ class SimBackend(Backend):
         v = np.array(pb.getBaseVelocity(self.body, physicsClientId=c)[0])
         self._accel_world = (v - self._v_prev) / self.period
         self._v_prev = v
+
+    def _answered(self, target: list[float]) -> list[float]:
+        """The pulse each servo is answering this substep: the one sent its latency ago (the oldest kept, at
+        first)."""
+        sent = self._sent
+        sent.append(target)
+        n = len(sent)
+        return [sent[max(0, n - 1 - d)][j] for j, d in enumerate(self._delays)]
 
     def after_tick(self) -> None:
         """Outside the loop's timed part: a frame for the recording (rendering is not what the robot pays)."""

@@ -14,18 +14,28 @@ from dataclasses import dataclass
 from stoch_pi import robot
 
 
+def _per_joint(value) -> tuple[float, ...]:
+    return tuple(float(v) for v in value) if isinstance(value, (tuple, list)) else (float(value),) * robot.N_JOINTS
+
+
 @dataclass(frozen=True)
 class ServoModel:
-    kp: float = 30.0  # N·m/rad: 3.14 N·m at 6 deg of error
-    kd: float = 0.12  # N·m·s/rad
-    stall_torque: float = robot.MAX_JOINT_TORQUE_NM
-    no_load_speed: float = robot.MAX_JOINT_SPEED_RAD_S
+    """One model for every joint; each field may also be one value per joint (robot.JOINTS order: a robot
+    profile's servos differ)."""
+
+    kp: float | tuple[float, ...] = 30.0  # N·m/rad: 3.14 N·m at 6 deg of error
+    kd: float | tuple[float, ...] = 0.12  # N·m·s/rad
+    stall_torque: float | tuple[float, ...] = robot.MAX_JOINT_TORQUE_NM
+    no_load_speed: float | tuple[float, ...] = robot.MAX_JOINT_SPEED_RAD_S
+
+    def __post_init__(self) -> None:
+        columns = [_per_joint(getattr(self, f)) for f in ("kp", "kd", "stall_torque", "no_load_speed")]
+        object.__setattr__(self, "_joints", tuple(zip(*columns, strict=True)))
 
     def torque(self, q_target, q, qdot) -> list[float]:
         """Joint torques for 8 joints. Plain floats: 4x faster than numpy for 8 values, and it runs 500x/s."""
-        kp, kd, stall, no_load = self.kp, self.kd, self.stall_torque, self.no_load_speed
         out = []
-        for target, angle, rate in zip(q_target, q, qdot, strict=True):
+        for (kp, kd, stall, no_load), target, angle, rate in zip(self._joints, q_target, q, qdot, strict=True):
             tau = kp * (target - angle) - kd * rate
             along = rate if tau >= 0.0 else -rate  # speed in the direction the torque pushes
             avail = stall * (1.0 - along / no_load) if along > 0.0 else stall

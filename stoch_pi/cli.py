@@ -177,7 +177,7 @@ def cmd_gaits_show(args: argparse.Namespace) -> int:
 
 
 _RUN_FLAGS = ("backend", "gait", "mode", "seconds", "rate_hz", "library", "calibration", "seed", "record",
-              "telemetry", "listen", "token_file", "deadman_s", "speed", "turn", "course")  # fmt: skip
+              "telemetry", "listen", "token_file", "deadman_s", "speed", "turn", "course", "robot")  # fmt: skip
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -415,6 +415,8 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     r.add_argument("--record", type=output_file, help="render the run headless to a .gif (sim)")
     r.add_argument("--telemetry", type=output_file, help="write every tick to this .npz (readable by kmp extract)")
     r.add_argument("--calibration", type=Path, help="calibration file (hardware, emulated)")
+    r.add_argument("--robot", type=Path, metavar="PROFILE", help="make the simulated robot this one: a "
+                   "stoch-robot/1 profile (servos, latency, offsets, payload, feet; sim, emulated)")  # fmt: skip
     r.add_argument("--listen", help="serve the TCP console on HOST:PORT (127.0.0.1 unless --token-file)")
     r.add_argument("--token-file", type=Path, help="console token (owner-only file); required off loopback")
     r.add_argument(

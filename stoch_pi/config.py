@@ -64,6 +64,7 @@ class RunOptions:
     speed: float | None = None  # initial frequency scale
     turn: float | None = None  # initial yaw-rate command, deg/s
     course: str | None = None  # e.g. square:2 (stoch_pi.course)
+    robot: Path | None = None  # a robot profile the simulated robot is made to be (sim, emulated)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
 
@@ -105,6 +106,7 @@ _FILE_KEYS = {
     "backend": str, "gait": str, "mode": str, "rate_hz": float, "library": Path, "calibration": Path,
     "telemetry": Path, "listen": str, "token_file": Path, "deadman_s": float, "seed": int, "realtime": bool,
     "telemetry_max_mb": int, "output_enable_gpio": int, "speed": float, "turn": float, "seconds": float,
+    "robot": Path,
 }  # fmt: skip
 _CONTROLLER_KEYS = {"blend_cycles": "blend_cycles", "soft_start_speed_deg_s": "soft_start_speed",
                     "speed_rate": "speed_rate"}  # fmt: skip

@@ -142,12 +142,16 @@ def _backend_options(options: RunOptions) -> dict:
         out["calibration"] = options.calibration
     if options.output_enable_gpio is not None:
         out["output_enable_gpio"] = options.output_enable_gpio
+    if options.robot is not None:
+        out["robot_profile"] = options.robot
     return out
 
 
 def run(options: RunOptions) -> dict:
     library = load_library(options.library or default_gait_library())
     library[options.gait]  # an unknown gait is bad input, before anything moves
+    if options.robot is not None and options.backend not in ("sim", "emulated"):
+        raise InputError(f"--robot: a profile makes a simulated robot (sim, emulated), not the {options.backend} one")
     if options.calibration is not None:  # a file given is a file checked, whether this backend reads it or not
         load_calibration(options.calibration)
     token = read_token(options.token_file) if options.token_file else None

@@ -109,7 +109,7 @@ def test_the_servo_never_drives_past_its_no_load_speed():
 
     @given(st.floats(-2, 2), st.floats(-2, 2), st.floats(-20, 20))
     def check(target, q, qd):
-        (tau,) = servo.torque([target], [q], [qd])
+        tau = servo.torque([target] * 8, [q] * 8, [qd] * 8)[0]  # one model per joint: joint 0's
         assert abs(tau) <= servo.stall_torque + 1e-12
         if qd >= servo.no_load_speed:
             assert tau <= 1e-12  # no torque left to push faster forward

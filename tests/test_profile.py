@@ -1,0 +1,69 @@
+"""A robot profile makes the simulated robot that robot: its servos, their latency and offsets, its payload."""
+
+import json
+
+import numpy as np
+import pytest
+import yaml
+
+from stoch_pi.control.telemetry import read_telemetry
+from tests.conftest import needs_pybullet, needs_sim_distribution, stoch_pi
+
+pytestmark = [needs_pybullet, needs_sim_distribution]
+
+
+def _profile(tmp_path, name="robot.yaml", **data):
+    path = tmp_path / name
+    path.write_text(yaml.safe_dump({"format": "stoch-robot/1", **data}))
+    return path
+
+
+def _walk(tmp_path, *flags, backend="sim"):
+    tel = tmp_path / f"t{len(list(tmp_path.glob('t*.npz')))}.npz"
+    proc = stoch_pi("run", "--backend", backend, "--seconds", "4", "--json", "--telemetry", tel, *flags)
+    assert proc.returncode == 0, proc.stderr
+    d = read_telemetry(tel)
+    walking = d["enabled"].astype(bool) & (d["t"] > 1.0)
+    rms = float(np.degrees(np.sqrt(np.mean((d["q"] - d["q_commanded"])[walking] ** 2))))
+    return json.loads(proc.stdout.splitlines()[-1]), rms
+
+
+def test_the_models_own_profile_is_the_model_to_the_bit_and_a_file_round_trips(tmp_path):
+    from sim_backend.profile import RobotProfile, load_profile, save_profile
+
+    nominal = save_profile(RobotProfile(), tmp_path / "nominal.yaml")
+    assert load_profile(save_profile(load_profile(nominal), tmp_path / "again.yaml")).kp == RobotProfile().kp
+    plain, _ = _walk(tmp_path)
+    profiled, _ = _walk(tmp_path, "--robot", nominal)
+    assert profiled["distance_m"] == plain["distance_m"] and profiled["yaw_drift_deg"] == plain["yaw_drift_deg"]
+
+
+def test_soft_laggy_servos_track_worse_and_a_payload_slows_the_robot(tmp_path):
+    _, nominal_rms = _walk(tmp_path)
+    soft = _profile(tmp_path, "soft.yaml", servo={"kp": 15.0, "latency_ms": 20})
+    _, soft_rms = _walk(tmp_path, "--robot", soft)
+    assert soft_rms > 1.3 * nominal_rms, (soft_rms, nominal_rms)
+    offset = _profile(tmp_path, "offset.yaml", joints={"LF_knee": {"offset_deg": 5.0}})
+    from sim_backend.profile import load_profile
+
+    assert load_profile(offset).offset_rad[1] == pytest.approx(np.radians(5.0))
+    heavy = _profile(tmp_path, "heavy.yaml", payload_kg=1.5)
+    summary, _ = _walk(tmp_path, "--robot", heavy, backend="emulated")  # the real drivers, the same robot
+    assert not summary["fell"] and summary["backend"] == "emulated"
+
+
+@pytest.mark.parametrize(
+    ("data", "says"),
+    [({"servo": {"kp": 0}}, "servo.kp: must be"), ({"servo": {"kpp": 3}}, "did you mean 'kp'"),
+     ({"joints": {"LF_hipp": {}}}, "joints.LF_hipp: unknown key"), ({"payload_kg": "nan"}, "payload_kg"),
+     ({"joints": {"RH_knee": {"offset_deg": 45}}}, "joints.RH_knee.offset_deg"), ({"uncertainty": {"x": 1}}, "x")],
+)  # fmt: skip
+def test_a_bad_profile_is_one_line_naming_the_field(tmp_path, data, says):
+    proc = stoch_pi("run", "--backend", "sim", "--seconds", "1", "--robot", _profile(tmp_path, **data))
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 2 and says in lines[-1] and "robot.yaml" in lines[-1] and "Traceback" not in proc.stderr
+
+
+def test_a_profile_is_refused_for_a_backend_that_simulates_nothing(tmp_path):
+    proc = stoch_pi("run", "--backend", "null", "--seconds", "1", "--robot", _profile(tmp_path))
+    assert proc.returncode == 2 and "--robot: a profile makes a simulated robot" in proc.stderr
