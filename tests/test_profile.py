@@ -67,3 +67,19 @@ def test_a_bad_profile_is_one_line_naming_the_field(tmp_path, data, says):
 def test_a_profile_is_refused_for_a_backend_that_simulates_nothing(tmp_path):
     proc = stoch_pi("run", "--backend", "null", "--seconds", "1", "--robot", _profile(tmp_path))
     assert proc.returncode == 2 and "--robot: a profile makes a simulated robot" in proc.stderr
+
+
+def test_the_randomised_bench_walks_the_profiles_robot_and_robots_around_it(tmp_path):
+    from sim_backend.lab.randomised import options
+    from sim_backend.profile import load_profile
+
+    soft = load_profile(_profile(tmp_path, "soft.yaml", servo={"kp": 15.0, "latency_ms": 20}, payload_kg=0.5))
+    model, around = options(3), options(3, soft)
+    assert around["servo"].kp[0] == pytest.approx(model["servo"].kp[0] / 2)  # the same draw, about the profile
+    assert around["payload_kg"] == pytest.approx(model["payload_kg"] + 0.5) and around["latency_s"][0] == 0.02
+    args = ["--trials", "2", "--seconds", "2", "--nominal-seconds", "2", "--nudges", "0", "--gaits", "trot",
+            "--workers", "1"]  # fmt: skip
+    proc = stoch_pi("bench-randomised", *args, "--robot", tmp_path / "soft.yaml")
+    assert proc.returncode == 0 and proc.stdout.startswith("trot    nominal"), proc.stderr
+    proc = stoch_pi("bench-randomised", *args, "--robot", tmp_path / "soft.yaml", "--record")
+    assert proc.returncode == 2 and "not with --robot" in proc.stderr

@@ -23,6 +23,7 @@ import numpy as np
 
 from sim_backend.backend import SimBackend
 from sim_backend.model import StochSpec
+from sim_backend.profile import RobotProfile, load_profile
 from sim_backend.servo import ServoModel
 from stoch_pi.cli import Parser
 from stoch_pi.control.controller import Controller, ControllerConfig, Mode
@@ -37,24 +38,34 @@ from stoch_pi.gait_file import load_library
 from stoch_pi.validate import flag_number
 
 
-def draw(rng: np.random.Generator) -> dict:
-    """One robot that differs from the model, as SimBackend options (the draws in a fixed order: a robot
-    number stays the same robot)."""
-    servo = ServoModel(kp=30.0 * rng.uniform(0.6, 1.4), kd=0.12 * rng.uniform(0.6, 1.4))
-    spec = dataclasses.replace(StochSpec(), foot_friction=0.8 * rng.uniform(0.5, 1.0))
-    payload, start = rng.uniform(0.0, 0.45), rng.uniform(-1, 1, 8) * np.radians(5)
-    offsets = rng.uniform(-1, 1, 8) * np.radians(3)  # drawn last: the earlier draws stay what they were
-    return dict(servo=servo, spec=spec, payload_kg=payload, initial_q=start, encoder_noise_rad=np.radians(0.3),
-                calibration_error_rad=offsets)  # fmt: skip
+def draw(rng: np.random.Generator, around: RobotProfile | None = None) -> dict:
+    """One robot that differs from the model (or from the robot a profile describes: ``around``), as SimBackend
+    options. The draws are in a fixed order, so a robot number stays the same robot; around the model's own
+    profile they are the model's draws to the bit."""
+    p = around or RobotProfile()
+    kp, kd = rng.uniform(0.6, 1.4), rng.uniform(0.6, 1.4)
+    servo = ServoModel(kp=tuple(kp * v for v in p.kp), kd=tuple(kd * v for v in p.kd), no_load_speed=p.no_load_speed)
+    spec = dataclasses.replace(StochSpec(), foot_friction=p.foot_friction * rng.uniform(0.5, 1.0))
+    payload, start = p.payload_kg + rng.uniform(0.0, 0.45), rng.uniform(-1, 1, 8) * np.radians(5)
+    offsets = np.array(p.offset_rad) + rng.uniform(-1, 1, 8) * np.radians(3)  # drawn last: the earlier draws
+    return dict(
+        servo=servo,
+        spec=spec,
+        payload_kg=payload,
+        initial_q=start,
+        encoder_noise_rad=np.radians(0.3),
+        calibration_error_rad=offsets,
+        latency_s=p.latency_s,
+    )  # fmt: skip  (stay what they were)
 
 
-def options(k: int) -> dict:
+def options(k: int, around: RobotProfile | None = None) -> dict:
     """Robot k's SimBackend options (its draws, seeded by k)."""
-    return dict(rate_hz=100.0, seed=k, **draw(np.random.default_rng(1000 + k)))
+    return dict(rate_hz=100.0, seed=k, **draw(np.random.default_rng(1000 + k), around))
 
 
-def robot(k: int) -> SimBackend:
-    return SimBackend(**options(k))
+def robot(k: int, around: RobotProfile | None = None) -> SimBackend:
+    return SimBackend(**options(k, around))
 
 
 NUDGE_RAD = 1e-5
@@ -68,17 +79,21 @@ def nudged(k: int) -> SimBackend:
     return SimBackend(rate_hz=100.0, seed=k, initial_q=start)
 
 
-def backend_for(which) -> SimBackend:
-    """None: the nominal robot; k: randomised robot k; ("nudged", k): the nominal one nudged (``nudged``)."""
+def backend_for(which, around: RobotProfile | None = None) -> SimBackend:
+    """None: the nominal robot (or the profile's); k: randomised robot k (around it); ("nudged", k): the nominal
+    one nudged (``nudged``)."""
     if which is None:
-        return SimBackend(rate_hz=100.0)
-    return nudged(which[1]) if isinstance(which, tuple) else robot(which)
+        return SimBackend(rate_hz=100.0, **({} if around is None else around.backend_options()))
+    if isinstance(which, tuple):
+        return nudged(which[1])
+    return robot(which, around)
 
 
-def trial(library, gait: str, k, seconds: float, hold: bool = True) -> tuple[list[str], bool, float]:
+def trial(library, gait: str, k, seconds: float, hold: bool = True, around: RobotProfile | None = None
+          ) -> tuple[list[str], bool, float]:  # fmt: skip
     """Fault kinds, whether it fell, and its speed along the start heading: robot k (``backend_for``); the
     heading held as ``walk`` holds it, or (``hold`` off) open loop."""
-    backend = backend_for(k)
+    backend = backend_for(k, around)
     truth = TruthTracker(backend)
     controller = Controller(library, gait, ControllerConfig(steering=SteeringConfig(hold_heading=hold)))
     rt = Runtime(backend, controller, observers=[lambda *_: truth.after_tick()])
@@ -104,6 +119,8 @@ def parser() -> Parser:
     p.add_argument("--gaits", default="", help="comma-separated (default: every gait)")
     p.add_argument("--record", action="store_true", help="write the figures into the library's gaits")
     p.add_argument("--open-loop", action="store_true", help="walk with the heading not held (hold_heading off)")
+    p.add_argument("--robot", type=Path, metavar="PROFILE", help="walk the robot a profile describes, and randomise "
+                   "around it (its nudged draws stay the model's); its figures are not recorded")  # fmt: skip
     p.add_argument("--workers", type=int, default=max(1, mp.cpu_count()))
     return p
 
@@ -113,6 +130,9 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     path = args.library or default_gait_library()
     library = load_library(path)
+    around = None if args.robot is None else load_profile(args.robot)
+    if around is not None and args.record:
+        p.error("--record writes the model's figures into the library: not with --robot")
     names = [g for g in args.gaits.split(",") if g] or library.names()
     try:
         gaits = [library[g].name for g in names]
@@ -122,8 +142,8 @@ def main(argv: list[str] | None = None) -> int:
         for gait in gaits:
             hold = not args.open_loop
             robots = [("nudged", k) for k in range(args.nudges)] + list(range(args.trials))
-            jobs = [(library, gait, None, args.nominal_seconds, hold)] + [(library, gait, k, args.seconds, hold)
-                                                                          for k in robots]  # fmt: skip
+            jobs = [(library, gait, None, args.nominal_seconds, hold, around)] + [
+                (library, gait, k, args.seconds, hold, around) for k in robots]  # fmt: skip
             (_, nominal_fell, nominal), *rest = pool.map(_trial_job, jobs)
             near, trials = [v for _, _, v in rest[: args.nudges]], rest[args.nudges :]
             kinds: collections.Counter[str] = collections.Counter(f for faults, _, _ in trials for f in faults)
