@@ -25,6 +25,7 @@ from sim_backend.servo import ServoModel
 from stoch_pi import robot
 from stoch_pi.errors import InputError
 from stoch_pi.hal.base import Backend, Command, GroundTruth, ImuSample, State
+from stoch_pi.robot_profile import RobotProfile, load_profile
 
 log = logging.getLogger("stoch_pi.sim")
 
@@ -36,6 +37,14 @@ GROUND_AHEAD_M = 20.0  # a tile's neighbours are laid when the robot comes this 
 
 def quat_xyzw_to_wxyz(q) -> np.ndarray:
     return np.array([q[3], q[0], q[1], q[2]])
+
+
+def profile_options(profile: RobotProfile) -> dict:
+    """The SimBackend options that build the robot a profile describes."""
+    servo = ServoModel(kp=profile.kp, kd=profile.kd, no_load_speed=profile.no_load_speed)
+    return dict(servo=servo, latency_s=profile.latency_s, calibration_error_rad=list(profile.offset_rad),
+                payload_kg=profile.payload_kg,
+                spec=dataclasses.replace(StochSpec(), foot_friction=profile.foot_friction))  # fmt: skip
 
 
 class SimBackend(Backend):
@@ -63,10 +72,8 @@ class SimBackend(Backend):
         robot_profile: str | Path | None = None,
         **_,
     ):
-        if robot_profile is not None:  # the robot a profile describes (sim_backend.profile), on these options
-            from sim_backend.profile import load_profile
-
-            made = load_profile(robot_profile).backend_options()
+        if robot_profile is not None:  # the robot a profile describes, on these options
+            made = profile_options(load_profile(robot_profile))
             servo, latency_s, spec = made["servo"], made["latency_s"], made["spec"]
             calibration_error_rad, payload_kg = made["calibration_error_rad"], made["payload_kg"]
         super().__init__(rate_hz)

@@ -29,7 +29,7 @@ def _walk(tmp_path, *flags, backend="sim"):
 
 
 def test_the_models_own_profile_is_the_model_to_the_bit_and_a_file_round_trips(tmp_path):
-    from sim_backend.profile import RobotProfile, load_profile, save_profile
+    from stoch_pi.robot_profile import RobotProfile, load_profile, save_profile
 
     nominal = save_profile(RobotProfile(), tmp_path / "nominal.yaml")
     assert load_profile(save_profile(load_profile(nominal), tmp_path / "again.yaml")).kp == RobotProfile().kp
@@ -44,7 +44,7 @@ def test_soft_laggy_servos_track_worse_and_a_payload_slows_the_robot(tmp_path):
     _, soft_rms = _walk(tmp_path, "--robot", soft)
     assert soft_rms > 1.3 * nominal_rms, (soft_rms, nominal_rms)
     offset = _profile(tmp_path, "offset.yaml", joints={"LF_knee": {"offset_deg": 5.0}})
-    from sim_backend.profile import load_profile
+    from stoch_pi.robot_profile import load_profile
 
     assert load_profile(offset).offset_rad[1] == pytest.approx(np.radians(5.0))
     heavy = _profile(tmp_path, "heavy.yaml", payload_kg=1.5)
@@ -71,7 +71,7 @@ def test_a_profile_is_refused_for_a_backend_that_simulates_nothing(tmp_path):
 
 def test_the_randomised_bench_walks_the_profiles_robot_and_robots_around_it(tmp_path):
     from sim_backend.lab.randomised import options
-    from sim_backend.profile import load_profile
+    from stoch_pi.robot_profile import load_profile
 
     soft = load_profile(_profile(tmp_path, "soft.yaml", servo={"kp": 15.0, "latency_ms": 20}, payload_kg=0.5))
     model, around = options(3), options(3, soft)
@@ -83,3 +83,13 @@ def test_the_randomised_bench_walks_the_profiles_robot_and_robots_around_it(tmp_
     assert proc.returncode == 0 and proc.stdout.startswith("trot    nominal"), proc.stderr
     proc = stoch_pi("bench-randomised", *args, "--robot", tmp_path / "soft.yaml", "--record")
     assert proc.returncode == 2 and "not with --robot" in proc.stderr
+
+
+def test_the_profiles_model_values_are_the_simulators():
+    from sim_backend.model import StochSpec
+    from sim_backend.servo import ServoModel
+    from stoch_pi.robot_profile import RobotProfile
+
+    p, servo = RobotProfile(), ServoModel()
+    assert (p.kp[0], p.kd[0], p.no_load_speed[0]) == (servo.kp, servo.kd, servo.no_load_speed)
+    assert p.foot_friction == StochSpec.foot_friction

@@ -21,9 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
-from sim_backend.backend import SimBackend
+from sim_backend.backend import SimBackend, profile_options
 from sim_backend.model import StochSpec
-from sim_backend.profile import RobotProfile, load_profile
 from sim_backend.servo import ServoModel
 from stoch_pi.cli import Parser
 from stoch_pi.control.controller import Controller, ControllerConfig, Mode
@@ -35,6 +34,7 @@ from stoch_pi.errors import InputError
 from stoch_pi.fileio import invoked_command, provenance
 from stoch_pi.gait import Measured
 from stoch_pi.gait_file import load_library
+from stoch_pi.robot_profile import RobotProfile, load_profile
 from stoch_pi.validate import flag_number
 
 
@@ -83,7 +83,7 @@ def backend_for(which, around: RobotProfile | None = None) -> SimBackend:
     """None: the nominal robot (or the profile's); k: randomised robot k (around it); ("nudged", k): the nominal
     one nudged (``nudged``)."""
     if which is None:
-        return SimBackend(rate_hz=100.0, **({} if around is None else around.backend_options()))
+        return SimBackend(rate_hz=100.0, **({} if around is None else profile_options(around)))
     if isinstance(which, tuple):
         return nudged(which[1])
     return robot(which, around)

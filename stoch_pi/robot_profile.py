@@ -1,5 +1,6 @@
 """A robot profile: the physical robot as the simulator models it, so that ``--robot PROFILE`` makes the simulated
-robot *be* that robot. File format ``stoch-robot/1`` (YAML)::
+robot *be* that robot (``sim_backend.backend.profile_options``). Robot data beside the calibration: the runtime
+reads it too. File format ``stoch-robot/1`` (YAML)::
 
     format: stoch-robot/1
     servo:                        # every joint's, unless the joint gives its own
@@ -19,15 +20,12 @@ Loading validates every field against its range and names the file and the field
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from sim_backend.model import StochSpec
-from sim_backend.servo import ServoModel
 from stoch_pi import robot
 from stoch_pi.errors import field_error
 from stoch_pi.fileio import dump_yaml, load_yaml, write_atomic
@@ -39,30 +37,24 @@ SERVO_RANGES = {"kp": (1.0, 300.0), "kd": (0.0, 5.0), "no_load_speed_deg_s": (30
                 "latency_ms": (0.0, 100.0)}  # fmt: skip
 JOINT_RANGES = {**SERVO_RANGES, "offset_deg": (-20.0, 20.0)}
 BODY_RANGES = {"payload_kg": (0.0, 3.0), "foot_friction": (0.05, 3.0)}
-NOMINAL = ServoModel()
+NOMINAL_KP, NOMINAL_KD = 30.0, 0.12  # the model's servo (sim_backend.servo.ServoModel's defaults)
+NOMINAL_FOOT_FRICTION = 0.8  # the model's feet (sim_backend.model.StochSpec)
 
 
 @dataclass(frozen=True)
 class RobotProfile:
     """Per joint (robot.JOINTS order) the servo and its offset; the payload and the feet."""
 
-    kp: tuple[float, ...] = (NOMINAL.kp,) * robot.N_JOINTS
-    kd: tuple[float, ...] = (NOMINAL.kd,) * robot.N_JOINTS
-    no_load_speed: tuple[float, ...] = (NOMINAL.no_load_speed,) * robot.N_JOINTS  # rad/s
+    kp: tuple[float, ...] = (NOMINAL_KP,) * robot.N_JOINTS
+    kd: tuple[float, ...] = (NOMINAL_KD,) * robot.N_JOINTS
+    no_load_speed: tuple[float, ...] = (robot.MAX_JOINT_SPEED_RAD_S,) * robot.N_JOINTS  # rad/s
     latency_s: tuple[float, ...] = (0.0,) * robot.N_JOINTS
     offset_rad: tuple[float, ...] = (0.0,) * robot.N_JOINTS
     payload_kg: float = 0.0
-    foot_friction: float = StochSpec.foot_friction
+    foot_friction: float = NOMINAL_FOOT_FRICTION
     uncertainty: dict[str, float] = field(default_factory=dict)
     provenance: dict[str, Any] = field(default_factory=dict)
     source: str = "<nominal>"
-
-    def backend_options(self) -> dict[str, Any]:
-        """The SimBackend options that build this robot."""
-        servo = ServoModel(kp=self.kp, kd=self.kd, no_load_speed=self.no_load_speed)
-        return dict(servo=servo, latency_s=self.latency_s, calibration_error_rad=list(self.offset_rad),
-                    payload_kg=self.payload_kg,
-                    spec=dataclasses.replace(StochSpec(), foot_friction=self.foot_friction))  # fmt: skip
 
 
 def _servo_fields(src: str, where: str, raw: Any, allowed: dict) -> dict[str, float]:
@@ -100,13 +92,13 @@ def load_profile(path: str | os.PathLike) -> RobotProfile:
     uncertainty = {k: number(src, f"uncertainty.{k}", v, 0.0, 1e3) for k, v in uncertainty_raw.items()}
     provenance = data.get("provenance") if isinstance(data.get("provenance"), dict) else {}
     return RobotProfile(
-        kp=column("kp", NOMINAL.kp),
-        kd=column("kd", NOMINAL.kd),
-        no_load_speed=column("no_load_speed_deg_s", NOMINAL.no_load_speed, math.pi / 180.0),
+        kp=column("kp", NOMINAL_KP),
+        kd=column("kd", NOMINAL_KD),
+        no_load_speed=column("no_load_speed_deg_s", robot.MAX_JOINT_SPEED_RAD_S, math.pi / 180.0),
         latency_s=column("latency_ms", 0.0, 1e-3),
         offset_rad=column("offset_deg", 0.0, math.pi / 180.0),
         payload_kg=body.get("payload_kg", 0.0),
-        foot_friction=body.get("foot_friction", StochSpec.foot_friction),
+        foot_friction=body.get("foot_friction", NOMINAL_FOOT_FRICTION),
         uncertainty=uncertainty,
         provenance=dict(provenance),
         source=src,
