@@ -287,7 +287,7 @@ def cmd_doctor(args: argparse.Namespace) -> int:
     if calibration is None:
         calibration = emulated_calibration() if args.backend == "emulated" else Path("/etc/stoch-pi/calibration.yaml")
     with lock_if_robot(args.backend):  # its chip probes are refused while a runtime drives the robot
-        checks = run_doctor(args.backend, calibration)
+        checks = run_doctor(args.backend, calibration, robot_path=args.robot)
     for check in checks:
         print(check.line())
     ok = all_passed(checks)
@@ -470,6 +470,8 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     d.add_argument(
         "--calibration", type=Path, help="default /etc/stoch-pi/calibration.yaml (emulated: its own calibration)"
     )
+    d.add_argument("--robot", type=Path, metavar="PROFILE", help="this robot's profile: are the gaits verified on "
+                   "a robot like it (docs/robot-profile.md)")  # fmt: skip
     d.set_defaults(func=cmd_doctor)
 
     b = sub.add_parser("bench", help="the runtime's own figures on this machine")

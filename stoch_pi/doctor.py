@@ -190,6 +190,20 @@ def calibration_check(path: Path | None) -> tuple[list[Check], object | None]:
     return [Check("calibration", OK, f"{path} passes --check (channels {cal.channels.tolist()})")], cal
 
 
+def robot_check(path: Path) -> Check:
+    """Whether the gaits were verified on a robot like the profile's: inside the robots they were measured on."""
+    from stoch_pi.robot_profile import load_profile, outside_measured
+
+    try:
+        outside = outside_measured(load_profile(path))
+    except StochError as exc:
+        return Check("robot profile", FAIL, str(exc), "fix the profile (docs/robot-profile.md)")
+    if not outside:
+        return Check("robot profile", OK, f"{path}: inside the robots every shipped gait was measured on")
+    return Check("robot profile", WARN, f"{path}: {'; '.join(outside)}: no shipped gait is verified on this robot",
+                 f"walk them on it in simulation first: stoch-pi bench-randomised --robot {path}")  # fmt: skip
+
+
 def service() -> list[Check]:
     if not UNIT.exists():
         return [Check("service unit", WARN, f"{UNIT} not installed", "stoch-pi install-service (see --dry-run)")]
@@ -200,7 +214,7 @@ def service() -> list[Check]:
     return [Check("service unit", OK, f"{UNIT} installed; stoch-pi is {state}")]
 
 
-def run_doctor(backend: str, calibration_path: Path | None, rig=None) -> list[Check]:
+def run_doctor(backend: str, calibration_path: Path | None, rig=None, robot_path: Path | None = None) -> list[Check]:
     """Every check, in order. ``rig``: an open emulated backend to probe instead of making one (tests)."""
     from stoch_pi.calibration import load_calibration
     from stoch_pi.data import shipped_dir
@@ -227,6 +241,8 @@ def run_doctor(backend: str, calibration_path: Path | None, rig=None) -> list[Ch
         finally:
             spi.close()
             smbus.close()
+    if robot_path is not None:
+        checks.append(robot_check(robot_path))
     checks += service()
     return checks
 

@@ -39,6 +39,12 @@ JOINT_RANGES = {**SERVO_RANGES, "offset_deg": (-20.0, 20.0)}
 BODY_RANGES = {"payload_kg": (0.0, 3.0), "foot_friction": (0.05, 3.0)}
 NOMINAL_KP, NOMINAL_KD = 30.0, 0.12  # the model's servo (sim_backend.servo.ServoModel's defaults)
 NOMINAL_FOOT_FRICTION = 0.8  # the model's feet (sim_backend.model.StochSpec)
+# The robots every shipped gait is measured on (stoch-pi bench-randomised draws them, within these): servo
+# stiffness and damping as factors of the model's, foot friction as a factor, payload (kg) and offsets (rad).
+# A robot outside them is one no gait was verified on.
+MEASURED_FACTORS = {"kp": (0.6, 1.4), "kd": (0.6, 1.4), "foot_friction": (0.5, 1.0)}
+MEASURED_PAYLOAD_KG = (0.0, 0.45)
+MEASURED_OFFSET_RAD = math.radians(3.0)
 
 
 @dataclass(frozen=True)
@@ -103,6 +109,31 @@ def load_profile(path: str | os.PathLike) -> RobotProfile:
         provenance=dict(provenance),
         source=src,
     )
+
+
+def outside_measured(profile: RobotProfile) -> list[str]:
+    """How the profile's robot lies outside the robots the shipped gaits were measured on (empty: inside)."""
+    found = []
+    for name, values, model in (("kp", profile.kp, NOMINAL_KP), ("kd", profile.kd, NOMINAL_KD),
+                                ("foot_friction", (profile.foot_friction,), NOMINAL_FOOT_FRICTION)):  # fmt: skip
+        lo, hi = MEASURED_FACTORS[name]
+        bad = [v / model for v in values if not lo <= v / model <= hi]
+        if bad:
+            worst = max(bad, key=lambda f: abs(math.log(f)) if f > 0 else math.inf)
+            found.append(f"{name} x{worst:.2f} of the model's (measured on x{lo:g}..{hi:g})")
+    if any(s != robot.MAX_JOINT_SPEED_RAD_S for s in profile.no_load_speed):
+        found.append(f"no-load speed {math.degrees(min(profile.no_load_speed)):.0f} deg/s (measured on the model's "
+                     f"{math.degrees(robot.MAX_JOINT_SPEED_RAD_S):.0f})")  # fmt: skip
+    if any(profile.latency_s):
+        found.append(f"latency {max(profile.latency_s) * 1e3:.0f} ms (measured on none)")
+    if not MEASURED_PAYLOAD_KG[0] <= profile.payload_kg <= MEASURED_PAYLOAD_KG[1]:
+        found.append(
+            f"payload {profile.payload_kg:g} kg (measured on {MEASURED_PAYLOAD_KG[0]:g}..{MEASURED_PAYLOAD_KG[1]:g})"
+        )
+    if max(map(abs, profile.offset_rad)) > MEASURED_OFFSET_RAD:
+        found.append(f"an offset of {math.degrees(max(map(abs, profile.offset_rad))):.1f} deg (measured on "
+                     f"+-{math.degrees(MEASURED_OFFSET_RAD):g})")  # fmt: skip
+    return found
 
 
 def save_profile(profile: RobotProfile, path: str | os.PathLike) -> Path:

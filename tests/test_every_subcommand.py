@@ -108,8 +108,9 @@ def test_a_wrong_path_is_one_line(files, path, flag, kind_of_path, kind):
     else:
         base += [flag, wrong]
     proc = stoch_pi(*path, *base)
-    if path == ("doctor",) and proc.returncode == 1:  # doctor reports a bad calibration as its FAIL verdict line
-        assert "Traceback" not in proc.stderr and "[FAIL] calibration" in proc.stdout
+    if path == ("doctor",) and proc.returncode == 1:  # doctor reports a bad file as its FAIL verdict line
+        check = {"--calibration": "calibration", "--robot": "robot profile"}[flag]
+        assert "Traceback" not in proc.stderr and f"[FAIL] {check}" in proc.stdout
         return
     assert proc.returncode == 2 and _one_line(proc), (proc.returncode, proc.stderr, proc.stdout[-500:])
 

@@ -34,7 +34,13 @@ from stoch_pi.errors import InputError
 from stoch_pi.fileio import invoked_command, provenance
 from stoch_pi.gait import Measured
 from stoch_pi.gait_file import load_library
-from stoch_pi.robot_profile import RobotProfile, load_profile
+from stoch_pi.robot_profile import (
+    MEASURED_FACTORS,
+    MEASURED_OFFSET_RAD,
+    MEASURED_PAYLOAD_KG,
+    RobotProfile,
+    load_profile,
+)
 from stoch_pi.validate import flag_number
 
 
@@ -42,21 +48,14 @@ def draw(rng: np.random.Generator, around: RobotProfile | None = None) -> dict:
     """One robot that differs from the model (or from the robot a profile describes: ``around``), as SimBackend
     options. The draws are in a fixed order, so a robot number stays the same robot; around the model's own
     profile they are the model's draws to the bit."""
-    p = around or RobotProfile()
-    kp, kd = rng.uniform(0.6, 1.4), rng.uniform(0.6, 1.4)
+    p, factor = around or RobotProfile(), MEASURED_FACTORS
+    kp, kd = rng.uniform(*factor["kp"]), rng.uniform(*factor["kd"])
     servo = ServoModel(kp=tuple(kp * v for v in p.kp), kd=tuple(kd * v for v in p.kd), no_load_speed=p.no_load_speed)
-    spec = dataclasses.replace(StochSpec(), foot_friction=p.foot_friction * rng.uniform(0.5, 1.0))
-    payload, start = p.payload_kg + rng.uniform(0.0, 0.45), rng.uniform(-1, 1, 8) * np.radians(5)
-    offsets = np.array(p.offset_rad) + rng.uniform(-1, 1, 8) * np.radians(3)  # drawn last: the earlier draws
-    return dict(
-        servo=servo,
-        spec=spec,
-        payload_kg=payload,
-        initial_q=start,
-        encoder_noise_rad=np.radians(0.3),
-        calibration_error_rad=offsets,
-        latency_s=p.latency_s,
-    )  # fmt: skip  (stay what they were)
+    spec = dataclasses.replace(StochSpec(), foot_friction=p.foot_friction * rng.uniform(*factor["foot_friction"]))
+    payload, start = p.payload_kg + rng.uniform(*MEASURED_PAYLOAD_KG), rng.uniform(-1, 1, 8) * np.radians(5)
+    offsets = np.array(p.offset_rad) + rng.uniform(-1, 1, 8) * MEASURED_OFFSET_RAD  # last: earlier ones stay put
+    return dict(servo=servo, spec=spec, payload_kg=payload, initial_q=start, encoder_noise_rad=np.radians(0.3),
+                calibration_error_rad=offsets, latency_s=p.latency_s)  # fmt: skip
 
 
 def options(k: int, around: RobotProfile | None = None) -> dict:
