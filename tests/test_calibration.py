@@ -201,6 +201,7 @@ PTY_PACE = 16  # the emulated robot at 16x real time: the session's slews and se
 
 @needs_pybullet
 @pytest.mark.sim
+@pytest.mark.slow  # ~6 s: a whole session at a person's pace (the default run has the two-pose one, in-process)
 def test_the_encoder_assisted_session_through_a_pty_recovers_it_and_reports_the_residual(tmp_path):
     import pyte
 

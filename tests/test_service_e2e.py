@@ -99,6 +99,7 @@ def test_a_non_loopback_console_without_a_token_refuses_to_start(tmp_path):
     assert proc.returncode == 2 and "needs --token-file" in proc.stderr and "Traceback" not in proc.stderr
 
 
+@pytest.mark.slow  # ~4.5 s: a real-time runtime and a curses console, each in its own process
 def test_the_keyboard_console_drives_the_robot_through_a_pty(tmp_path):
     proc, port, sock, f = _start(tmp_path)
     pid, fd = pty.fork()
