@@ -93,3 +93,18 @@ def test_the_profiles_model_values_are_the_simulators():
     p, servo = RobotProfile(), ServoModel()
     assert (p.kp[0], p.kd[0], p.no_load_speed[0]) == (servo.kp, servo.kd, servo.no_load_speed)
     assert p.foot_friction == StochSpec.foot_friction
+
+
+def test_a_profiles_uncertainty_sets_the_widths_its_robots_are_drawn_within(tmp_path):
+    from sim_backend.lab.randomised import options
+    from stoch_pi.robot_profile import load_profile
+
+    sure = load_profile(_profile(tmp_path, "sure.yaml", servo={"latency_ms": 10},
+                                 uncertainty={"kp": 3.0, "latency_ms": 2.0, "payload_kg": 0.05}))  # fmt: skip
+    for k in range(5):
+        model, around = options(k), options(k, sure)
+        quantile = (model["servo"].kp[0] / 30.0 - 0.6) / 0.8  # robot k: the same quantile of each range
+        assert around["servo"].kp[0] / 30.0 == pytest.approx(0.8 + 0.4 * quantile)  # 30 +- 2 x 3
+        assert all(0.006 <= v <= 0.014 for v in around["latency_s"]) and len(set(around["latency_s"])) > 1
+        assert 0.0 <= around["payload_kg"] <= 0.1
+        assert around["servo"].kd == model["servo"].kd  # no uncertainty given: the measured robots' range

@@ -44,18 +44,38 @@ from stoch_pi.robot_profile import (
 from stoch_pi.validate import flag_number
 
 
+def _ranges(p: RobotProfile) -> dict[str, tuple[float, float]]:
+    """Each draw's range: the measured robots' (``robot_profile.MEASURED_*``), or, for a field whose uncertainty
+    the profile gives, its value +-2 standard deviations (as factors of the profile's servo gains and friction)."""
+    sigma = p.uncertainty
+    out = {name: MEASURED_FACTORS[name] for name in ("kp", "kd", "foot_friction")}
+    for name, mean in (("kp", float(np.mean(p.kp))), ("kd", float(np.mean(p.kd))), ("foot_friction", p.foot_friction)):
+        if name in sigma:
+            out[name] = (max(0.05, 1.0 - 2.0 * sigma[name] / mean), 1.0 + 2.0 * sigma[name] / mean)
+    out["payload_kg"] = (-2.0 * sigma["payload_kg"], 2.0 * sigma["payload_kg"]) if "payload_kg" in sigma \
+        else MEASURED_PAYLOAD_KG  # fmt: skip
+    out["offset_rad"] = np.radians(2.0 * sigma["offset_deg"]) if "offset_deg" in sigma else MEASURED_OFFSET_RAD
+    return out
+
+
 def draw(rng: np.random.Generator, around: RobotProfile | None = None) -> dict:
-    """One robot that differs from the model (or from the robot a profile describes: ``around``), as SimBackend
-    options. The draws are in a fixed order, so a robot number stays the same robot; around the model's own
-    profile they are the model's draws to the bit."""
-    p, factor = around or RobotProfile(), MEASURED_FACTORS
-    kp, kd = rng.uniform(*factor["kp"]), rng.uniform(*factor["kd"])
+    """One robot that differs from the model (or from the robot a profile describes: ``around``, within its
+    uncertainties where it gives them), as SimBackend options. The draws are in a fixed order, so a robot number
+    stays the same robot (the same quantile of each range); around the model's own profile they are the model's
+    draws to the bit."""
+    p = around or RobotProfile()
+    r = _ranges(p)
+    kp, kd = rng.uniform(*r["kp"]), rng.uniform(*r["kd"])
     servo = ServoModel(kp=tuple(kp * v for v in p.kp), kd=tuple(kd * v for v in p.kd), no_load_speed=p.no_load_speed)
-    spec = dataclasses.replace(StochSpec(), foot_friction=p.foot_friction * rng.uniform(*factor["foot_friction"]))
-    payload, start = p.payload_kg + rng.uniform(*MEASURED_PAYLOAD_KG), rng.uniform(-1, 1, 8) * np.radians(5)
-    offsets = np.array(p.offset_rad) + rng.uniform(-1, 1, 8) * MEASURED_OFFSET_RAD  # last: earlier ones stay put
+    spec = dataclasses.replace(StochSpec(), foot_friction=p.foot_friction * rng.uniform(*r["foot_friction"]))
+    payload, start = max(0.0, p.payload_kg + rng.uniform(*r["payload_kg"])), rng.uniform(-1, 1, 8) * np.radians(5)
+    offsets = np.array(p.offset_rad) + rng.uniform(-1, 1, 8) * r["offset_rad"]  # later draws: the earlier stay put
+    latency = p.latency_s
+    if "latency_ms" in p.uncertainty:
+        spread = 2e-3 * p.uncertainty["latency_ms"]
+        latency = tuple(max(0.0, v + spread * u) for v, u in zip(p.latency_s, rng.uniform(-1, 1, 8), strict=True))
     return dict(servo=servo, spec=spec, payload_kg=payload, initial_q=start, encoder_noise_rad=np.radians(0.3),
-                calibration_error_rad=offsets, latency_s=p.latency_s)  # fmt: skip
+                calibration_error_rad=offsets, latency_s=latency)  # fmt: skip
 
 
 def options(k: int, around: RobotProfile | None = None) -> dict:
