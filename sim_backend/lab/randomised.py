@@ -50,7 +50,7 @@ def _ranges(p: RobotProfile) -> dict[str, tuple[float, float]]:
     sigma = p.uncertainty
     out = {name: MEASURED_FACTORS[name] for name in ("kp", "kd", "foot_friction")}
     for name, mean in (("kp", float(np.mean(p.kp))), ("kd", float(np.mean(p.kd))), ("foot_friction", p.foot_friction)):
-        if name in sigma:
+        if name in sigma and mean > 0.0:  # (an undamped profile's kd has no factor to draw)
             out[name] = (max(0.05, 1.0 - 2.0 * sigma[name] / mean), 1.0 + 2.0 * sigma[name] / mean)
     out["payload_kg"] = (-2.0 * sigma["payload_kg"], 2.0 * sigma["payload_kg"]) if "payload_kg" in sigma \
         else MEASURED_PAYLOAD_KG  # fmt: skip
