@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from stoch_pi import robot
-from stoch_pi.control.modes import FAULT, LIMP, REST, STAND, WALK, Mode, Modes, smoothstep
+from stoch_pi.control.modes import FAULT, REST, STAND, WALK, Mode, Modes, smoothstep
 from stoch_pi.control.steering import Steering, SteeringConfig, approach
 from stoch_pi.errors import InputError
 from stoch_pi.gait import Gait, GaitLibrary, turn_weights
@@ -357,7 +357,7 @@ class Controller:
             if standing:
                 self._walk_amount = 0.0
             return self._out(q, True)
-        if mode is LIMP or (mode is FAULT and modes.fault_limp):
+        if modes.limp:
             return self._out(state.q.copy(), False)
         if mode is REST or mode is FAULT:
             return self._out(self._rest.copy(), True)

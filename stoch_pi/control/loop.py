@@ -40,9 +40,7 @@ class TickRecord:
     """What one tick did, for the observers (telemetry, the run's summary, the watchdog, a course): the loop
     fills the same record every tick, so watching costs no allocation; an observer copies what it keeps."""
 
-    n: int = 0  # the tick's number, from 0
     t: float = 0.0  # loop time, s (pauses left out)
-    dt: float = 0.0  # since the tick before (0 on the first)
     state: State | None = None  # validated
     command: Command | None = None  # as written (after the limiter)
     mode: Mode = Mode.LIMP
@@ -101,7 +99,6 @@ class Runtime:
         self.ticks = 0
         self.t = 0.0
         self._last_t: float | None = None
-        self._dt = 0.0
         self._overruns_seen = 0
         self.started = time.monotonic()
         self.stop_requested = threading.Event()
@@ -126,14 +123,14 @@ class Runtime:
             q = np.full(robot.N_JOINTS, np.nan)
             imu = ImuSample(np.full(4, np.nan), np.full(3, np.nan), np.full(3, np.nan), valid=False)
             state = State(t=self.t, q=q, q_valid=np.zeros(robot.N_JOINTS, bool), imu=imu)
-        self._fill_record(self.ticks, state, Command(q=state.q, enabled=False))
+        self._fill_record(state, Command(q=state.q, enabled=False))
         for observe in self.observers:
             with contextlib.suppress(Exception):  # the loop is ending on the fault: record what can be recorded
                 observe(self.record)
 
     def _tick(self) -> None:
         t = self.t = self.clock.wait_next()  # 1
-        dt = self._dt = 0.0 if self._last_t is None else t - self._last_t
+        dt = 0.0 if self._last_t is None else t - self._last_t
         self._last_t = t
         t0 = time.perf_counter()
         state = self.backend.read()  # 2
@@ -156,17 +153,17 @@ class Runtime:
         self.ticks += 1
         self.backend.after_tick()
         if self.observers:  # 9
-            self._fill_record(self.ticks - 1, state, command)
+            self._fill_record(state, command)
             for observe in self.observers:
                 observe(self.record)
         else:  # an observer added later sees the faults of its own ticks only
             self._faults_seen = self.safety.fault_count
 
-    def _fill_record(self, n: int, state: State, command: Command) -> None:
+    def _fill_record(self, state: State, command: Command) -> None:
         r, c, stats, safety = self.record, self.controller, self.clock.stats, self.safety
         steering = c.steering
-        r.n, r.t, r.dt, r.state, r.command = n, self.t, self._dt, state, command
-        r.mode, r.gait, r.phase, r.compute_s = c.mode, c.gait, c.phase, stats.last_compute_s
+        r.t, r.state, r.command = self.t, state, command
+        r.mode, r.gait, r.phase, r.compute_s = c.modes.mode, c.gait, c.phase, stats.last_compute_s
         r.turn_command_deg_s = steering.command_deg_s if steering.engaged else math.nan
         r.yaw_rate_deg_s, r.heading_error_deg, r.turn_u = steering.yaw_rate_deg_s, steering.error_deg, steering.u
         new = safety.fault_count - self._faults_seen
