@@ -42,7 +42,7 @@ def quat_xyzw_to_wxyz(q) -> np.ndarray:
 def profile_options(profile: RobotProfile) -> dict:
     """The SimBackend options that build the robot a profile describes."""
     servo = ServoModel(kp=profile.kp, kd=profile.kd, no_load_speed=profile.no_load_speed)
-    return dict(servo=servo, latency_s=profile.latency_s, calibration_error_rad=list(profile.offset_rad),
+    return dict(servo=servo, latency_s=profile.latency_s, servo_offset_rad=list(profile.offset_rad),
                 payload_kg=profile.payload_kg,
                 spec=dataclasses.replace(StochSpec(), foot_friction=profile.foot_friction))  # fmt: skip
 
@@ -67,6 +67,7 @@ class SimBackend(Backend):
         payload_kg: float = 0.0,
         on_stand: bool = False,
         calibration_error_rad: np.ndarray | None = None,
+        servo_offset_rad: np.ndarray | None = None,
         ground_slope_rad: float = 0.0,
         latency_s=None,
         robot_profile: str | Path | None = None,
@@ -75,17 +76,13 @@ class SimBackend(Backend):
         if robot_profile is not None:  # the robot a profile describes, on these options
             made = profile_options(load_profile(robot_profile))
             servo, latency_s, spec = made["servo"], made["latency_s"], made["spec"]
-            calibration_error_rad, payload_kg = made["calibration_error_rad"], made["payload_kg"]
+            servo_offset_rad, payload_kg = made["servo_offset_rad"], made["payload_kg"]
         super().__init__(rate_hz)
         self._client = None
         self.simulated_clock = not realtime
         self.substeps = max(1, round(physics_hz / self.rate_hz))
         self.dt = self.period / self.substeps
-        self.servo = servo or ServoModel()
-        # per joint: substeps between a pulse and the servo answering it (a profile's latency; 0: at once)
-        delays = [round(s / self.dt) for s in latency_s] if latency_s is not None else []
-        self._delays = delays if any(delays) else []
-        self._sent: collections.deque[list[float]] = collections.deque(maxlen=1 + max(self._delays, default=0))
+        self.set_servos(servo or ServoModel(), latency_s, servo_offset_rad)
         self.spec = spec or StochSpec()
         built = dataclasses.replace(self.spec, foot_friction=StochSpec.foot_friction)
         if built != StochSpec():  # the committed URDF is the default spec; only the friction is set at load
@@ -118,7 +115,7 @@ class SimBackend(Backend):
         if on_stand:  # the body held 40 cm up, legs free: how a robot is calibrated
             z0 = 0.4
         self.body = pb.loadURDF(str(URDF_PATH), [0, 0, z0], [0, 0, 0, 1], useFixedBase=on_stand, physicsClientId=c)
-        if payload_kg:
+        if payload_kg and not on_stand:  # (a fixed base given mass is a free one: PyBullet lets it fall)
             mass = pb.getDynamicsInfo(self.body, -1, physicsClientId=c)[0]
             pb.changeDynamics(self.body, -1, mass=mass + payload_kg, physicsClientId=c)
         names = {
@@ -130,8 +127,7 @@ class SimBackend(Backend):
         if self.spec.foot_friction != StochSpec.foot_friction:  # the URDF holds the default
             for foot in self.foot_ids:
                 pb.changeDynamics(self.body, foot, lateralFriction=self.spec.foot_friction, physicsClientId=c)
-        for j, qj in zip(self.joint_ids, q0, strict=True):
-            pb.resetJointState(self.body, j, float(qj), 0.0, physicsClientId=c)
+        self.reset_joints(q0)
         # PyBullet's default velocity motors would fight the servo model: switch them off
         pb.setJointMotorControlArray(
             self.body, self.joint_ids, pb.VELOCITY_CONTROL, forces=[0.0] * robot.N_JOINTS, physicsClientId=c
@@ -150,6 +146,23 @@ class SimBackend(Backend):
             from sim_backend.recorder import GifRecorder
 
             self._recorder = GifRecorder(self, record)
+
+    def set_servos(self, servo: ServoModel, latency_s=None, servo_offset_rad=None) -> None:
+        """The servos: their model, latency and offset per joint (identification re-simulates one robot with
+        many)."""
+        self.servo = servo
+        # per joint: substeps between a pulse and the servo answering it (a profile's latency; 0: at once)
+        delays = [round(s / self.dt) for s in latency_s] if latency_s is not None else []
+        self._delays = delays if any(delays) else []
+        self._sent: collections.deque[list[float]] = collections.deque(maxlen=1 + max(self._delays, default=0))
+        # a servo that goes δ from where its pulse says (a profile's offset): the encoder reads where it went
+        self.servo_offset = None if servo_offset_rad is None or not np.any(servo_offset_rad) else np.asarray(
+            servo_offset_rad, dtype=float)  # fmt: skip
+
+    def reset_joints(self, q) -> None:
+        """Every joint to ``q`` (true angles), at rest."""
+        for j, qj in zip(self.joint_ids, q, strict=True):
+            pb.resetJointState(self.body, j, float(qj), 0.0, physicsClientId=self._client)
 
     def mark_points(self, points) -> None:
         """A red post at each ground point (x, y), for a recording to show (a course's waypoints): visual only,
@@ -203,6 +216,8 @@ class SimBackend(Backend):
 
     def write(self, command: Command) -> None:
         self._target = np.asarray(command.q, dtype=float) + self.calibration_error
+        if self.servo_offset is not None:
+            self._target = self._target + self.servo_offset
         self._enabled = bool(command.enabled)
         target = self._target.tolist()
         c, body, ids, dt = self._client, self.body, self.joint_ids, self.dt

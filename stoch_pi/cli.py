@@ -295,6 +295,30 @@ def cmd_doctor(args: argparse.Namespace) -> int:
     return 0 if ok else 1
 
 
+def cmd_identify(args: argparse.Namespace) -> int:
+    """The routine (``--record``) runs here, on the robot; the fit (``TELEMETRY...``) is the lab's, found through
+    the ``stoch_pi.fits`` entry point (the runtime imports no lab module)."""
+    if bool(args.record) == bool(args.telemetry):
+        raise InputError("identify: give --record FILE (run the routine) or TELEMETRY... --out PROFILE (fit it)")
+    if args.telemetry:
+        if args.out is None:
+            raise InputError("identify TELEMETRY...: give --out PROFILE (the robot profile to write)")
+        fits = {ep.name: ep for ep in metadata.entry_points(group="stoch_pi.fits")}
+        if "profile" not in fits:
+            raise InputError(f"identify TELEMETRY...: the fit comes with {LAB_DISTRIBUTION}")
+        return fits["profile"].load()(args.telemetry, args.out, args.report)
+    from stoch_pi.identify import record_routine
+    from stoch_pi.service import setup_logging
+
+    if args.backend == "hardware" and not (args.legs_free or args.ground):
+        raise InputError("identify --record on the robot: put it on its stand, legs free, then add --legs-free "
+                         "(or, for the part on the ground, --ground)")  # fmt: skip
+    setup_logging()
+    summary = record_routine(args)
+    print(human_summary(summary))
+    return 1 if summary["faults"] or summary.get("routine_stopped") else 0
+
+
 # ------------------------------------------------------------------------------------------------ bench
 
 
@@ -354,7 +378,7 @@ def _console_description() -> str:
     )
 
 
-RUNTIME_COMMANDS = ("gaits", "run", "calibrate", "console", "install-service", "doctor", "bench")
+RUNTIME_COMMANDS = ("gaits", "run", "calibrate", "console", "install-service", "doctor", "identify", "bench")
 LAB_DISTRIBUTION = "stoch-pi-sim (in a checkout: pip install -e ./sim_backend)"
 
 
@@ -449,6 +473,28 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
         help="emulated only: simulated seconds per wall second (default 1; the tests' simulated person uses 8)",
     )
     k.set_defaults(func=cmd_calibrate)
+
+    n = sub.add_parser("identify", help="measure the robot (--record, on its stand) or fit a robot profile to it")
+    n.description = ("--record FILE: on the stand, legs free, each joint in turn stepped and swept while the others "
+                     "hold, every tick to FILE's telemetry (--ground: standing on the floor, a slow squat). "
+                     "TELEMETRY... --out PROFILE: fit a stoch-robot/1 "
+                     "profile (servo stiffness, damping, no-load speed, latency, offset per joint, with their "
+                     "uncertainties) to such telemetry (needs stoch-pi-sim).")  # fmt: skip
+    n.add_argument("telemetry", nargs="*", type=Path, help="the routine's telemetry to fit")
+    n.add_argument("--record", type=output_file, metavar="FILE", help="run the routine, its telemetry to FILE")
+    n.add_argument("--out", type=output_file, metavar="PROFILE", help="the fitted robot profile to write")
+    n.add_argument("--report", type=output_dir, metavar="DIR", help="with the fit: measured vs re-simulated traces")
+    n.add_argument("--backend", default="hardware", help="hardware, or emulated / sim (held on a stand)")
+    n.add_argument("--calibration", type=Path, help="calibration file (hardware, emulated)")
+    n.add_argument("--robot", type=Path, metavar="PROFILE", help="the simulated robot is this one (sim, emulated)")
+    n.add_argument("--gait", default="trot", help="whose stand pose the joints move about (default trot)")
+    n.add_argument("--joints", help="comma-separated joints to excite (default all eight)")
+    n.add_argument("--legs-free", action="store_true", help="on the robot: it is on its stand, no foot touching")
+    n.add_argument("--ground", action="store_true", help="the part on the ground instead: a slow squat (the payload)")
+    n.add_argument("--seed", type=flag("seed"), help="simulation seed (sim, emulated; default 0)")
+    n.add_argument("--realtime", action="store_true", help="pace a simulated robot on the wall clock")
+    _library_arg(n)
+    n.set_defaults(func=cmd_identify)
 
     c = sub.add_parser(
         "console",

@@ -65,6 +65,8 @@ class RunOptions:
     turn: float | None = None  # initial yaw-rate command, deg/s
     course: str | None = None  # e.g. square:2 (stoch_pi.course)
     robot: Path | None = None  # a robot profile the simulated robot is made to be (sim, emulated)
+    on_stand: bool = False  # the simulated robot held up, legs free (sim, emulated): the identification routine's
+    telemetry_notes: dict | None = None  # what the run is for, in the telemetry's header
     safety: SafetyConfig = field(default_factory=SafetyConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
 

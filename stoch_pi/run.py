@@ -144,10 +144,14 @@ def _backend_options(options: RunOptions) -> dict:
         out["output_enable_gpio"] = options.output_enable_gpio
     if options.robot is not None:
         out["robot_profile"] = options.robot
+    if options.on_stand:
+        out["on_stand"] = True
     return out
 
 
-def run(options: RunOptions) -> dict:
+def run(options: RunOptions, routine=None) -> dict:
+    """``routine(controller)``: makes an observer that drives that controller (``identify.ExcitationDriver``); the
+    run ends a second after the observer is ``over``."""
     library = load_library(options.library or default_gait_library())
     library[options.gait]  # an unknown gait is bad input, before anything moves
     if options.robot is not None and options.backend not in ("sim", "emulated"):
@@ -176,7 +180,8 @@ def run(options: RunOptions) -> dict:
         claims.enter_context(lock_if_robot(options.backend))  # first of all: one runtime per robot
         telemetry = None
         if options.telemetry:  # the path is claimed (the stream opened) before anything moves
-            telemetry = Telemetry(options.telemetry, library.names(), max_bytes=options.telemetry_max_mb << 20)
+            telemetry = Telemetry(options.telemetry, library.names(), max_bytes=options.telemetry_max_mb << 20,
+                                  notes=options.telemetry_notes)  # fmt: skip
             claims.callback(telemetry.close)  # after the backend is closed; no ticks: the old file stays
         if console_args is not None:  # bound before the backend opens: a port in use touches nothing
             host, port, token = console_args
@@ -190,7 +195,8 @@ def run(options: RunOptions) -> dict:
             mode = "limp"
         log.debug("settings: %s", options.summary())
         try:
-            summary = _run(options, library, controller, notifier, telemetry, console_args, course, mode, marker)
+            driver = course or (routine(controller) if routine is not None else None)
+            summary = _run(options, library, controller, notifier, telemetry, console_args, driver, mode, marker)
         except BaseException as exc:
             if not isinstance(exc, InputError):
                 marker.leave(f"{type(exc).__name__}: {exc}")
@@ -201,7 +207,8 @@ def run(options: RunOptions) -> dict:
     return summary
 
 
-def _run(options: RunOptions, library, controller, notifier, telemetry, console_args, course, mode, marker) -> dict:
+def _run(options: RunOptions, library, controller, notifier, telemetry, console_args, driver, mode, marker) -> dict:
+    course = driver if isinstance(driver, CourseDriver) else None
     console = None
     with open_backend(options.backend, **_backend_options(options)) as backend:
         log.info("starting on the %s backend: %s at %s Hz, %s after the soft start%s%s", backend.name, options.gait,
@@ -211,7 +218,7 @@ def _run(options: RunOptions, library, controller, notifier, telemetry, console_
         if telemetry is not None and truth is not None:
             telemetry.ground_truth = backend.ground_truth  # the body's path, for telemetry plot's path.png
         timer = WalkTimer(truth, backend.period)
-        observers = [timer, FaultLogger(), notifier] + [o for o in (course, telemetry) if o is not None]
+        observers = [timer, FaultLogger(), notifier] + [o for o in (driver, telemetry) if o is not None]
         if marker.pending:
             observers.append(marker)
         runtime = Runtime(backend, controller, Safety(options.safety), observers=observers)
@@ -236,7 +243,7 @@ def _run(options: RunOptions, library, controller, notifier, telemetry, console_
 
                 keyboard = threading.Thread(target=run_in_process, args=(runtime,), name="keyboard", daemon=True)
                 keyboard.start()
-            runtime.run(options.seconds, until=None if course is None else _course_over(course))
+            runtime.run(options.seconds, until=None if driver is None else _driver_over(driver))
             ran_s = runtime.t + backend.period
             notifier.stopping()
             log.info("stopping: rest, then limp")
@@ -292,13 +299,13 @@ def _start(runtime: Runtime, mode: str) -> None:
         log.warning("start mode %s %s; staying limp until a console command", mode, exc)
 
 
-def _course_over(course: CourseDriver):
-    """The run ends one second after the course stood still at its end, or was abandoned (a side given up,
-    walking ended)."""
+def _driver_over(driver):
+    """The run ends one second after the driver is over: a course stood still at its end or was abandoned (a side
+    given up, walking ended); a routine done, or stopped by a fault."""
     end: list[float] = []
 
     def over(runtime: Runtime) -> bool:
-        if course.over and not end:
+        if driver.over and not end:
             end.append(runtime.t + 1.0)
         return bool(end) and runtime.t >= end[0]
 

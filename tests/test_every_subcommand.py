@@ -75,6 +75,8 @@ BASE = {  # a valid call of each subcommand, from which one argument at a time i
     ("check-library",): ["--gaits", "{dir}"],
     ("emulated-calibration",): ["--write-calibration", "{out}/emulated.yaml"],
     ("bench",): ["--repeats", "1", "--jitter-seconds", "0.2"],
+    ("identify",): ["{tel}", "--out", "{out}/robot.yaml"],
+    ("bench-identify",): ["--robots", "1", "--out", "{out}/identify"],
 }
 
 

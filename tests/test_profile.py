@@ -52,6 +52,24 @@ def test_soft_laggy_servos_track_worse_and_a_payload_slows_the_robot(tmp_path):
     assert not summary["fell"] and summary["backend"] == "emulated"
 
 
+def test_a_profiles_offset_is_the_servos_the_encoder_reads_where_the_servo_went(tmp_path):
+    """Unlike a calibration offset (the randomised robots': encoder and servo zero both off, invisible to the
+    encoders), a servo offset shows in the readings: what identification measures."""
+    from sim_backend.backend import SimBackend
+    from stoch_pi.hal.base import Command
+
+    offset = _profile(tmp_path, "offset.yaml", joints={"LF_knee": {"offset_deg": 5.0}})
+    held = {}
+    calibration_off = {"calibration_error_rad": np.radians([0, 5.0, 0, 0, 0, 0, 0, 0])}
+    for name, options in (("servo", {"robot_profile": offset}), ("calibration", calibration_off)):
+        sim = SimBackend(on_stand=True, encoder_counts=None, **options)
+        for _ in range(100):
+            sim.write(Command(q=np.zeros(8), enabled=True))
+        held[name] = np.degrees(sim.read().q[1])
+        sim.close()
+    assert held["servo"] == pytest.approx(5.0, abs=0.3) and held["calibration"] == pytest.approx(0.0, abs=0.3)
+
+
 @pytest.mark.parametrize(
     ("data", "says"),
     [({"servo": {"kp": 0}}, "servo.kp: must be"), ({"servo": {"kpp": 3}}, "did you mean 'kp'"),

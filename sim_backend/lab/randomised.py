@@ -69,13 +69,16 @@ def draw(rng: np.random.Generator, around: RobotProfile | None = None) -> dict:
     servo = ServoModel(kp=tuple(kp * v for v in p.kp), kd=tuple(kd * v for v in p.kd), no_load_speed=p.no_load_speed)
     spec = dataclasses.replace(StochSpec(), foot_friction=p.foot_friction * rng.uniform(*r["foot_friction"]))
     payload, start = max(0.0, p.payload_kg + rng.uniform(*r["payload_kg"])), rng.uniform(-1, 1, 8) * np.radians(5)
-    offsets = np.array(p.offset_rad) + rng.uniform(-1, 1, 8) * r["offset_rad"]  # later draws: the earlier stay put
+    drawn = rng.uniform(-1, 1, 8) * r["offset_rad"]  # later draws: the earlier stay put
+    # a profile's offset uncertainty is its servos'; else the draws are calibration offsets (encoder and servo)
+    servo_offsets, offsets = (np.array(p.offset_rad) + drawn, None) if "offset_deg" in p.uncertainty \
+        else (p.offset_rad, drawn)  # fmt: skip
     latency = p.latency_s
     if "latency_ms" in p.uncertainty:
         spread = 2e-3 * p.uncertainty["latency_ms"]
         latency = tuple(max(0.0, v + spread * u) for v, u in zip(p.latency_s, rng.uniform(-1, 1, 8), strict=True))
     return dict(servo=servo, spec=spec, payload_kg=payload, initial_q=start, encoder_noise_rad=np.radians(0.3),
-                calibration_error_rad=offsets, latency_s=latency)  # fmt: skip
+                calibration_error_rad=offsets, servo_offset_rad=servo_offsets, latency_s=latency)  # fmt: skip
 
 
 def options(k: int, around: RobotProfile | None = None) -> dict:

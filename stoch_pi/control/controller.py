@@ -87,6 +87,7 @@ class Controller:
         self.last_q: np.ndarray | None = None
         self.fault_reason = ""
         self._rest = rest_pose(self.config.rest_r_m)
+        self.pose_offset: np.ndarray | None = None  # added to the stand pose while standing: an excitation
 
     # ------------------------------------------------------------------------------------ requests
 
@@ -368,7 +369,10 @@ class Controller:
             self._walk_amount = approach(self._walk_amount, target_u, dt / cfg.amplitude_s)
         a = smoothstep(self._walk_amount)
         if len(mix) == 1:  # the usual tick: one gait, no blend
-            return self._out(target.pose(self.phase, turn, a), True)
+            q = target.pose(self.phase, turn, a)
+            if self.pose_offset is not None and mode is STAND:  # (identification: joints moved about the stand)
+                q += self.pose_offset
+            return self._out(q, True)
         q = None
         for g, w in mix.items():  # the weighted poses summed into the first (each pose is a new array)
             pose = gaits[g].pose(self.phase, turn, a, w)

@@ -27,7 +27,8 @@ experimental kMPs), ``q_commanded``, ``enabled``, ``phase``, ``mode`` and ``gait
 ``fault_kinds``), ``compute_us``, ``yaw_rate_command`` and ``yaw_rate`` (deg/s: the steering's command and the
 measured, low-passed IMU rate), ``heading_error`` (deg), ``turn_u`` (the turning amount), ``body_pose`` (x, y in
 m and yaw in rad of the body in the world, where the backend knows it: sim and emulated; NaN on the robot),
-``joints``, ``lapped`` (rows the writer missed), ``dropped`` (rows not written).
+``joints``, ``notes`` (JSON: what the run was for, e.g. the identification routine's schedule), ``lapped`` (rows
+the writer missed), ``dropped`` (rows not written).
 """
 
 from __future__ import annotations
@@ -78,9 +79,11 @@ class Telemetry:
         capacity: int = 1 << 13,
         flush_s: float = 1.0,
         max_bytes: int = 256 << 20,
+        notes: dict | None = None,
     ):
         self.path = Path(path)
         self.gaits = list(gaits)
+        self.notes = dict(notes or {})  # what the run was for (JSON): the identification routine's schedule
         self.stream = partial_path(self.path)
         self.older = self.stream.with_name(self.stream.name + ".1")
         self._header = self._make_header()
@@ -167,6 +170,7 @@ class Telemetry:
             "gaits": self.gaits,
             "modes": list(MODES),
             "fault_kinds": list(FAULT_KINDS),
+            "notes": self.notes,
         }
         text = json.dumps(meta).encode()
         return MAGIC + struct.pack("<I", len(text)) + text
@@ -345,4 +349,5 @@ def read_telemetry(path: str | os.PathLike) -> dict[str, np.ndarray]:
         i += n
     for key in ("joints", "gaits", "modes", "fault_kinds"):
         data[key] = np.array(meta[key])
+    data["notes"] = np.array(json.dumps(meta.get("notes", {})))
     return data
