@@ -33,7 +33,9 @@ from stoch_pi.robot_profile import NOMINAL_KD, NOMINAL_KP, RobotProfile, save_pr
 SETTLE_ROWS = 30  # rows kept either side of a joint's moves: the start's rest, the last step's settling
 MAX_DELAY_SUBSTEPS = 25  # 50 ms at the simulator's 500 Hz
 COARSE_KP = (8.0, 13.0, 21.0, 34.0, 55.0, 90.0)  # N·m/rad: the first look's stiffnesses
-STARTS = 2  # fits started from the first look's best
+STARTS = 3  # fits started from the first look's best
+SOLVE_EVALUATIONS = 25  # least-squares iterations (each: 1 + 4 replays for the Jacobian)
+NEIGHBOUR_EVALUATIONS = 10  # from a fit next door (the latency's profile, the steps and the chirp apart)
 
 
 @dataclass
@@ -193,57 +195,59 @@ def fit_joint(replay: Replay, start: dict | None = None) -> dict:
     def cost(x, delay: int) -> float:
         return 0.5 * float(np.sum(replay.residual(x, delay) ** 2))
 
-    def solve(x, delay: int, rows=None):
+    def solve(x, delay: int, rows=None, evaluations: int = SOLVE_EVALUATIONS):
         fun = replay.residual if rows is None else (lambda x, d: replay.residual(x, d)[rows])
-        return least_squares(fun, x, bounds=(lo, hi), args=(delay,), max_nfev=40,
+        return least_squares(fun, x, bounds=(lo, hi), args=(delay,), max_nfev=evaluations,
                              x_scale=np.array([0.1, 0.1, 0.1, 0.002]), diff_step=1e-3)  # fmt: skip
 
     # a coarse look over latency and stiffness (damping kept in proportion to the model's damping ratio: a softer
     # servo that answers later can look alike near one of them), the servo fitted from the best, then the
     # latency again about it
-    if start is None:
-        grid = [(d, np.array([math.log(kp), x0[1] + 0.5 * (math.log(kp) - x0[0]), x0[2], x0[3]]))
-                for d in range(0, MAX_DELAY_SUBSTEPS + 1, 3) for kp in COARSE_KP]  # fmt: skip
-        ranked = sorted(grid, key=lambda g: cost(g[1], g[0]))
-        starts, kps = [], set()
-        for d, x in ranked:  # the best few of different stiffness: the look is coarse, the valleys long
-            if round(x[0], 6) not in kps:
-                starts.append((d, x))
-                kps.add(round(x[0], 6))
-            if len(starts) == STARTS:
-                break
-    else:
-        starts = [(round(start["latency"][0] / replay.substep_s),
-                   np.array([math.log(start["kp"][0]), math.log(start["kd"][0]), math.log(start["no_load_speed"][0]),
-                             start["offset"][0]]))]  # fmt: skip
+    grid = [(d, np.array([math.log(kp), x0[1] + 0.5 * (math.log(kp) - x0[0]), x0[2], x0[3]]))
+            for d in range(0, MAX_DELAY_SUBSTEPS + 1, 2) for kp in COARSE_KP]  # fmt: skip
+    ranked = sorted(grid, key=lambda g: cost(g[1], g[0]))
+    starts = []
+    for d, x in ranked:  # the best of a few latencies: the look is coarse, and its valleys long
+        if d not in (s for s, _ in starts):
+            starts.append((d, x))
+        if len(starts) == (STARTS if start is None else 2):
+            break
+    if start is not None:  # an earlier fit too (made with the leg's other joint assumed alike)
+        starts.append((round(start["latency"][0] / replay.substep_s),
+                       np.array([math.log(start["kp"][0]), math.log(start["kd"][0]),
+                                 math.log(start["no_load_speed"][0]), start["offset"][0]])))  # fmt: skip
     delay, best = min(((d, solve(x, d)) for d, x in starts), key=lambda f: f[1].cost)
     # the latency's profile: the servo fitted again at each whole substep, walking downhill from the best (a
     # later answer and a stiffer servo trade off, so the servo must move with the latency)
-    fits = {delay: best}
+    fits, first = {delay: best}, delay
     for step in (-1, 1):
         d = delay + step
         while 0 <= d <= MAX_DELAY_SUBSTEPS:
-            fits[d] = solve(fits[d - step].x, d)
+            fits[d] = solve(fits[d - step].x, d, evaluations=NEIGHBOUR_EVALUATIONS)
             if fits[d].cost >= fits[d - step].cost:
                 break
             d += step
     delay = min(fits, key=lambda d: fits[d].cost)
+    if delay != first:  # found on the latency's walk: fitted there briefly, now in full
+        fits[delay] = solve(fits[delay].x, delay)
+    best = fits[delay]
     for d in (delay - 1, delay + 1):  # both neighbours of the best, for its curvature
         if 0 <= d <= MAX_DELAY_SUBSTEPS and d not in fits:
-            fits[d] = solve(fits[delay].x, d)
-    best = fits[delay]
+            fits[d] = solve(best.x, d, evaluations=NEIGHBOUR_EVALUATIONS)
     r = best.fun
     per_row = 2.0 * best.cost / max(len(r) - 4, 1)  # the residual's variance
     inflate = len(r) / _effective_rows(r)  # correlated rows count as fewer
     cov = np.linalg.pinv(best.jac.T @ best.jac) * per_row * inflate
     # what the curvature cannot see: a servo the model does not quite describe. The steps alone and the chirp
     # alone, each fitted from the whole's fit: their disagreement, as a second, systematic, part of the sigma
-    steps, chirp = (solve(best.x, delay, rows).x for rows in replay.parts)
+    steps, chirp = (solve(best.x, delay, rows, evaluations=NEIGHBOUR_EVALUATIONS).x for rows in replay.parts)
     sd = np.sqrt(np.maximum(np.diag(cov), 0.0) + (steps - chirp) ** 2 / 2.0)
     kp, kd, no_load = np.exp(best.x[:3])
     # latency: the profile's chi² over whole substeps (delta chi² = 1 is one sigma), mirrored at zero
     chi2 = {d: 2.0 * fits[d].cost / (per_row * inflate) for d in (delay - 1, delay, delay + 1) if d in fits}
-    curvature = chi2.get(delay - 1, chi2.get(delay + 1)) - 2.0 * chi2[delay] + chi2.get(delay + 1, chi2[delay - 1])
+    below, above = chi2.get(delay - 1), chi2.get(delay + 1)
+    below, above = below if below is not None else above, above if above is not None else below
+    curvature = below - 2.0 * chi2[delay] + above
     latency_sd = replay.substep_s * (math.sqrt(2.0 / curvature) if curvature > 0 else MAX_DELAY_SUBSTEPS)
     return {
         "kp": (kp, kp * sd[0]), "kd": (kd, kd * sd[1]), "no_load_speed": (no_load, no_load * sd[2]),

@@ -31,8 +31,10 @@ figures after a gait's row: which robots a median and a worst come from.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import multiprocessing as mp
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -48,6 +50,7 @@ from stoch_pi.control.odometry import TruthTracker
 from stoch_pi.control.steering import SteeringConfig
 from stoch_pi.course import CourseDriver, closing_error, parse_course
 from stoch_pi.data import default_gait_library
+from stoch_pi.errors import InputError
 from stoch_pi.fileio import invoked_command, provenance
 from stoch_pi.gait_file import load_library
 
@@ -375,7 +378,12 @@ def parser() -> Parser:
     p.add_argument("--nudges", type=int, default=10, help="nominal robots nudged (randomised.nudged)")
     p.add_argument("--course", default="square:2", help="course spec (see stoch-pi run --help)")
     p.add_argument("--per-robot", action="store_true", help="hold: every robot's figures after its gait's row")
-    p.add_argument("--out", type=output_dir, help="hold: also write heading-hold.md and heading-hold.png here")
+    p.add_argument(
+        "--out",
+        type=output_dir,
+        help="hold, tracking, course: also write a results page here "
+        "(heading-hold.md and .png, steering-tracking.md, steering-course.md)",
+    )
     p.add_argument("--robot", type=int, default=None, help="trace: randomised robot K (default the nominal one)")
     p.add_argument("--nudge", type=int, default=None, help="trace: the nominal robot nudged, draw K")
     p.add_argument("--turn", type=float, default=None, help="trace: a yaw-rate command (deg/s), not a held heading")
@@ -383,9 +391,47 @@ def parser() -> Parser:
     return p
 
 
+PAGES = {
+    "tracking": (
+        "Yaw-rate tracking",
+        "Each gait told yaw rates while walking (5..11 s after the command): the "
+        "rate achieved on the nominal robot, the nominal one nudged and the randomised robots.",
+    ),
+    "course": (
+        "Courses by dead reckoning",
+        "Each gait walks the course with no position feedback: how far from "
+        "its start it ends, on the nominal robot, the nominal one nudged and the randomised robots.",
+    ),
+}
+
+
+class _Tee:
+    """Standard output, kept as well: a results page is the tables as printed."""
+
+    def __init__(self, out):
+        self.out, self.lines = out, []
+
+    def write(self, text: str) -> int:
+        self.lines.append(text)
+        return self.out.write(text)
+
+    def flush(self) -> None:
+        self.out.flush()
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
-    with mp.get_context("fork").Pool(args.workers) as pool:
+    if args.out is not None and args.figure not in ("hold", *PAGES):
+        raise InputError(f"--out: {args.figure} writes no results page (hold, {', '.join(PAGES)} do)")
+    tee = _Tee(sys.stdout) if args.out is not None and args.figure in PAGES else None
+    with mp.get_context("fork").Pool(args.workers) as pool, contextlib.redirect_stdout(tee or sys.stdout):
         figures = {"tracking": tracking, "hold": hold, "course": course, "step": step, "arcs": arcs, "trace": trace}
         figures[args.figure](args, pool)
+    if tee is not None:
+        title, what = PAGES[args.figure]
+        args.out.mkdir(parents=True, exist_ok=True)
+        page = args.out / f"steering-{args.figure}.md"
+        page.write_text(f"# {title}, written by `{invoked_command()}`\n\n{what} Made from commit "
+                        f"{provenance(invoked_command())['commit']}.\n\n{''.join(tee.lines).strip()}\n")  # fmt: skip
+        print(page)
     return 0
