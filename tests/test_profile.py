@@ -126,3 +126,26 @@ def test_a_profiles_uncertainty_sets_the_widths_its_robots_are_drawn_within(tmp_
         assert all(0.006 <= v <= 0.014 for v in around["latency_s"]) and len(set(around["latency_s"])) > 1
         assert 0.0 <= around["payload_kg"] <= 0.1
         assert around["servo"].kd == model["servo"].kd  # no uncertainty given: the measured robots' range
+
+
+def test_the_reshape_and_turning_searches_walk_the_profiles_robot(tmp_path):
+    """Both searches walk the robot a profile describes (and the robots drawn about it), and say so."""
+    heavy = _profile(tmp_path, "heavy.yaml", payload_kg=1.5, uncertainty={"payload_kg": 0.1})
+    tiny = ["--iterations", "1", "--population", "2", "--elites", "1", "--seconds", "2", "--workers", "1"]
+    speeds = {}
+    for name, extra in (("model", []), ("heavy", ["--robot", heavy])):
+        out = tmp_path / f"walk-{name}.yaml"
+        proc = stoch_pi("reshape", "gaits/stoch.yaml", "--gait", "walk", *tiny, *extra, "--out", out)
+        assert proc.returncode == 0, proc.stderr
+        record = yaml.safe_load(out.read_text())
+        speeds[name] = record["evaluation"]["speed_mps"]
+        assert ("on the robot of" in record["provenance"]["method"]) == bool(extra)
+    assert speeds["heavy"] < speeds["model"] - 0.02, speeds
+    out = tmp_path / "steered.yaml"
+    proc = stoch_pi("search-turning", "gaits/stoch.yaml", "--gaits", "trot", "--measure-only", "--measure-seconds",
+                    "1", "--workers", "1", "--robot", heavy, "--out", out)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    from stoch_pi.gait_file import load_library
+
+    turning = load_library(out)["trot"].turning
+    assert turning.provenance["response"]["robot"] == f"the robot of {heavy}"

@@ -491,7 +491,7 @@ def test_a_search_of_one_turn_keeps_the_other_three_to_the_bit_and_says_so():
             np.testing.assert_allclose(lib["trot"].S * x[None, :-1], knot.S, atol=1e-8)
             assert x[-1] == knot.frequency_scale
     args = argparse.Namespace(search=("right_arc",), robots=[], seconds=3.0, iterations=1, population=2, elites=1,
-                              seed=0, worst_weight=0.5, even_weight=0.0)  # fmt: skip
+                              seed=0, worst_weight=0.5, even_weight=0.0, robot=None)  # fmt: skip
     left, right, prov = search_turning(lib, "trot", args, workers=1, log=lambda m: None)
     assert left.arc is old.left.arc and left.spin is old.left.spin and right.spin is old.right.spin
     assert not np.array_equal(right.arc.S, old.right.arc.S)  # the search's start is the left arc mirrored

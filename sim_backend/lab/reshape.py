@@ -51,6 +51,7 @@ from stoch_pi.cli import Parser, output_file
 from stoch_pi.errors import InputError
 from stoch_pi.fileio import dump_yaml, invoked_command, provenance, write_atomic
 from stoch_pi.gait_file import load_library
+from stoch_pi.robot_profile import RobotProfile, load_profile
 from stoch_pi.validate import flag_number
 
 
@@ -69,6 +70,7 @@ class ReshapeProblem:
     robots: tuple[int, ...] = ()  # randomised robots every candidate also walks (search.judge)
     wander_weight: float = 0.0  # score charge per deg of heading wander (search.score_summary)
     own_footfalls: bool = False  # footfall phases searched about the own source cycle's, not the gait's canonical
+    around: RobotProfile | None = None  # a robot profile: every walk on its robot (and the robots drawn about it)
     names = ("frequency_scale", "hip_amplitude", "knee_amplitude", "hip_bias_rad", "knee_bias_rad", "RF", "LH", "RH")
 
     def __post_init__(self):
@@ -119,7 +121,8 @@ class ReshapeProblem:
         q = gait.table.knots()
         if not robot.within_limits(q).all():
             return Scored(INFEASIBLE, None, ["joint limits exceeded"])
-        scored = judge(self.P, gait.S, gait.Z, gait.frequency_hz, self.seconds, self.robots, self.wander_weight)
+        scored = judge(self.P, gait.S, gait.Z, gait.frequency_hz, self.seconds, self.robots, self.wander_weight,
+                       self.around)  # fmt: skip
         scored.summary["frequency_hz"] = round(gait.frequency_hz, 4)
         return scored
 
@@ -242,6 +245,8 @@ def parser() -> Parser:
     p.add_argument("--from-spec", default="", metavar="FILE",
                    help="take the shape from this derive spec (a shape search's output) instead of searching it: "
                    "with --synergy-iterations, refine a gait already found")  # fmt: skip
+    p.add_argument("--robot", type=Path, metavar="PROFILE", help="walk every candidate on this robot (a "
+                   "stoch-robot/1 profile), and the --robots drawn about it, within its uncertainties")  # fmt: skip
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=max(1, mp.cpu_count()))
     p.add_argument("--out", type=output_file, required=True)
@@ -274,7 +279,7 @@ def main(argv: list[str] | None = None) -> int:
         cycle = src.cycle if own else src.reference_cycle
         problem = ReshapeProblem(lib.kmps.P, cycle, src.phase_offsets, src.frequency_hz, src.name, args.gait,
                                  args.seconds, args.name, bounds, own, args.robots, args.wander_weight,
-                                 args.own_footfalls)  # fmt: skip
+                                 args.own_footfalls, load_profile(args.robot) if args.robot else None)  # fmt: skip
     except InputError as exc:
         p.error(str(exc))
     t0 = time.monotonic()
@@ -303,6 +308,7 @@ def main(argv: list[str] | None = None) -> int:
                 if args.from_spec
                 else f"cross-entropy, {args.iterations} iterations x {args.population}, {args.elites} elites"
             )
+            + (f", on the robot of {args.robot}" if args.robot else "")
             + (f", nominal + payload + randomised robots {list(args.robots)}" if args.robots else "")
             + (f", heading wander charged {args.wander_weight:g} m/s per deg" if args.wander_weight else "")
             + (", footfalls about the source cycle's own" if args.own_footfalls else "")

@@ -46,6 +46,7 @@ from stoch_pi.errors import InputError
 from stoch_pi.fileio import invoked_command, provenance
 from stoch_pi.gait import Gait, GaitLibrary, SpeedCurve, Synergy, Turning, TurnSide, build_table
 from stoch_pi.gait_file import as_stored, load_library
+from stoch_pi.robot_profile import RobotProfile, load_profile
 from stoch_pi.validate import flag_number
 
 SETTLE_S = 2.5  # soft start and fade-in are over, the gait has found its rhythm
@@ -134,6 +135,7 @@ class TurnProblem:
     straight: tuple[Walked, ...] = ()  # the gait on each robot at u = 0 (an arc must keep half its speed)
     worst_weight: float = 0.0  # the score is (1 - w)·mean + w·least over the robots: a turn that fails on one counts
     even_weight: float = 0.0  # per deg/s that an arc's yaw at |u| = 0.25 is off the line from u = 0 to 0.5
+    around: RobotProfile | None = None  # a robot profile: its robot is the nominal one, the robots drawn about it
 
     def __post_init__(self):
         lo = 0.0 if self.knot == "arc" else -1.5  # an arc keeps every stroke's direction
@@ -160,8 +162,7 @@ class TurnProblem:
         return max(turned.peak_speed() / robot.MAX_JOINT_SPEED_RAD_S - 1.0, 0.0) + float(beyond)
 
     def evaluate(self, x: np.ndarray) -> Scored:
-        from sim_backend.backend import SimBackend
-        from sim_backend.lab.randomised import robot as randomised_robot
+        from sim_backend.lab.randomised import backend_for
 
         side = self.side(x)
         try:  # within the limits as the file will hold it, too: rounded, a turn at the servos' exact edge can go over
@@ -172,8 +173,8 @@ class TurnProblem:
         points = (0.5, 0.25) if self.knot == "arc" else (1.0, 0.75)
         scores, nominal = [], None
         for k, straight in zip((None, *self.robots), self.straight, strict=True):
-            runs = [walk(lib, self.gait, u * self.direction, self.seconds,
-                         backend=SimBackend() if k is None else randomised_robot(k)) for u in points]  # fmt: skip
+            runs = [walk(lib, self.gait, u * self.direction, self.seconds, backend=backend_for(k, self.around))
+                    for u in points]  # fmt: skip
             yaw = [self.direction * r.yaw_rate_deg_s for r in runs]
             score = yaw[0] + 0.5 * min(yaw)
             if self.knot == "arc":
@@ -198,8 +199,11 @@ def stored(side: TurnSide) -> TurnSide:
 
 
 def _walk_job(job) -> Walked:
-    library, gait, u, seconds, speed, hold = job
-    return walk(library, gait, u, seconds, speed, yaw_rate_deg_s=0.0 if hold else None)
+    from sim_backend.lab.randomised import backend_for
+
+    library, gait, u, seconds, speed, hold, around = job
+    return walk(library, gait, u, seconds, speed, backend=backend_for(None, around),
+                yaw_rate_deg_s=0.0 if hold else None)  # fmt: skip
 
 
 def _mirrored(x: np.ndarray) -> np.ndarray:
@@ -220,8 +224,7 @@ def turn_scales(gait: Gait, synergy: Synergy) -> np.ndarray:
 def search_turning(library: GaitLibrary, name: str, args, workers: int, log=print) -> tuple[TurnSide, TurnSide, dict]:
     """The four synergies of one gait's turning (left arc, left spin, right arc, right spin), and a record: those
     named in ``args.search`` searched, the others kept from the library (re-searching one weak turn)."""
-    from sim_backend.backend import SimBackend
-    from sim_backend.lab.randomised import robot as randomised_robot
+    from sim_backend.lab.randomised import backend_for
 
     t0 = time.monotonic()
     gait = library[name]
@@ -230,7 +233,7 @@ def search_turning(library: GaitLibrary, name: str, args, workers: int, log=prin
     if kept and old is None:
         raise InputError(f"{name}: has no turning synergies to keep ({', '.join(kept)}); search all four")
     plain = with_turning(library, gait, *[TurnSide(Synergy(gait.S), Synergy(gait.S))] * 2)
-    straight = tuple(walk(plain, name, 0.0, args.seconds, backend=SimBackend() if k is None else randomised_robot(k))
+    straight = tuple(walk(plain, name, 0.0, args.seconds, backend=backend_for(k, args.robot))
                      for k in (None, *args.robots))  # fmt: skip
     hips = np.array([j.endswith("hip") for j in robot.JOINTS])
     synergies, xs, found = {}, {}, {}
@@ -252,7 +255,7 @@ def search_turning(library: GaitLibrary, name: str, args, workers: int, log=prin
         spin = getattr(old, side).spin if knot == "arc" and f"{side}_spin" in kept else None
         problem = TurnProblem(library, name, direction, knot, args.seconds, tuple(args.robots), start,
                               synergies.get(f"{side}_arc"), spin, straight, args.worst_weight,
-                              args.even_weight)  # fmt: skip
+                              args.even_weight, args.robot)  # fmt: skip
         if side == "right" and old is not None and problem.excess(problem.side(start)) > 0.0:
             # the mirror is beyond the servos (a gait at their limit, a lopsided one): start from the turn it replaces
             problem.start_x = turn_scales(gait, getattr(old.right, knot))
@@ -264,7 +267,7 @@ def search_turning(library: GaitLibrary, name: str, args, workers: int, log=prin
                 f"servo speed and joint limits ({scored.problems[0]}); search longer (--iterations, --population)"
             )
         synergies[key], xs[key], found[key] = problem.synergy(x), x, scored.summary
-    robots = f"nominal + randomised robots {list(args.robots)}"
+    robots = f"{_nominal(args)} + randomised robots {list(args.robots)}"
     if args.worst_weight:
         robots += f" (score {1 - args.worst_weight:g} x mean + {args.worst_weight:g} x least over them)"
     if args.even_weight:
@@ -286,19 +289,19 @@ def measure(library: GaitLibrary, name: str, left: TurnSide, right: TurnSide, pr
     left, right = stored(left), stored(right)
     lib = with_turning(library, gait, left, right)
     with mp.get_context("fork").Pool(workers) as pool:
-        resp = pool.map(_walk_job, [(lib, name, u, args.measure_seconds, 1.0, False) for u in RESPONSE_U])
+        resp = pool.map(_walk_job, [(lib, name, u, args.measure_seconds, 1.0, False, args.robot) for u in RESPONSE_U])
         yaw = [round(r.yaw_rate_deg_s, 3) for r in resp]
         response = (list(RESPONSE_U), yaw, [round(r.forward_mps, 4) for r in resp])
         measured = Turning(left, right, *response, 0.0)  # its peaks: the yaw rate each way the runtime will use
         cap = round(YAW_CAP_FRACTION * min(measured.left_peak[1], measured.right_peak[1]), 2)
         fell = [u for u, r in zip(RESPONSE_U, resp, strict=True) if r.fell]
         prov = {**prov, "response": provenance(invoked_command(), args.seed, horizon_s=args.measure_seconds,
-                                               measured_from_s=SETTLE_S, robot="nominal", fell=fell)}  # fmt: skip
+                                               measured_from_s=SETTLE_S, robot=_nominal(args), fell=fell)}  # fmt: skip
         lib = with_turning(library, gait, left, right, response, cap, prov)
         hi = min(1.5, robot.MAX_JOINT_SPEED_RAD_S / lib[name].peak_speed())
         scales = [round(float(s), 3) for s in np.linspace(0.5, hi, SPEED_CURVE_POINTS)]
-        straight = pool.map(_walk_job, [(lib, name, None, args.measure_seconds, s, True) for s in scales])
-        slower = pool.map(_walk_job, [(lib, name, u, args.measure_seconds, s, False)
+        straight = pool.map(_walk_job, [(lib, name, None, args.measure_seconds, s, True, args.robot) for s in scales])
+        slower = pool.map(_walk_job, [(lib, name, u, args.measure_seconds, s, False, args.robot)
                                       for s in CADENCE_SCALES for u in RESPONSE_U])  # fmt: skip
     turned = lib[name]
     rows = [slower[i : i + len(RESPONSE_U)] for i in range(0, len(slower), len(RESPONSE_U))]
@@ -309,11 +312,16 @@ def measure(library: GaitLibrary, name: str, left: TurnSide, right: TurnSide, pr
         cadence_speed_mps=[[round(r.forward_mps, 4) for r in row] for row in rows],
     )
     how = provenance(invoked_command(), args.seed, horizon_s=args.measure_seconds, measured_from_s=SETTLE_S,
-                     robot="nominal", steering="turn 0")  # fmt: skip
+                     robot=_nominal(args), steering="turn 0")  # fmt: skip
     turned.speed_curve = SpeedCurve(scales, [round(r.forward_mps, 4) for r in straight], how)
     log(f"{name}: response {dict(zip(RESPONSE_U, yaw, strict=True))} deg/s, cap {cap:.1f}; "
         f"speed curve {dict(zip(scales, turned.speed_curve.speed_mps, strict=True))}")  # fmt: skip
     return turned
+
+
+def _nominal(args) -> str:
+    """The robot the search and the measurements call nominal: the model's, or a profile's."""
+    return "nominal" if args.robot is None else f"the robot of {args.robot.source}"
 
 
 def _knots(text: str) -> tuple[str, ...]:
@@ -344,6 +352,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--search", type=_knots, default=KNOTS,
                    help=f"which synergies to search, comma-separated (default all: {','.join(KNOTS)}); the others "
                         "are kept from the library")  # fmt: skip
+    p.add_argument("--robot", type=Path, metavar="PROFILE", help="search and measure on this robot (a stoch-robot/1 "
+                   "profile) and on robots drawn about it, within its uncertainties")  # fmt: skip
     p.add_argument("--workers", type=int, default=max(1, mp.cpu_count()))
     p.add_argument("--measure-only", action="store_true",
                    help="keep each gait's turning synergies, measure its response and speed curve again")  # fmt: skip
@@ -353,6 +363,7 @@ def parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     library = load_library(args.library)
+    args.robot = None if args.robot is None else load_profile(args.robot)
     names = [g for g in args.gaits.split(",") if g] or library.names()
     for name in names:
         gait = library[name]
