@@ -221,17 +221,22 @@ def _version(dist: str) -> str | None:
         return None
 
 
+DATA_DIRS = ("gaits", "calibration", "docs")  # what the commands write: a build's own outputs leave its code clean
+
+
 @functools.cache
-def source_commit() -> str | None:
-    """The commit of the checkout this code runs from (``-dirty`` with tracked files changed), or None outside
-    one (an installed wheel): what a rebuild of a shipped file starts from."""
-    root = Path(__file__).resolve().parents[1]
+def source_commit(root: Path | None = None) -> str | None:
+    """The commit of the checkout this code runs from (``-dirty`` with tracked files changed outside the data it
+    writes, ``DATA_DIRS``), or None outside one (an installed wheel): what a rebuild of a shipped file starts
+    from."""
+    root = root or Path(__file__).resolve().parents[1]
     if not (root / ".git").exists():
         return None
     try:
         git = ["git", "-C", str(root)]
         head = subprocess.run([*git, "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10, check=True)
-        changed = subprocess.run([*git, "status", "--porcelain", "--untracked-files=no"], capture_output=True,
+        code = ["--", ".", *(f":(exclude){d}" for d in DATA_DIRS)]
+        changed = subprocess.run([*git, "status", "--porcelain", "--untracked-files=no", *code], capture_output=True,
                                  text=True, timeout=10, check=True)  # fmt: skip
     except (OSError, subprocess.SubprocessError):
         return None

@@ -169,3 +169,26 @@ def test_a_build_over_an_earlier_one_is_refused_up_front_and_a_failed_step_is_on
     ledger = Ledger(tmp_path, resume=False)
     with pytest.raises(InputError, match=r"the build stopped at a failed step \(python -c .*\).*--resume"):
         ledger.run(sys.executable, "-c", "raise SystemExit(3)")
+
+
+def test_a_builds_own_outputs_leave_its_commit_clean_and_a_code_change_does_not(tmp_path):
+    """Provenance's commit: a build writes into gaits/ (tracked), and that is not a change to the code that made
+    it; a changed code file is."""
+    import subprocess
+
+    from stoch_pi.fileio import source_commit
+
+    def git(*args):
+        subprocess.run(["git", "-C", str(tmp_path), *args], check=True, capture_output=True)
+
+    (tmp_path / "gaits").mkdir()
+    (tmp_path / "gaits" / "stoch.yaml").write_text("a\n")
+    (tmp_path / "code.py").write_text("x = 1\n")
+    git("init", "-q")
+    git("add", ".")
+    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-q", "-m", "start")
+    (tmp_path / "gaits" / "stoch.yaml").write_text("b\n")
+    clean = source_commit.__wrapped__(tmp_path)
+    assert clean is not None and not clean.endswith("-dirty")
+    (tmp_path / "code.py").write_text("x = 2\n")
+    assert source_commit.__wrapped__(tmp_path) == clean + "-dirty"

@@ -15,9 +15,9 @@
    higher step: ``MODIFIED``)
 5. ``stoch-pi kmp extract``  again, with the reshaped derive specs -> stoch.yaml
 6. every gait walked 10 s in simulation; a gait that falls is left out of the library, and said so.
-7. ``stoch-pi search-turning``  turning synergies, turning response and speed curve for every gait -> stoch.yaml
-   (some searched alone, with their own seed or flags: ``STEERING_SEED_OFFSET``, ``STEERING_FLAGS``; some
-   synergies searched again, longer: ``STEERING_AGAIN``)
+7. ``stoch-pi search-turning``  turning synergies, turning response and speed curve, a gait a step -> stoch.yaml
+   (some with their own seed or flags: ``STEERING_SEED_OFFSET``, ``STEERING_FLAGS``; some synergies searched
+   again, longer: ``STEERING_AGAIN``)
 8. ``stoch-pi bench-randomised --record``  each gait's nominal 60 s speed and its figures over 20 randomised robots
 
 Nothing is written outside ``--out-dir``, which must be given: the tracked ``gaits/`` only when named. Each
@@ -210,11 +210,8 @@ def main(argv: list[str] | None = None) -> int:
     ledger.step(f"verify {out} {scale.verify_seconds:g}", lambda: verify(out, scale.verify_seconds))
     steer = [py, "-m", "stoch_pi", "search-turning", str(out), "--out", str(out)]
     names = [g for g in load_library(out).names() if scale.steered is None or g in scale.steered]
-    alone = [g for g in names if g in STEERING_SEED_OFFSET or g in STEERING_FLAGS]
-    together = [g for g in names if g not in alone]
-    if together:  # (an empty --gaits is every gait)
-        run(*steer, *scale.steering, "--gaits", ",".join(together), "--seed", seed)
-    for gait in alone:  # the scale's flags last: a miniature build overrides a gait's own
+    for gait in names:  # a step each (a gait's search is its own), so a stopped build resumes at the gait; the
+        # scale's flags last: a miniature build overrides a gait's own
         run(*steer, *STEERING_FLAGS.get(gait, ()), *scale.steering, "--gaits", gait,
             "--seed", str(args.seed + STEERING_SEED_OFFSET.get(gait, 0)))  # fmt: skip
     for gait in (g for g in STEERING_AGAIN if g in names):
