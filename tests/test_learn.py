@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.conftest import needs_pybullet
+from tests.conftest import needs_pybullet, stoch_pi
 
 pytestmark = [needs_pybullet, pytest.mark.sim]
 gym = pytest.importorskip("gymnasium")
@@ -239,3 +239,31 @@ def test_ctrl_c_in_a_two_worker_learn_is_one_line_that_says_how_to_resume(tmp_pa
             os.killpg(proc.pid, signal.SIGKILL)
     assert proc.returncode == 130 and "Traceback" not in err, err[-3000:]
     assert "--resume to go on" in err and (tmp_path / "run" / "checkpoint.npz").exists()
+
+
+def test_learning_on_a_profiles_robot_walks_that_robot_and_a_resume_must_keep_it(tmp_path):
+    """``--robot PROFILE``: the environment is that robot (and robots drawn about it): the same rollouts score
+    otherwise than on the model's; a resumed run refuses another robot."""
+    from sim_backend.lab.gym_env import StochEnv
+    from stoch_pi.cli import main
+    from stoch_pi.robot_profile import load_profile
+
+    heavy = tmp_path / "heavy.yaml"
+    heavy.write_text("format: stoch-robot/1\nservo: {kp: 15.0, latency_ms: 10}\npayload_kg: 1.0\n")
+    env = StochEnv("trot", around=load_profile(heavy), randomise=False)
+    env.reset(seed=0)
+    assert env.backend.servo.kp[0] == 15.0 and env.backend._delays[0] == 5
+    env.close()
+    model, profiled = tmp_path / "model", tmp_path / "profiled"
+    assert main(["learn", *TINY, "--workers", "1", "--out", str(model)]) == 0
+    assert stoch_pi("learn", *TINY, "--workers", "1", "--robot", heavy, "--out", profiled).returncode == 0
+
+    def rewards(out):
+        with np.load(out / "checkpoint.npz") as z:
+            return [h["reward_mean"] for h in json.loads(str(z["history"])) if "reward_mean" in h]
+
+    assert rewards(model) != rewards(profiled)  # the same draws of directions and robots, on another robot
+    assert "--robot" in _policy(profiled)["provenance"]["command"]
+    (profiled / "policy.json").unlink()
+    args = ["learn", *TINY, "--workers", "1", "--resume", "--out", str(profiled)]
+    assert main(args) == 2  # the checkpoint was learned on the profile's robot

@@ -25,7 +25,7 @@ from typing import ClassVar
 import gymnasium as gym
 import numpy as np
 
-from sim_backend.backend import SimBackend
+from sim_backend.backend import SimBackend, profile_options
 from sim_backend.lab.randomised import draw
 from stoch_pi import robot
 from stoch_pi.control.odometry import FALL_HEIGHT_M, FALL_UP_Z
@@ -85,6 +85,7 @@ class StochEnv(gym.Env):
         slope_deg: float = 3.0,
         push_n: float = 15.0,
         push_every_s: float = 2.5,
+        around=None,
     ):
         if gait not in GROUPS:
             raise ValueError(f"gait must be one of {', '.join(GROUPS)}, got {gait!r}")
@@ -102,18 +103,21 @@ class StochEnv(gym.Env):
         self.observation_space = gym.spaces.Box(-high, high, dtype=np.float32)
         self.backend: SimBackend | None = None
         self.robot_options: dict = {}
+        self.around = around  # a robot profile: its robot is the nominal one, and the draws are about it
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         self.close()
         rng = self.np_random
-        drawn = draw(rng)
-        opts = {}
+        drawn = draw(rng, self.around)
+        opts = {} if self.around is None else profile_options(self.around)
         for name, (key, nominal) in _DRAWN.items():
             if name in self.randomised:
                 opts[key] = drawn[key]
-            elif nominal is not None:
+            elif nominal is not None and key not in opts:
                 opts[key] = nominal
+        if self.around is not None:  # the profile's servos as drawn about it (latency, offsets)
+            opts["latency_s"], opts["servo_offset_rad"] = drawn["latency_s"], drawn["servo_offset_rad"]
         slope = rng.uniform(-1.0, 1.0) * self.slope_rad
         if "slope" in self.randomised:
             opts["ground_slope_rad"] = slope

@@ -47,6 +47,7 @@ from stoch_pi import robot
 from stoch_pi.cli import Parser, output_dir
 from stoch_pi.errors import InputError
 from stoch_pi.fileio import invoked_command, provenance
+from stoch_pi.robot_profile import load_profile
 
 GAITS = ("trot", "pace", "bound", "gallop")
 LAGGED = {"gallop": ("bound", 0.1)}  # learned as that gait's leg pairs, each right leg this many cycles behind
@@ -138,11 +139,12 @@ def warm_start(gait: str, source: Path, harmonics: int) -> PhasePolicy:
 # ------------------------------------------------------------------------------------------------- rollouts
 
 
-def rollout(policy: PhasePolicy, robot_seed: int, steps: int, w_energy: float) -> float:
-    """One episode's return on a randomised robot."""
+def rollout(policy: PhasePolicy, robot_seed: int, steps: int, w_energy: float, around=None) -> float:
+    """One episode's return on a randomised robot (drawn about the robot profile ``around``, if given)."""
     from sim_backend.lab.gym_env import StochEnv
 
-    env = StochEnv(env_gait(policy.gait), max_steps=steps, w_energy=w_energy, reward_floor_m=0.0, randomise=True)
+    env = StochEnv(env_gait(policy.gait), max_steps=steps, w_energy=w_energy, reward_floor_m=0.0, randomise=True,
+                   around=around)  # fmt: skip
     try:
         env.reset(seed=robot_seed)
         total, phase_step = 0.0, policy.frequency_hz / env.rate_hz
@@ -168,14 +170,18 @@ def shipped_gait(policy: PhasePolicy, components: int = 4):
     return principal_kmps(policy.joint_cycle(128), components)
 
 
-def replay_speed(policy: PhasePolicy, k: int | None, seconds: float) -> tuple[float, bool]:
+def replay_speed(policy: PhasePolicy, k: int | None, seconds: float, around=None) -> tuple[float, bool]:
     """Forward speed (m/s) and whether it fell: the kMP replay through the whole runtime, on randomised robot
-    ``k`` (None: the nominal robot)."""
+    ``k`` (None: the nominal robot), drawn about the robot profile ``around`` if given."""
+    from sim_backend.backend import profile_options
     from sim_backend.lab.foot_path_search import walk_gait
     from sim_backend.lab.randomised import draw
 
     fit = shipped_gait(policy)
-    options = {} if k is None else {"seed": k, **draw(np.random.default_rng(1000 + k))}
+    if k is None:
+        options = {} if around is None else profile_options(around)
+    else:
+        options = {"seed": k, **draw(np.random.default_rng(1000 + k), around)}
     s = walk_gait(fit.P, fit.S, fit.Z, policy.frequency_hz, seconds, **options)
     return s.speed_mps, s.fell
 
@@ -210,8 +216,10 @@ class ArsConfig:
 
 
 class Learner:
-    def __init__(self, gait: str, out: Path, cfg: ArsConfig, seed: int, workers: int, source: Path, log=print):
+    def __init__(self, gait: str, out: Path, cfg: ArsConfig, seed: int, workers: int, source: Path, log=print,
+                 around=None):  # fmt: skip
         self.gait, self.out, self.cfg, self.seed, self.workers, self.log = gait, out, cfg, seed, workers, log
+        self.around = around  # a robot profile: every robot drawn about its robot
         self.start = warm_start(gait, source, cfg.harmonics)
         self.f0, self.shape = self.start.frequency_hz, self.start.W.shape
         self.theta = self.start.theta(self.f0)
@@ -232,7 +240,8 @@ class Learner:
 
     def _settings(self) -> dict:
         """What a resumed run must share with the one it continues (more iterations may be asked for)."""
-        return {k: v for k, v in asdict(self.cfg).items() if k != "iterations"}
+        robot = {} if self.around is None else {"robot": self.around.source}
+        return {k: v for k, v in asdict(self.cfg).items() if k != "iterations"} | robot
 
     def load_checkpoint(self) -> None:
         path = self.out / "checkpoint.npz"
@@ -242,9 +251,11 @@ class Learner:
                                  f"seed {self.seed}")  # fmt: skip
             if "settings" in z.files:  # (older checkpoints did not keep them)
                 saved, now = json.loads(str(z["settings"])), self._settings()
-                changed = sorted(k for k in now if k in saved and saved[k] != now[k])
+                keys = [k for k in now if k in saved] + ["robot"]  # (the model's robot: no key)
+                changed = sorted(k for k in keys if saved.get(k) != now.get(k))
                 if changed:
-                    was = ", ".join(f"--{k.replace('_', '-')} {saved[k]} (now {now[k]})" for k in changed)
+                    was = ", ".join(f"--{k.replace('_', '-')} {saved.get(k, '(none)')} (now {now.get(k, '(none)')})"
+                                    for k in changed)  # fmt: skip
                     raise InputError(f"{path}: --resume continues a run made with {was}: give the same, or another "
                                      "--out")  # fmt: skip
             self.theta, self.iteration = z["theta"], int(z["iteration"])
@@ -254,7 +265,7 @@ class Learner:
 
     def evaluate(self, pool) -> dict:
         robots = EVAL_ROBOTS[: self.cfg.eval_robots]
-        jobs = [(self.policy(self.theta), k, self.cfg.eval_seconds) for k in robots]
+        jobs = [(self.policy(self.theta), k, self.cfg.eval_seconds, self.around) for k in robots]
         return robust_score(pool.map(_replay_job, jobs))
 
     def step(self, pool) -> dict:
@@ -265,7 +276,8 @@ class Learner:
         jobs = []
         for d, k in zip(deltas, robots, strict=True):
             for sign in (1.0, -1.0):
-                jobs.append((self.policy(self.theta + sign * cfg.noise * d), k, cfg.episode_steps, cfg.w_energy))
+                jobs.append((self.policy(self.theta + sign * cfg.noise * d), k, cfg.episode_steps, cfg.w_energy,
+                             self.around))  # fmt: skip
         returns = np.array(pool.map(_rollout_job, jobs)).reshape(cfg.directions, 2)
         order = np.argsort(-returns.max(axis=1), kind="stable")[: cfg.top]
         sigma = returns[order].std()
@@ -392,6 +404,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=output_dir, required=True, help="directory for the checkpoint, log, library, figure")
     p.add_argument("--iterations", type=int, default=d.iterations, help="ARS iterations")
     p.add_argument("--workers", type=int, default=max(1, mp.cpu_count()), help="rollout processes")
+    p.add_argument("--robot", type=Path, metavar="PROFILE", help="learn on this robot (a stoch-robot/1 profile): "
+                   "every rollout and replay on robots drawn about it, within its uncertainties")  # fmt: skip
     p.add_argument("--seed", type=int, default=0, help="the same seed gives the same policy")
     p.add_argument("--directions", type=int, default=d.directions, help="ARS directions per iteration")
     p.add_argument("--top", type=int, help=f"ARS: directions kept per update (default: {d.top}, or all the directions "
@@ -427,8 +441,9 @@ def run(args: argparse.Namespace) -> int:
                     episode_steps=args.episode_steps, eval_every=args.eval_every, eval_seconds=args.eval_seconds,
                     eval_robots=args.eval_robots)  # fmt: skip
     t0 = time.monotonic()
+    around = load_profile(args.robot) if args.robot is not None else None
     learner = Learner(args.gait, args.out, cfg, args.seed, args.workers, args.source,
-                      log=lambda m: print(m, file=sys.stderr, flush=True))  # fmt: skip
+                      log=lambda m: print(m, file=sys.stderr, flush=True), around=around)  # fmt: skip
     policy = learner.run(args.resume)
     best = learner.best
     wall = round(time.monotonic() - t0, 1)
