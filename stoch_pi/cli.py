@@ -477,8 +477,8 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     n = sub.add_parser("identify", help="measure the robot (--record, on its stand) or fit a robot profile to it")
     n.description = ("--record FILE: on the stand, legs free, each joint in turn stepped and swept while the others "
                      "hold, every tick to FILE's telemetry (--ground: standing on the floor, a slow squat). "
-                     "TELEMETRY... --out PROFILE: fit a stoch-robot/1 "
-                     "profile (servo stiffness, damping, no-load speed, latency, offset per joint, with their "
+                     "TELEMETRY... --out PROFILE: fit a stoch-robot/1 profile (servo stiffness, damping, "
+                     "no-load speed, latency, offset per joint; the payload from the ground part's; with their "
                      "uncertainties) to such telemetry (needs stoch-pi-sim).")  # fmt: skip
     n.add_argument("telemetry", nargs="*", type=Path, help="the routine's telemetry to fit")
     n.add_argument("--record", type=output_file, metavar="FILE", help="run the routine, its telemetry to FILE")
