@@ -405,3 +405,117 @@ def tick_verdict(share_p99: float, rate_hz: float) -> str:
 
 def _peak_rss_mb() -> float:
     return round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)
+
+
+def bench_consoles(library: Path | None, repeats: int, seconds: float = 4.0, rate_hz: float = 100.0) -> dict:
+    """``tick_compute_us_p50``/``p99`` with each console connected, side by side: the real-time loop on the null
+    backend, walking, for ``seconds`` with nothing connected, with a gamepad (its events at 250 Hz, the deadman
+    held and the stick always moving, fed through the reader the device thread uses), with the phone page (a
+    WebSocket client holding the joystick: ``vel`` at 20 Hz, and the page's 10 Hz status), and with both; the
+    four in turn, ``repeats`` times, medians. What a tick costs is read → write (the loop's own compute
+    figure: the inbox with the consoles' requests included, the waits between ticks not)."""
+    kinds = ["none"]
+    try:
+        import evdev  # noqa: F401
+
+        kinds.append("gamepad")
+    except ImportError:
+        print("bench: no evdev: the gamepad's figure is left out", file=sys.stderr)
+    try:
+        import websockets  # noqa: F401
+
+        kinds += ["page", "gamepad+page"] if "gamepad" in kinds else ["page"]
+    except ImportError:
+        print("bench: no websockets: the page's figure is left out", file=sys.stderr)
+    p50: dict[str, list[float]] = {k: [] for k in kinds}
+    p99: dict[str, list[float]] = {k: [] for k in kinds}
+    for _ in range(repeats):
+        for kind in kinds:
+            times = _ticks_with(kind, library, rate_hz, seconds)
+            p50[kind].append(np.percentile(times, 50))
+            p99[kind].append(np.percentile(times, 99))
+    out = {}
+    for kind in kinds:
+        name = kind.replace("+", "_and_")
+        out[f"tick_compute_us_p50_{name}"] = round(float(statistics.median(p50[kind])), 2)
+        out[f"tick_compute_us_p99_{name}"] = round(float(statistics.median(p99[kind])), 2)
+    return out
+
+
+def _ticks_with(kind: str, library: Path | None, rate_hz: float, seconds: float) -> np.ndarray:
+    """Each tick's read -> write time (us) of a real-time walking loop with these consoles connected."""
+    import threading
+
+    from stoch_pi.console.arbiter import Arbiter
+
+    rt = walking_runtime(library, rate_hz, realtime=True)
+    rt.run(3.0)  # the soft start: walking at full amplitude before it is timed
+    times: list[float] = []
+
+    def observe(record) -> None:
+        times.append(record.compute_s * 1e6)
+
+    rt.observers.append(observe)
+    arbiter, stop = Arbiter(), threading.Event()
+    helpers = []
+    if "gamepad" in kind:
+        helpers.append(threading.Thread(target=_feed_gamepad, args=(rt, arbiter, stop), daemon=True))
+    if "page" in kind:
+        helpers.append(threading.Thread(target=_hold_the_page, args=(rt, arbiter, stop), daemon=True))
+    for h in helpers:
+        h.start()
+    try:
+        rt.run(seconds)
+    finally:
+        stop.set()
+        for h in helpers:
+            h.join(5.0)
+    return np.array(times)
+
+
+def _feed_gamepad(rt, arbiter, stop) -> None:
+    """What the gamepad's thread does with a controller whose stick never rests: 250 events a second."""
+    import math
+
+    from evdev import InputEvent, ecodes
+
+    from stoch_pi.console.gamepad import LAYOUTS, Gamepad, Link
+
+    link = Link(rt, arbiter)
+    layout = LAYOUTS["xbox"]
+    pad = Gamepad(layout, link, time.monotonic() - 1.0, {})
+    pad.feed(InputEvent(0, 0, ecodes.EV_KEY, layout.code("deadman"), 1), time.monotonic())
+    k = 0
+    while not stop.is_set():
+        now = time.monotonic()
+        k += 1
+        for code, value in ((ecodes.ABS_Y, -20000 - int(8000 * math.sin(k / 50))),
+                            (ecodes.ABS_X, int(6000 * math.sin(k / 70))), (ecodes.SYN_REPORT, 0)):  # fmt: skip
+            kind = ecodes.EV_SYN if code == ecodes.SYN_REPORT else ecodes.EV_ABS
+            pad.feed(InputEvent(0, 0, kind, code, value), now)
+        link.poll(now)
+        time.sleep(0.004)
+
+
+def _hold_the_page(rt, arbiter, stop) -> None:
+    """The phone page's server with a page holding the joystick: vel at 20 Hz, its status pushes read."""
+    from websockets.sync.client import connect
+
+    from stoch_pi.console.tcp import listen_socket
+    from stoch_pi.console.web import HEARTBEAT_S, WebConsole
+
+    console = WebConsole(rt, listen_socket("127.0.0.1", 0), None, arbiter).start()
+    where = f"127.0.0.1:{console.address[1]}"
+    vx = rt.controller.fastest_mps() / 2
+    try:
+        with connect(f"ws://{where}/ws", origin=f"http://{where}") as ws:
+            while not stop.is_set():
+                ws.send(f"vel {vx:.2f} 3")
+                end = time.monotonic() + HEARTBEAT_S
+                while (left := end - time.monotonic()) > 0:
+                    try:
+                        ws.recv(timeout=left)
+                    except TimeoutError:
+                        break
+    finally:
+        console.close()

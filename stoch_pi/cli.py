@@ -177,7 +177,8 @@ def cmd_gaits_show(args: argparse.Namespace) -> int:
 
 
 _RUN_FLAGS = ("backend", "gait", "mode", "seconds", "rate_hz", "library", "calibration", "seed", "record",
-              "telemetry", "listen", "token_file", "deadman_s", "speed", "turn", "course", "robot")  # fmt: skip
+              "telemetry", "listen", "token_file", "deadman_s", "speed", "turn", "course", "robot", "gamepad",
+              "gamepad_map", "web")  # fmt: skip
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -198,7 +199,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     if options.record is not None and endless:  # a course ends by itself: it may be recorded
         raise InputError("--record needs --seconds (or --course): a recording runs lockstep (rendering is slower "
                          "than real time)")  # fmt: skip
-    if simulated and not options.realtime and options.record is None and (options.listen or endless):
+    consoles = options.listen or options.web or options.gamepad
+    if simulated and not options.realtime and options.record is None and (consoles or endless):
         # a console, or a person watching a run with no end, needs the robot's own pace: lockstep would race
         options = dataclasses.replace(options, realtime=True)
     if options.keyboard:
@@ -287,7 +289,9 @@ def cmd_doctor(args: argparse.Namespace) -> int:
     if calibration is None:
         calibration = emulated_calibration() if args.backend == "emulated" else Path("/etc/stoch-pi/calibration.yaml")
     with lock_if_robot(args.backend):  # its chip probes are refused while a runtime drives the robot
-        checks = run_doctor(args.backend, calibration, robot_path=args.robot)
+        service = Path("/etc/stoch-pi/config.yaml")  # the service's, where there is one
+        config = args.config or (service if args.backend == "hardware" and service.exists() else None)
+        checks = run_doctor(args.backend, calibration, robot_path=args.robot, config_path=config)
     for check in checks:
         print(check.line())
     ok = all_passed(checks)
@@ -331,6 +335,11 @@ def cmd_bench(args: argparse.Namespace) -> int:
         from stoch_pi.soak import run_soak
 
         result = run_soak(args.soak_hours, args.rate)
+    elif args.consoles:
+        from stoch_pi.bench import bench_consoles
+
+        result = {"machine": os.uname().machine, "repeats": args.repeats,
+                  **bench_consoles(args.library, args.repeats, rate_hz=args.rate)}  # fmt: skip
     else:
         result = run_bench(
             library=args.library,
@@ -450,6 +459,16 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
         help="with --listen, stand after S s without a motion command (default 2; 0 turns it off)",
     )
     r.add_argument("--keyboard", action="store_true", help="drive the robot from this terminal")
+    r.add_argument(
+        "--gamepad",
+        nargs="?",
+        const="auto",
+        metavar="DEVICE",
+        help="drive it from a gamepad (evdev): "
+        "the first known one, or this /dev/input/eventN; hold L1/LB to move (README: a gamepad)",
+    )
+    r.add_argument("--gamepad-map", type=Path, metavar="FILE", help="a YAML layout for the gamepad")
+    r.add_argument("--web", metavar="HOST:PORT", help="serve the phone page (127.0.0.1 unless --token-file)")
     r.add_argument("--speed", type=flag("speed"), help="initial frequency scale, 0.3..1.5 (default 1)")
     r.add_argument("--turn", type=flag("turn"), help="initial yaw rate, deg/s, + = left (capped per gait; default 0)")
     r.add_argument("--course", help="walk a course by dead reckoning (velocity and heading, no position feedback): "
@@ -518,6 +537,8 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     )
     d.add_argument("--robot", type=Path, metavar="PROFILE", help="this robot's profile: are the gaits verified on "
                    "a robot like it (docs/robot-profile.md)")  # fmt: skip
+    d.add_argument("--config", type=Path, help="the run configuration whose gamepad and phone page to check "
+                   "(default /etc/stoch-pi/config.yaml on hardware)")  # fmt: skip
     d.set_defaults(func=cmd_doctor)
 
     b = sub.add_parser("bench", help="the runtime's own figures on this machine")
@@ -534,6 +555,8 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
         metavar="H",
         help="instead: H hours of loop time with telemetry (lockstep), RSS start/end, rows after kill -9",
     )
+    b.add_argument("--consoles", action="store_true", help="instead: the tick with no console, a gamepad, the "
+                   "phone page and both connected, side by side (real time, 4 s each a repeat)")  # fmt: skip
     b.set_defaults(func=cmd_bench)
     for name, (_, summary) in lab.items():
         sub.add_parser(name, help=summary, add_help=False)

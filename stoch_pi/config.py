@@ -14,6 +14,9 @@
     token_file: /etc/stoch-pi/token
     deadman_s: 2.0             # in walk, stop if no console command for this long (the default with listen;
                                # 0 turns it off)
+    gamepad: auto              # a controller (evdev): auto, the first known one, or a device path
+    gamepad_map: /etc/stoch-pi/gamepad.yaml  # its layout, overridden (stoch_pi/console/gamepad.py)
+    web: 0.0.0.0:8080          # the phone page; another address than loopback needs token_file
     safety: {tilt_limit_deg: 40, tracking_limit_deg: 30, tracking_window_s: 0.5, stale_ticks: 5, overrun_limit: 10}
     controller: {blend_cycles: 1, soft_start_speed_deg_s: 60, heading_gain: 3.0, yaw_feedback_max_deg_s: 25}
                                # and hold_heading: true (walk straight on the IMU; false: open loop until a turn)
@@ -61,6 +64,9 @@ class RunOptions:
     telemetry_max_mb: int = 64
     output_enable_gpio: int | None = None
     keyboard: bool = False
+    gamepad: str | None = None  # "auto" (the first known controller) or an evdev device path
+    gamepad_map: Path | None = None  # a YAML mapping that overrides the controller's layout
+    web: str | None = None  # HOST:PORT of the phone page
     speed: float | None = None  # initial frequency scale
     turn: float | None = None  # initial yaw-rate command, deg/s
     course: str | None = None  # e.g. square:2 (stoch_pi.course)
@@ -108,7 +114,7 @@ _FILE_KEYS = {
     "backend": str, "gait": str, "mode": str, "rate_hz": float, "library": Path, "calibration": Path,
     "telemetry": Path, "listen": str, "token_file": Path, "deadman_s": float, "seed": int, "realtime": bool,
     "telemetry_max_mb": int, "output_enable_gpio": int, "speed": float, "turn": float, "seconds": float,
-    "robot": Path,
+    "robot": Path, "gamepad": str, "gamepad_map": Path, "web": str,
 }  # fmt: skip
 _CONTROLLER_KEYS = {"blend_cycles": "blend_cycles", "soft_start_speed_deg_s": "soft_start_speed",
                     "speed_rate": "speed_rate"}  # fmt: skip

@@ -7,7 +7,9 @@ so a fault injected into an emulated chip shows here as it would on the robot.
 
 from __future__ import annotations
 
+import contextlib
 import importlib
+import importlib.util
 import math
 import os
 import platform
@@ -204,6 +206,58 @@ def robot_check(path: Path) -> Check:
                  f"walk them on it in simulation first: stoch-pi bench-randomised --robot {path}")  # fmt: skip
 
 
+def _addresses() -> list[str]:
+    """This machine's IPv4 addresses, as a phone on its network would reach it."""
+    with contextlib.suppress(OSError, subprocess.SubprocessError):
+        out = subprocess.run(["hostname", "-I"], capture_output=True, text=True, timeout=5).stdout.split()
+        return [a for a in out if "." in a] or ["127.0.0.1"]
+    return ["127.0.0.1"]
+
+
+def consoles(config_path: Path | None) -> list[Check]:
+    """The gamepad connected now, and the phone page's address, as the service's configuration sets them."""
+    from stoch_pi.config import RunOptions, load_config
+    from stoch_pi.console.tcp import parse_listen
+
+    options = RunOptions()
+    if config_path is not None:
+        try:
+            options = load_config(config_path)
+        except StochError as exc:
+            return [Check("configuration", FAIL, str(exc), "fix it: every key is in stoch_pi/config.py")]
+    return [gamepad_check(options), web_check(options, parse_listen)]
+
+
+def gamepad_check(options) -> Check:
+    wanted = WARN if options.gamepad else OK  # not asked for: only said
+    try:
+        from stoch_pi.console.gamepad import find_gamepads
+    except ImportError:
+        return Check("gamepad", wanted, "evdev not installed",
+                     "pip install 'stoch-pi[gamepad]' (or apt install python3-evdev)")  # fmt: skip
+    found = find_gamepads()
+    if found:
+        pads = "; ".join(f"{name} at {path} (layout {layout.name})" for path, name, layout in found)
+        return Check("gamepad", OK, pads)
+    unreadable = [str(p) for p in sorted(Path("/dev/input").glob("event*")) if not os.access(p, os.R_OK)]
+    if unreadable:
+        return Check("gamepad", wanted, f"cannot read {len(unreadable)} input devices ({unreadable[0]}...)",
+                     "sudo usermod -aG input $USER, then log in again")  # fmt: skip
+    return Check("gamepad", wanted, "no known controller connected",
+                 "pair one with bluetoothctl (README: a gamepad), or plug it in")  # fmt: skip
+
+
+def web_check(options, parse_listen) -> Check:
+    if not options.web:
+        return Check("phone page", OK, "off (web: HOST:PORT in the configuration, or run --web)")
+    if importlib.util.find_spec("websockets") is None:
+        return Check("phone page", FAIL, f"web: {options.web} but websockets is not installed",
+                     "pip install 'stoch-pi[web]'")  # fmt: skip
+    host, port = parse_listen(options.web, "web")
+    hosts = _addresses() if host in ("0.0.0.0", "::") else [host]
+    return Check("phone page", OK, " or ".join(f"http://{h}:{port}/" for h in hosts))
+
+
 def service() -> list[Check]:
     if not UNIT.exists():
         return [Check("service unit", WARN, f"{UNIT} not installed", "stoch-pi install-service (see --dry-run)")]
@@ -214,7 +268,8 @@ def service() -> list[Check]:
     return [Check("service unit", OK, f"{UNIT} installed; stoch-pi is {state}")]
 
 
-def run_doctor(backend: str, calibration_path: Path | None, rig=None, robot_path: Path | None = None) -> list[Check]:
+def run_doctor(backend: str, calibration_path: Path | None, rig=None, robot_path: Path | None = None,
+               config_path: Path | None = None) -> list[Check]:  # fmt: skip
     """Every check, in order. ``rig``: an open emulated backend to probe instead of making one (tests)."""
     from stoch_pi.calibration import load_calibration
     from stoch_pi.data import shipped_dir
@@ -243,6 +298,7 @@ def run_doctor(backend: str, calibration_path: Path | None, rig=None, robot_path
             smbus.close()
     if robot_path is not None:
         checks.append(robot_check(robot_path))
+    checks += consoles(config_path)
     checks += service()
     return checks
 

@@ -24,6 +24,9 @@ calibration: /etc/stoch-pi/calibration.yaml
 telemetry: /var/lib/stoch-pi/telemetry.npz
 listen: 127.0.0.1:7600
 deadman_s: 2.0
+# gamepad: auto          # a paired controller (pip install 'stoch-pi[gamepad]'); hold L1/LB to move
+# web: 0.0.0.0:8080      # the phone page (pip install 'stoch-pi[web]'); off loopback it needs token_file
+# token_file: /etc/stoch-pi/token
 telemetry_max_mb: 64
 safety: {tilt_limit_deg: 40, tracking_limit_deg: 30, tracking_window_s: 0.5, stale_ticks: 5, overrun_limit: 10}
 controller: {blend_cycles: 1, soft_start_speed_deg_s: 60}
@@ -31,7 +34,7 @@ controller: {blend_cycles: 1, soft_start_speed_deg_s: 60}
 
 NEXT_STEPS = """\
 Then, as root:
-  useradd --system --no-create-home --groups i2c,spi,gpio stoch
+  useradd --system --no-create-home --groups i2c,spi,gpio,input stoch
   stoch-pi calibrate --backend hardware --out /etc/stoch-pi/calibration.yaml   # if not done yet
   echo 'dtparam=i2c_arm_baudrate=400000' >> /boot/firmware/config.txt   # 400 kHz I2C (Bookworm's path)
   systemctl daemon-reload && systemctl enable --now stoch-pi

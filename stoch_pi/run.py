@@ -25,6 +25,7 @@ from pathlib import Path
 
 from stoch_pi.calibration import load_calibration
 from stoch_pi.config import RunOptions
+from stoch_pi.console.arbiter import Arbiter
 from stoch_pi.console.tcp import TcpConsole, check_bind, listen_socket, parse_listen, read_token
 from stoch_pi.control.controller import Controller, Mode, limit_mps
 from stoch_pi.control.loop import Runtime, TickRecord
@@ -164,6 +165,8 @@ def run(options: RunOptions, routine=None) -> dict:
         host, port = parse_listen(options.listen)
         check_bind(host, token)
         console_args = (host, port, token)
+    web_address = _web_address(options.web, token) if options.web else None
+    gamepad_layout = _gamepad_layout(options) if options.gamepad or options.gamepad_map else None
     controller = Controller(library, options.gait, options.controller)
     if options.speed is not None:
         controller.request_speed(options.speed)
@@ -186,6 +189,9 @@ def run(options: RunOptions, routine=None) -> dict:
         if console_args is not None:  # bound before the backend opens: a port in use touches nothing
             host, port, token = console_args
             console_args = (claims.enter_context(listen_socket(host, port)), token)
+        consoles = Consoles(console_args, token, gamepad_layout)
+        if web_address is not None:
+            consoles.web_listener = claims.enter_context(listen_socket(*web_address))
         notifier = Notifier()
         marker = FaultMarker(os.environ.get("STATE_DIRECTORY", "").split(":")[0])
         mode = options.start_mode()
@@ -196,7 +202,7 @@ def run(options: RunOptions, routine=None) -> dict:
         log.debug("settings: %s", options.summary())
         try:
             driver = course or (routine(controller) if routine is not None else None)
-            summary = _run(options, library, controller, notifier, telemetry, console_args, driver, mode, marker)
+            summary = _run(options, library, controller, notifier, telemetry, consoles, driver, mode, marker)
         except BaseException as exc:
             if not isinstance(exc, InputError):
                 marker.leave(f"{type(exc).__name__}: {exc}")
@@ -207,9 +213,77 @@ def run(options: RunOptions, routine=None) -> dict:
     return summary
 
 
-def _run(options: RunOptions, library, controller, notifier, telemetry, console_args, driver, mode, marker) -> dict:
+def _web_address(text: str, token: str | None) -> tuple[str, int]:
+    try:
+        import websockets  # noqa: F401
+    except ImportError:
+        raise InputError("--web needs the websockets library: pip install 'stoch-pi[web]'") from None
+    host, port = parse_listen(text, "--web")
+    check_bind(host, token)
+    return host, port
+
+
+def _gamepad_layout(options: RunOptions):
+    """The mapping file's layout (None: the device's own), checked before anything moves."""
+    try:
+        from stoch_pi.console.gamepad import load_layout
+    except ImportError:
+        raise InputError(
+            "--gamepad needs evdev: pip install 'stoch-pi[gamepad]' (or apt install python3-evdev)"
+        ) from None
+    return load_layout(options.gamepad_map) if options.gamepad_map else None
+
+
+class Consoles:
+    """Every console a run serves, on one arbiter: the TCP console, the phone page, the gamepad, the keyboard."""
+
+    def __init__(self, tcp_args, token: str | None, gamepad_layout):
+        self.tcp_args, self.token, self.gamepad_layout = tcp_args, token, gamepad_layout
+        self.web_listener = None
+        self.arbiter = Arbiter()
+        self._closing: list = []
+        self._stop = threading.Event()
+
+    def start(self, runtime: Runtime, options: RunOptions) -> None:
+        if self.tcp_args is not None:
+            listener, token = self.tcp_args
+            deadman = options.console_deadman_s()
+            tcp = TcpConsole(runtime, token=token, deadman_s=deadman, listener=listener, arbiter=self.arbiter)
+            self._closing.append(tcp.start())
+            log.info("console on %s:%d (deadman %s)", *tcp.address, f"{deadman:g} s" if deadman else "off")
+        if self.web_listener is not None:
+            from stoch_pi.console.web import WebConsole
+
+            web = WebConsole(runtime, self.web_listener, self.token, self.arbiter)
+            self._closing.append(web.start())
+            log.info("phone page on http://%s:%d/", *web.address)
+        if options.gamepad:
+            from stoch_pi.console.gamepad import Link, run_device
+
+            device = None if options.gamepad == "auto" else options.gamepad
+            link = Link(runtime, self.arbiter)
+            pad = threading.Thread(target=run_device, args=(link, self._stop.is_set, device, self.gamepad_layout),
+                                   name="gamepad", daemon=True)  # fmt: skip
+            pad.start()
+            self._closing.append(pad)
+
+    def start_keyboard(self, runtime: Runtime) -> None:
+        from stoch_pi.console.keyboard import run_in_process
+
+        keyboard = threading.Thread(target=run_in_process, args=(runtime, self.arbiter), name="keyboard", daemon=True)
+        keyboard.start()
+
+    def close(self) -> None:
+        self._stop.set()
+        for each in reversed(self._closing):
+            if isinstance(each, threading.Thread):
+                each.join(timeout=2.0)
+            else:
+                each.close()
+
+
+def _run(options: RunOptions, library, controller, notifier, telemetry, consoles, driver, mode, marker) -> dict:
     course = driver if isinstance(driver, CourseDriver) else None
-    console = None
     with open_backend(options.backend, **_backend_options(options)) as backend:
         log.info("starting on the %s backend: %s at %s Hz, %s after the soft start%s%s", backend.name, options.gait,
                  f"{options.rate_hz:g}", mode, f", {options.seconds:g} s" if options.seconds else "",
@@ -229,20 +303,12 @@ def _run(options: RunOptions, library, controller, notifier, telemetry, console_
                 sim.mark_points(course.course.waypoints)
         stop = runtime.stop_requested
         previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in STOP_SIGNALS}
-        keyboard = None
         try:
-            if console_args is not None:
-                listener, token = console_args
-                deadman = options.console_deadman_s()
-                console = TcpConsole(runtime, token=token, deadman_s=deadman, listener=listener).start()
-                log.info("console on %s:%d (deadman %s)", *console.address, f"{deadman:g} s" if deadman else "off")
+            consoles.start(runtime, options)
             _start(runtime, mode)
             notifier.ready(f"{backend.name}: {options.gait}")
             if options.keyboard:
-                from stoch_pi.console.keyboard import run_in_process
-
-                keyboard = threading.Thread(target=run_in_process, args=(runtime,), name="keyboard", daemon=True)
-                keyboard.start()
+                consoles.start_keyboard(runtime)
             runtime.run(options.seconds, until=None if driver is None else _driver_over(driver))
             ran_s = runtime.t + backend.period
             notifier.stopping()
@@ -251,8 +317,7 @@ def _run(options: RunOptions, library, controller, notifier, telemetry, console_
         finally:
             for sig, handler in previous.items():
                 signal.signal(sig, handler)
-            if console is not None:
-                console.close()
+            consoles.close()
             notifier.close()
         stats = runtime.clock.stats.summary()
         summary = {

@@ -78,3 +78,19 @@ def test_a_gyro_that_is_not_at_rest_is_a_warning_that_says_what_it_costs():
     gyro = {c.name: c for c in checks}["gyro at rest"]
     assert gyro.verdict == WARN and "moved while it was measured" in gyro.detail and "open loop" in gyro.advice
     assert all_passed(checks)
+
+
+def test_the_phone_page_and_the_gamepad_are_reported_as_the_configuration_sets_them(tmp_path):
+    from stoch_pi.config import RunOptions
+    from stoch_pi.console.tcp import parse_listen
+    from stoch_pi.doctor import FAIL, OK, WARN, consoles, web_check
+
+    config = tmp_path / "config.yaml"
+    config.write_text("web: 127.0.0.1:8080\ngamepad: auto\n")
+    web = next(c for c in consoles(config) if c.name == "phone page")
+    assert web.verdict == OK and web.detail == "http://127.0.0.1:8080/"
+    pad = next(c for c in consoles(config) if c.name == "gamepad")
+    assert pad.verdict in (OK, WARN) and pad.detail  # OK where a known controller is connected
+    config.write_text("web: [nope]\n")
+    assert consoles(config)[0].verdict == FAIL and "web" in consoles(config)[0].detail
+    assert web_check(RunOptions(), parse_listen).detail.startswith("off")

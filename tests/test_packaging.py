@@ -68,7 +68,7 @@ def test_the_robots_wheel_carries_the_runtime_and_its_data_only(wheels):
     names = set(zipfile.ZipFile(wheels[0]).namelist())
     for needed in ("stoch_pi/_data/gaits/stoch.yaml", "stoch_pi/_data/calibration/emulated.yaml",
                    "stoch_pi/_data/calibration/template.yaml", "stoch_pi/_data/systemd/stoch-pi.service",
-                   "stoch_pi/cli.py", "stoch_pi/hal/pca9685.py"):  # fmt: skip
+                   "stoch_pi/cli.py", "stoch_pi/hal/pca9685.py", "stoch_pi/console/page.html"):  # fmt: skip
         assert needed in names, needed
     assert not [n for n in names if n.startswith("sim_backend")]
     assert not [n for n in names if n.startswith("stoch_pi/_data/gaits/sources")]  # the robot needs the library only

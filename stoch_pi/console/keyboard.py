@@ -153,11 +153,11 @@ def run_tcp(host: str, port: int, token: str | None = None) -> None:
         link.close()
 
 
-def run_in_process(runtime) -> None:
+def run_in_process(runtime, arbiter=None) -> None:
     """The keyboard for a loop in this process; quitting the screen stops the run."""
     from stoch_pi.console.protocol import handle_line
 
     try:
-        curses.wrapper(_screen, lambda line: handle_line(line, runtime))
+        curses.wrapper(_screen, lambda line: handle_line(line, runtime, "keyboard", arbiter))
     finally:
         runtime.stop_requested.set()

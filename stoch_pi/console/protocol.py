@@ -31,6 +31,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from stoch_pi.console.arbiter import Arbiter
 from stoch_pi.control.clock import StatsSnapshot
 from stoch_pi.control.controller import MAX_TURN_DEG_S
 from stoch_pi.errors import InputError
@@ -144,14 +145,20 @@ def apply(request: Request, runtime) -> dict:
     return {"ok": True, "command": cmd, "mode": str(c.mode), "gait": c.gait, **extra}
 
 
-def in_tick(request: Request) -> Callable[[object], dict]:
-    """What the loop runs for a parsed request: its reply, an InputError (an unknown gait...) as a refusal."""
+def in_tick(request: Request, source: str = "console", arbiter: Arbiter | None = None) -> Callable[[object], dict]:
+    """What the loop runs for a parsed request from ``source``: the arbiter's say first (when consoles share the
+    robot), then its reply; an InputError (an unknown gait, a refusal...) is a refusal that changed nothing."""
 
     def run_in_tick(rt) -> dict:
         try:
-            return apply(request, rt)
+            if arbiter is not None:
+                arbiter.admit(source, request.command, request.argument)
+            reply = apply(request, rt)
         except InputError as exc:  # nothing changed
             return {"ok": False, "error": str(exc)}
+        if arbiter is not None:
+            arbiter.applied(source, request.command)
+        return reply
 
     return run_in_tick
 
@@ -164,7 +171,7 @@ def finish(reply: dict) -> dict:
     return reply
 
 
-def handle_line(line: bytes | str, runtime) -> dict:
+def handle_line(line: bytes | str, runtime, source: str = "console", arbiter: Arbiter | None = None) -> dict:
     """Parse, apply at the next tick and wait; every failure is an {"ok": false} reply, never an exception."""
     try:
         request = parse(line, runtime.controller.config.speed_range)
@@ -172,4 +179,4 @@ def handle_line(line: bytes | str, runtime) -> dict:
         return {"ok": False, "error": str(exc)}
     if request.command == "quit":
         return {"ok": True, "bye": True}
-    return finish(runtime.submit(in_tick(request)))
+    return finish(runtime.submit(in_tick(request, source, arbiter)))

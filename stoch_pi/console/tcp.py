@@ -40,6 +40,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from stoch_pi.console.arbiter import Arbiter
 from stoch_pi.console.protocol import MAX_LINE, encode, finish, in_tick, parse
 from stoch_pi.errors import InputError
 from stoch_pi.fileio import read_text
@@ -146,11 +147,13 @@ class TcpConsole:
         auth_timeout_s: float = 2.0,
         write_timeout_s: float = 2.0,
         listener: socket.socket | None = None,
+        arbiter: Arbiter | None = None,
     ):
         if listener is not None:
             host = listener.getsockname()[0]
         check_bind(host, token)
         self.runtime = runtime
+        self.arbiter = arbiter or Arbiter()
         self.token = token
         self.max_clients = max_clients
         self.idle_timeout_s = idle_timeout_s
@@ -337,7 +340,7 @@ class TcpConsole:
             self._reply(client, {"ok": True, "bye": True})
             self._close_after_reply(client)
             return
-        client.pending = self.runtime.submit_nowait(in_tick(request), on_done=self._wake)
+        client.pending = self.runtime.submit_nowait(in_tick(request, "tcp console", self.arbiter), on_done=self._wake)
         client.pending_line = line.decode("ascii", "replace").strip()
         client.pending_since = time.monotonic()
 
@@ -403,8 +406,16 @@ class TcpConsole:
         if self.deadman_s is not None and now - self._last_command > self.deadman_s:
             from stoch_pi.control.controller import Mode
 
-            if self.runtime.controller.mode is Mode.WALK:
-                self.runtime.submit_nowait(lambda rt: rt.controller.request_mode(Mode.STAND) or {"ok": True})
-                self.deadman_trips += 1
-                log.warning("deadman: no motion command for %g s: stand", self.deadman_s)
+            if self.runtime.controller.mode is Mode.WALK and self.arbiter.driver in (None, "tcp console"):
+                self.runtime.submit_nowait(self._deadman_stand)
             self._last_command = now
+
+    def _deadman_stand(self, rt) -> dict:
+        """In the tick: stand, if the walk is still this console's (a gamepad may have taken over meanwhile)."""
+        from stoch_pi.control.controller import Mode
+
+        if self.arbiter.driver in (None, "tcp console") and rt.controller.mode is Mode.WALK:
+            rt.controller.request_mode(Mode.STAND)
+            self.deadman_trips += 1
+            log.warning("deadman: no motion command for %g s: stand", self.deadman_s)
+        return {"ok": True}

@@ -403,7 +403,14 @@ class Controller:
             "fault": self.fault_reason or None,
             "pose_move": self.pose_move,  # soft start, rest: not walking
             "vx_mps": self._expected_vx(),  # forward speed the gait's measured speed curve gives now (None: none)
+            "vel_max": self._vel_max(),  # what vel takes for this gait: its fastest m/s and yaw rate (None: none)
         }
+
+    def _vel_max(self) -> tuple[float, float] | None:
+        gait = self.library[self.gait]
+        if gait.turning is None or gait.speed_curve is None:
+            return None
+        return (math.floor(self.fastest_mps() * 1000.0) / 1000.0, gait.turning.max_yaw_rate_deg_s)  # as limit_mps
 
     def _expected_vx(self) -> float | None:
         gait = self.library[self.gait]  # the gait require_steering reads (a switch to it may be queued)
