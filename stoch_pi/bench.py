@@ -58,16 +58,17 @@ def bench_gait_eval(library: Path | None, repeats: int) -> dict[str, Any]:
 
 
 def _vel_command_us(path: Path, repeats: int) -> dict[str, Any]:
-    """A console ``vel`` is applied inside a tick (held arrow keys send one per key repeat): the first one a gait
-    gets in a run (its cadences' turning worked out, on a freshly loaded library) and the ones after, on the
-    first gait that can be steered."""
+    """A console ``vel`` is applied inside a tick: the first one a gait gets in a run (its cadences' turning
+    worked out, on a freshly loaded library), a new one after it (another speed: the cadence searched), and one
+    given again (a joystick's heartbeat, a held key: the cadence remembered), on the first gait that can be
+    steered."""
     from stoch_pi.control.controller import Controller
     from stoch_pi.gait_file import load_library
 
     lib = load_library(path)
     gait = next((g.name for g in lib if g.turning is not None and g.speed_curve is not None), None)
     if gait is None:
-        return {"vel_first_command_us": None, "vel_command_us": None}
+        return {"vel_first_command_us": None, "vel_new_command_us": None, "vel_repeated_command_us": None}
     vx = 0.5 * Controller(lib, gait).fastest_mps()
     wz = 0.5 * lib[gait].turning.max_yaw_rate_deg_s
     firsts = []
@@ -76,9 +77,12 @@ def _vel_command_us(path: Path, repeats: int) -> dict[str, Any]:
         t0 = time.perf_counter()
         c.request_velocity(vx, wz)
         firsts.append(time.perf_counter() - t0)
+    step = itertools.count(1)
+    new = _per_call_us(lambda: c.request_velocity(vx * (1.0 - 1e-5 * (next(step) % 4000)), wz), 200, repeats)
     signs = itertools.cycle((1.0, -1.0))
-    after = _per_call_us(lambda: c.request_velocity(vx, next(signs) * wz), 200, repeats)
-    return {"vel_first_command_us": round(statistics.median(firsts) * 1e6, 1), "vel_command_us": round(after, 1)}
+    again = _per_call_us(lambda: c.request_velocity(vx, next(signs) * wz), 200, repeats)
+    return {"vel_first_command_us": round(statistics.median(firsts) * 1e6, 1),
+            "vel_new_command_us": round(new, 1), "vel_repeated_command_us": round(again, 1)}  # fmt: skip
 
 
 def walking_runtime(library: Path | None, rate_hz: float, realtime: bool, gait: str = "trot", steering=True):
@@ -407,13 +411,20 @@ def _peak_rss_mb() -> float:
     return round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)
 
 
-def bench_consoles(library: Path | None, repeats: int, seconds: float = 4.0, rate_hz: float = 100.0) -> dict:
-    """``tick_compute_us_p50``/``p99`` with each console connected, side by side: the real-time loop on the null
-    backend, walking, for ``seconds`` with nothing connected, with a gamepad (its events at 250 Hz, the deadman
-    held and the stick always moving, fed through the reader the device thread uses), with the phone page (a
-    WebSocket client holding the joystick: ``vel`` at 20 Hz, and the page's 10 Hz status), and with both; the
-    four in turn, ``repeats`` times, medians. What a tick costs is read → write (the loop's own compute
-    figure: the inbox with the consoles' requests included, the waits between ticks not)."""
+def bench_consoles(library: Path | None, repeats: int, seconds: float = 1.0, rate_hz: float = 100.0) -> dict:
+    """``tick_compute_us_p50_KIND``/``p99``: the loop's own read -> write time per tick (the consoles' requests
+    it applies included, the waits between ticks not), real time on the null backend, walking, with nothing
+    connected, with a gamepad (events at 250 Hz, the deadman held and the stick always moving, through the
+    reader the device thread uses), with the phone page (a WebSocket client holding the joystick: ``vel`` at
+    20 Hz, the page's 10 Hz status) and with both. One loop per kind, soft-started once, then ``seconds`` of each
+    in turn, ``repeats`` rounds (this machine's mood swings the real-time tick by half from one second to the
+    next: side by side is the only fair way); ``tick_compute_ratio_p50_KIND``: each round's p50 over the same
+    round's with nothing connected, median."""
+    import threading
+
+    from stoch_pi.console.arbiter import Arbiter
+    from stoch_pi.control.controller import Mode
+
     kinds = ["none"]
     try:
         import evdev  # noqa: F401
@@ -427,50 +438,52 @@ def bench_consoles(library: Path | None, repeats: int, seconds: float = 4.0, rat
         kinds += ["page", "gamepad+page"] if "gamepad" in kinds else ["page"]
     except ImportError:
         print("bench: no websockets: the page's figure is left out", file=sys.stderr)
+    loops = {}
+    for kind in kinds:
+        rt = walking_runtime(library, rate_hz, realtime=True)
+        rt.run(3.0)  # the soft start: walking at full amplitude before it is timed
+        times: list[float] = []
+        rt.observers.append(lambda record, times=times: times.append(record.compute_s * 1e6))
+        page = None
+        if "page" in kind:
+            from stoch_pi.console.tcp import listen_socket
+            from stoch_pi.console.web import WebConsole
+
+            page = WebConsole(rt, listen_socket("127.0.0.1", 0), None, Arbiter()).start()
+        loops[kind] = (rt, times, page)
     p50: dict[str, list[float]] = {k: [] for k in kinds}
     p99: dict[str, list[float]] = {k: [] for k in kinds}
     for _ in range(repeats):
-        for kind in kinds:
-            times = _ticks_with(kind, library, rate_hz, seconds)
-            p50[kind].append(np.percentile(times, 50))
-            p99[kind].append(np.percentile(times, 99))
+        for kind, (rt, times, page) in loops.items():
+            arbiter = page.arbiter if page is not None else Arbiter()
+            stop = threading.Event()
+            helpers = [threading.Thread(target=_feed_gamepad, args=(rt, arbiter, stop), daemon=True)] if (
+                "gamepad" in kind) else []  # fmt: skip
+            if page is not None:
+                helpers.append(threading.Thread(target=_hold_the_page, args=(page, stop), daemon=True))
+            for h in helpers:
+                h.start()
+            rt.controller.request_mode(Mode.WALK)  # the last round's page, gone, stood it
+            rt.run(0.5)  # connected, sending and walking again before the ticks are timed
+            times.clear()
+            rt.run(seconds)
+            stop.set()
+            for h in helpers:
+                h.join(5.0)
+            p50[kind].append(float(np.percentile(times, 50)))
+            p99[kind].append(float(np.percentile(times, 99)))
+    for _, _, page in loops.values():
+        if page is not None:
+            page.close()
     out = {}
     for kind in kinds:
         name = kind.replace("+", "_and_")
-        out[f"tick_compute_us_p50_{name}"] = round(float(statistics.median(p50[kind])), 2)
-        out[f"tick_compute_us_p99_{name}"] = round(float(statistics.median(p99[kind])), 2)
+        out[f"tick_compute_us_p50_{name}"] = round(statistics.median(p50[kind]), 2)
+        out[f"tick_compute_us_p99_{name}"] = round(statistics.median(p99[kind]), 2)
+        if kind != "none":
+            ratios = [a / b for a, b in zip(p50[kind], p50["none"], strict=True)]
+            out[f"tick_compute_ratio_p50_{name}"] = round(statistics.median(ratios), 3)
     return out
-
-
-def _ticks_with(kind: str, library: Path | None, rate_hz: float, seconds: float) -> np.ndarray:
-    """Each tick's read -> write time (us) of a real-time walking loop with these consoles connected."""
-    import threading
-
-    from stoch_pi.console.arbiter import Arbiter
-
-    rt = walking_runtime(library, rate_hz, realtime=True)
-    rt.run(3.0)  # the soft start: walking at full amplitude before it is timed
-    times: list[float] = []
-
-    def observe(record) -> None:
-        times.append(record.compute_s * 1e6)
-
-    rt.observers.append(observe)
-    arbiter, stop = Arbiter(), threading.Event()
-    helpers = []
-    if "gamepad" in kind:
-        helpers.append(threading.Thread(target=_feed_gamepad, args=(rt, arbiter, stop), daemon=True))
-    if "page" in kind:
-        helpers.append(threading.Thread(target=_hold_the_page, args=(rt, arbiter, stop), daemon=True))
-    for h in helpers:
-        h.start()
-    try:
-        rt.run(seconds)
-    finally:
-        stop.set()
-        for h in helpers:
-            h.join(5.0)
-    return np.array(times)
 
 
 def _feed_gamepad(rt, arbiter, stop) -> None:
@@ -497,25 +510,20 @@ def _feed_gamepad(rt, arbiter, stop) -> None:
         time.sleep(0.004)
 
 
-def _hold_the_page(rt, arbiter, stop) -> None:
-    """The phone page's server with a page holding the joystick: vel at 20 Hz, its status pushes read."""
+def _hold_the_page(console, stop) -> None:
+    """A page on the phone page's server, holding the joystick: vel at 20 Hz, its status pushes read."""
     from websockets.sync.client import connect
 
-    from stoch_pi.console.tcp import listen_socket
-    from stoch_pi.console.web import HEARTBEAT_S, WebConsole
+    from stoch_pi.console.web import HEARTBEAT_S
 
-    console = WebConsole(rt, listen_socket("127.0.0.1", 0), None, arbiter).start()
     where = f"127.0.0.1:{console.address[1]}"
-    vx = rt.controller.fastest_mps() / 2
-    try:
-        with connect(f"ws://{where}/ws", origin=f"http://{where}") as ws:
-            while not stop.is_set():
-                ws.send(f"vel {vx:.2f} 3")
-                end = time.monotonic() + HEARTBEAT_S
-                while (left := end - time.monotonic()) > 0:
-                    try:
-                        ws.recv(timeout=left)
-                    except TimeoutError:
-                        break
-    finally:
-        console.close()
+    vx = console.runtime.controller.fastest_mps() / 2
+    with connect(f"ws://{where}/ws", origin=f"http://{where}") as ws:
+        while not stop.is_set():
+            ws.send(f"vel {vx:.2f} 3")
+            end = time.monotonic() + HEARTBEAT_S
+            while (left := end - time.monotonic()) > 0:
+                try:
+                    ws.recv(timeout=left)
+                except TimeoutError:
+                    break

@@ -556,7 +556,7 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
         help="instead: H hours of loop time with telemetry (lockstep), RSS start/end, rows after kill -9",
     )
     b.add_argument("--consoles", action="store_true", help="instead: the tick with no console, a gamepad, the "
-                   "phone page and both connected, side by side (real time, 4 s each a repeat)")  # fmt: skip
+                   "phone page and both connected, side by side (real time, 1 s each, --repeats rounds)")  # fmt: skip
     b.set_defaults(func=cmd_bench)
     for name, (_, summary) in lab.items():
         sub.add_parser(name, help=summary, add_help=False)

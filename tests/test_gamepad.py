@@ -9,7 +9,7 @@ evdev = pytest.importorskip("evdev", reason="the gamepad console needs the gamep
 from evdev import InputEvent, ecodes  # noqa: E402
 
 from stoch_pi.console.arbiter import Arbiter  # noqa: E402
-from stoch_pi.console.gamepad import LAYOUTS, SILENT_S, Gamepad, Link, Stick, layout_for, load_layout  # noqa: E402
+from stoch_pi.console.gamepad import LAYOUTS, SILENT_S, VEL_EVERY_S, Gamepad, Link, Stick, layout_for, load_layout  # noqa: E402
 from stoch_pi.console.protocol import in_tick, parse  # noqa: E402
 from stoch_pi.control.controller import Controller, Mode  # noqa: E402
 from stoch_pi.control.loop import Runtime  # noqa: E402
@@ -77,12 +77,12 @@ def test_hold_to_move_walks_and_turns_and_letting_go_stands_at_the_next_tick(ste
     r.stick(forward=1.0)  # no deadman: nothing moves
     r.ticks(5)
     assert r.mode is Mode.STAND and r.rt.controller.velocity in (None, (0.0, 0.0))
-    r.button("deadman", True)
+    r.button("deadman", True)  # the stick is already forward: it walks at the next tick
     r.ticks()
-    r.stick(forward=1.0, left=0.6)
-    r.ticks()  # applied at the next tick
-    vx, wz = r.rt.controller.velocity
     assert r.mode is Mode.WALK
+    r.stick(forward=1.0, left=0.6)
+    r.ticks(round(VEL_EVERY_S * 100))  # a moving stick's vel goes at most every VEL_EVERY_S, the latest position
+    vx, wz = r.rt.controller.velocity
     assert vx == pytest.approx(r.link.vel_max[0], abs=0.01) and wz > 0.0  # full stick: the gait's fastest; left +
     r.ticks(50)
     r.button("deadman", False)

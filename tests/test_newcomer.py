@@ -134,7 +134,7 @@ def test_the_bench_times_the_whole_tick_and_says_what_it_timed():
     assert figures["tick_blending_us_p50"] > figures["tick_walking_us_p50"] > 0  # two gaits cost more than one
     gait_figures = bench_gait_eval(None, repeats=1)
     assert gait_figures["gait_pose_us"] > 0
-    assert gait_figures["vel_first_command_us"] > 0 and gait_figures["vel_command_us"] > 0  # a console vel, timed
+    assert all(gait_figures[f"vel_{k}_command_us"] > 0 for k in ("first", "new", "repeated"))  # a console vel, timed
 
 
 @needs_pybullet

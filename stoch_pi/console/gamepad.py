@@ -45,6 +45,8 @@ SOURCE = "gamepad"
 SILENT_S = 0.15  # a streaming pad silent this long is lost (stop within the 0.2 s the operator is promised)
 ARM_AFTER_S = 0.25  # a deadman press this soon after connecting may be the button held through it: not counted
 STATUS_EVERY_S = 0.5  # how often the gait's speed range and the gait names are asked for
+VEL_EVERY_S = 0.05  # a moving stick's vel at most this often (the page's rate): each costs the tick a speed-curve fit
+HEARTBEAT_EVERY_S = 0.05  # how often the motion sensors' device is read (its reports only say the pad is there)
 RETRY_S = 1.0
 
 
@@ -127,11 +129,13 @@ class Stick:
 
 class Link:
     """The gamepad's way into the loop: protocol lines applied in the tick under the arbiter, as the TCP
-    console's. Never waits on the loop; a stick's stream of ``vel`` is coalesced to one request in flight."""
+    console's. Never waits on the loop; a stick's stream of ``vel`` is coalesced to one request in flight and
+    one every ``VEL_EVERY_S``, the latest position."""
 
     def __init__(self, runtime, arbiter: Arbiter, source: str = SOURCE):
         self.runtime, self.arbiter, self.source = runtime, arbiter, source
         self._vel = None  # the vel request in flight
+        self._vel_at = -math.inf
         self._vel_next: str | None = None
         self._status = None
         self._status_at = -math.inf
@@ -143,11 +147,11 @@ class Link:
         request = parse(line, self.runtime.controller.config.speed_range)
         self._submit(in_tick(request, self.source, self.arbiter), line)
 
-    def send_vel(self, line: str) -> None:
-        if self._vel is not None and not self._vel.done.is_set():
-            self._vel_next = line  # the stick moved again before the last one was applied: only the latest counts
+    def send_vel(self, line: str, now: float) -> None:
+        if (self._vel is not None and not self._vel.done.is_set()) or now - self._vel_at < VEL_EVERY_S:
+            self._vel_next = line  # the stick moved again before the last one was due: only the latest counts
             return
-        self._vel_next = None
+        self._vel_next, self._vel_at = None, now
         self._vel = self.runtime.submit_nowait(in_tick(parse(line), self.source, self.arbiter))
 
     def hold(self) -> None:
@@ -176,8 +180,8 @@ class Link:
 
     def poll(self, now: float) -> None:
         """The latest stick position once the one before is applied; the gait's range every STATUS_EVERY_S."""
-        if self._vel_next is not None and (self._vel is None or self._vel.done.is_set()):
-            self.send_vel(self._vel_next)
+        if self._vel_next is not None:
+            self.send_vel(self._vel_next, now)
         if self._status is not None and self._status.done.is_set():
             reply = self._status.reply or {}
             self.vel_max = tuple(reply["vel_max"]) if reply.get("vel_max") else None
@@ -213,7 +217,7 @@ class Gamepad:
         elif event.type == ecodes.EV_ABS:
             self._axis(event.code, event.value)
         elif event.type == ecodes.EV_SYN and event.code == ecodes.SYN_REPORT and self.held:
-            self._stick()
+            self._stick(now)
 
     def heard(self, now: float) -> None:
         """Its motion sensors reported: the controller is there."""
@@ -265,7 +269,7 @@ class Gamepad:
             lo, hi = self.ranges.get(code, (-32768, 32767))
             self.axes[code] = max(-1.0, min(1.0, 2.0 * (value - lo) / (hi - lo) - 1.0)) if hi > lo else 0.0
 
-    def _stick(self) -> None:
+    def _stick(self, now: float) -> None:
         if self.link.vel_max is None:
             return  # the gait's range is not known yet (a moment after connecting), or it cannot be steered
         vx_max, wz_max = self.link.vel_max
@@ -274,7 +278,7 @@ class Gamepad:
         vel = (round(forward * vx_max, 2), round(yaw * wz_max * 2) / 2)
         if vel != self.sent:
             self.sent = vel
-            self.link.send_vel(f"vel {vel[0]:.2f} {vel[1]:.1f}")
+            self.link.send_vel(f"vel {vel[0]:.2f} {vel[1]:.1f}", now)
 
 
 def axis_ranges(device) -> dict[int, tuple[int, int]]:
@@ -355,17 +359,21 @@ def run_device(link: Link, stopping: Callable[[], bool], device: str | None = No
 
 
 def _serve(pad: Gamepad, link: Link, devices: list, stopping: Callable[[], bool]) -> None:
-    main = devices[0]
+    main, companions = devices[0], devices[1:]
+    checked = -math.inf
     while not stopping() and not pad.lost:
         try:
-            ready, _, _ = select.select(devices, [], [], 0.02)
+            ready, _, _ = select.select([main], [], [], 0.02)
             now = time.monotonic()
-            for d in ready:
-                for event in d.read():
-                    if d is main:
-                        pad.feed(event, now)
-                    else:
-                        pad.heard(now)
+            if ready:
+                for event in main.read():
+                    pad.feed(event, now)
+            if companions and now - checked >= HEARTBEAT_EVERY_S:  # not woken by each of its 250 reports a second
+                checked = now
+                for d in companions:
+                    with contextlib.suppress(BlockingIOError):  # nothing since the last look
+                        if any(True for _ in d.read()):
+                            pad.heard(now)
         except OSError as exc:  # ENODEV: the controller went
             pad.lose(f"disconnected: {exc.strerror or exc}")
             return

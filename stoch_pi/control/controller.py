@@ -60,6 +60,7 @@ def rest_pose(r: float) -> np.ndarray:
 
 
 MAX_TURN_DEG_S = 360.0  # a yaw-rate command beyond this is a typo, not a request (gaits cap far lower)
+VEL_CHOICES_KEPT = 4096  # vel commands whose cadence is remembered (a stick's few distinct positions)
 
 
 class Controller:
@@ -82,6 +83,7 @@ class Controller:
         self._switch_need: dict[tuple[str, str, float], float] = {}  # _pair_cycles, per gait pair and cadence
         self.steering = Steering(self.config.steering)
         self.velocity: tuple[float, float] | None = None  # the last `vel` command, while it stands
+        self._vel_choices: dict[tuple[str, float, float], tuple[float, float]] = {}  # (gait, vx, wz) -> cadence, speed
         self._enabled = False
         self._t: float | None = None
         self.last_q: np.ndarray | None = None
@@ -160,6 +162,22 @@ class Controller:
         lo, hi = self.config.speed_range
         return np.linspace(lo, min(hi, self.max_speed_scale()), 49)
 
+    def _cadence_for(self, curve, turning, vx_mps: float, wz: float) -> tuple[float, float]:
+        """The cadence whose measured speed, slowed by this turn as measured at it, comes closest to ``vx_mps``
+        (one that cannot reach the turn rate costs more), and that speed."""
+        best = None
+        cadences = self._cadences()
+        for s, straight in zip(cadences, curve.speeds(cadences).tolist(), strict=True):
+            forward, reach = straight, True  # the curve was measured heading held: u = 0 is it
+            if wz:
+                response = turning.at_cadence(float(s))  # as measured at that cadence
+                reach = abs(wz) <= response.peaks[0 if wz > 0.0 else 1][1]
+                forward *= response.speed_at(response.u_measured(wz))
+            cost = abs(forward - vx_mps) + (0.0 if reach else 1.0) + 0.01 * abs(s - 1.0)
+            if best is None or cost < best[0]:
+                best = (cost, float(s), forward)
+        return best[1], best[2]
+
     def fastest_mps(self) -> float:
         """The forward speed ``vel`` accepts at most: the most the gait's speed curve gives at any cadence it may
         choose (a measured curve need not peak at the fastest: the walk's does not)."""
@@ -189,18 +207,13 @@ class Controller:
             self.speed_target = 1.0
             return {"speed": 1.0, "turn": 0.0, "expected_vx_mps": 0.0}
         wz = self.request_turn(wz_deg_s)
-        best = None
-        cadences = self._cadences()
-        for s, straight in zip(cadences, curve.speeds(cadences).tolist(), strict=True):
-            forward, reach = straight, True  # the curve was measured heading held: u = 0 is it
-            if wz:
-                response = turning.at_cadence(float(s))  # as measured at that cadence
-                reach = abs(wz) <= response.peaks[0 if wz > 0.0 else 1][1]
-                forward *= response.speed_at(response.u_measured(wz))
-            cost = abs(forward - vx_mps) + (0.0 if reach else 1.0) + 0.01 * abs(s - 1.0)
-            if best is None or cost < best[0]:
-                best = (cost, float(s), forward)
-        _, self.speed_target, forward = best
+        key = (gait.name, float(vx_mps), wz)
+        choice = self._vel_choices.get(key)
+        if choice is None:  # a joystick repeats its vel many times a second: the search is done once for each
+            if len(self._vel_choices) >= VEL_CHOICES_KEPT:
+                self._vel_choices.clear()
+            choice = self._vel_choices[key] = self._cadence_for(curve, turning, vx_mps, wz)
+        self.speed_target, forward = choice
         self.velocity = (float(vx_mps), wz)
         return {"speed": round(self.speed_target, 3), "turn": wz, "expected_vx_mps": round(forward, 3)}
 
