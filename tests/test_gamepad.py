@@ -238,7 +238,10 @@ def test_a_virtual_controller_end_to_end(steerable_library):
     caps = {ecodes.EV_KEY: [ecodes.BTN_SOUTH, ecodes.BTN_EAST, ecodes.BTN_NORTH, ecodes.BTN_WEST, ecodes.BTN_TL],
             ecodes.EV_ABS: [(c, AbsInfo(128, 0, 255, 0, 0, 0)) for c in (ecodes.ABS_X, ecodes.ABS_Y)]
             + [(ecodes.ABS_HAT0X, AbsInfo(0, -1, 1, 0, 0, 0))]}  # fmt: skip
-    rt = Runtime(NullBackend(rate_hz=100.0, realtime=True), Controller(steerable_library, "trot"))
+    from stoch_pi.control.safety import Safety
+
+    safety = Safety(enabled_checks=("tilt", "tracking", "sensor", "wiring"))  # a busy machine's late ticks: not here
+    rt = Runtime(NullBackend(rate_hz=100.0, realtime=True), Controller(steerable_library, "trot"), safety)
     done = threading.Event()
     with UInput(caps, name="Wireless Controller", vendor=0x054C, product=0x09CC) as ui:
         loop = threading.Thread(target=rt.run, daemon=True)

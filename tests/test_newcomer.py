@@ -173,3 +173,17 @@ def test_a_refused_run_prints_its_error_alone_and_the_summary_reads_plainly():
     ran = stoch_pi("run", "--backend", "null", "--seconds", "0.2")
     assert ran.returncode == 0 and "np.float64" not in ran.stdout and "first_tick_monotonic" not in ran.stdout
     assert "period_us_p50 10000" in ran.stdout and "starting on the null backend" in ran.stderr
+
+
+def test_every_relative_link_in_the_readme_and_docs_resolves():
+    import re
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    dangling = []
+    for page in [root / "README.md", *sorted((root / "docs").rglob("*.md"))]:
+        text = page.read_text(encoding="utf-8")
+        for target in re.findall(r"\]\(([^)#\s]+)", text) + re.findall(r'src="([^"]+)"', text):
+            if "://" not in target and not (page.parent / target).exists():
+                dangling.append(f"{page.relative_to(root)}: {target}")
+    assert not dangling
