@@ -42,11 +42,11 @@ from stoch_pi.validate import known_keys, text
 
 log = logging.getLogger("stoch_pi.gamepad")
 SOURCE = "gamepad"
-SILENT_S = 0.15  # a streaming pad silent this long is lost (stop within the 0.2 s the operator is promised)
+SILENT_S = 0.14  # a streaming pad silent this long is lost: with the looks below and a tick, stopped within 0.2 s
 ARM_AFTER_S = 0.25  # a deadman press this soon after connecting may be the button held through it: not counted
 STATUS_EVERY_S = 0.5  # how often the gait's speed range and the gait names are asked for
 VEL_EVERY_S = 0.05  # a moving stick's vel at most this often (the page's rate): each costs the tick a speed-curve fit
-HEARTBEAT_EVERY_S = 0.05  # how often the motion sensors' device is read (its reports only say the pad is there)
+HEARTBEAT_EVERY_S = 0.02  # how often the motion sensors' device is read (its reports only say the pad is there)
 RETRY_S = 1.0
 
 
