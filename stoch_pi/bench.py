@@ -415,11 +415,11 @@ def bench_consoles(library: Path | None, repeats: int, seconds: float = 1.0, rat
     """``tick_compute_us_p50_KIND``/``p99``: the loop's own read -> write time per tick (the consoles' requests
     it applies included, the waits between ticks not), real time on the null backend, walking, with nothing
     connected, with a gamepad (events at 250 Hz, the deadman held and the stick always moving, through the
-    reader the device thread uses), with the phone page (a WebSocket client holding the joystick: ``vel`` at
-    20 Hz, the page's 10 Hz status) and with both. One loop per kind, soft-started once, then ``seconds`` of each
-    in turn, ``repeats`` rounds (this machine's mood swings the real-time tick by half from one second to the
-    next: side by side is the only fair way); ``tick_compute_ratio_p50_KIND``: each round's p50 over the same
-    round's with nothing connected, median."""
+    reader the device thread uses), with the phone page (a WebSocket client in another process, as the phone
+    is, holding the joystick: ``vel`` at 20 Hz, the page's 10 Hz status) and with both. One loop per kind,
+    soft-started once, then ``seconds`` of each in turn, ``repeats`` rounds (this machine's mood swings the
+    real-time tick by half from one second to the next: side by side is the only fair way);
+    ``tick_compute_ratio_p50_KIND``: each round's p50 over the same round's with nothing connected, median."""
     import threading
 
     from stoch_pi.console.arbiter import Arbiter
@@ -511,15 +511,26 @@ def _feed_gamepad(rt, arbiter, stop) -> None:
 
 
 def _hold_the_page(console, stop) -> None:
-    """A page on the phone page's server, holding the joystick: vel at 20 Hz, its status pushes read."""
+    """A page holding the joystick of the phone page's server: in a process of its own, as a phone is."""
+    import multiprocessing
+
+    where = f"127.0.0.1:{console.address[1]}"
+    vx = console.runtime.controller.fastest_mps() / 2
+    phone = multiprocessing.get_context("spawn").Process(target=_page_client, args=(where, vx), daemon=True)
+    phone.start()
+    stop.wait()
+    phone.terminate()
+    phone.join(5.0)
+
+
+def _page_client(where: str, vx: float) -> None:
+    """What the page does while a finger is on the joystick: vel at its heartbeat's rate, the status read."""
     from websockets.sync.client import connect
 
     from stoch_pi.console.web import HEARTBEAT_S
 
-    where = f"127.0.0.1:{console.address[1]}"
-    vx = console.runtime.controller.fastest_mps() / 2
     with connect(f"ws://{where}/ws", origin=f"http://{where}") as ws:
-        while not stop.is_set():
+        while True:
             ws.send(f"vel {vx:.2f} 3")
             end = time.monotonic() + HEARTBEAT_S
             while (left := end - time.monotonic()) > 0:

@@ -216,10 +216,13 @@ class _Page:
             log.info("web console: let go (%s): stand", why)
 
     async def watch_heartbeat(self) -> None:
+        """Wakes when the heartbeat would be overdue, not on a fixed beat (the loop's thread shares the
+        interpreter with this one)."""
         while True:
-            await asyncio.sleep(HEARTBEAT_S / 2)
-            if self.holding and time.monotonic() - self.last_vel > HOLD_S:
+            overdue = self.last_vel + HOLD_S - time.monotonic()
+            if self.holding and overdue < 0.0:
                 await self.let_go("the page's heartbeat stopped")
+            await asyncio.sleep(overdue + 0.005 if self.holding and overdue > 0.0 else HEARTBEAT_S)
 
     async def push_status(self) -> None:
         c = self.console
