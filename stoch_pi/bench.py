@@ -411,6 +411,54 @@ def _peak_rss_mb() -> float:
     return round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)
 
 
+def bench_console_requests(library: Path | None, repeats: int, ticks: int = 2000, rate_hz: float = 100.0) -> dict:
+    """``tick_us_p50_KIND``/``p99``: the whole tick as ``tick_us`` times it (lockstep, null backend, walking) with
+    the requests a console puts in the loop's inbox at their real rates: the page's (the joystick held still: its
+    heartbeat asks nothing of the loop; its status every 100 ms) and a gamepad's (a stick always moving: a new
+    ``vel`` every 50 ms; its status every 0.5 s), beside ``none``, interleaved ``TICK_CHUNK`` ticks at a time.
+    The work those consoles do in their own threads is not here: ``bench_consoles`` has it."""
+    from stoch_pi.console.arbiter import Arbiter
+    from stoch_pi.console.gamepad import Link
+    from stoch_pi.console.protocol import in_tick, parse
+    from stoch_pi.console.web import page_status
+
+    runs = {kind: walking_runtime(library, rate_hz, realtime=False) for kind in ("none", "page", "gamepad")}
+    vx = runs["none"].controller.fastest_mps() / 2
+    arbiter = Arbiter()
+    every = {k: round(s * rate_hz) for k, s in (("vel", 0.05), ("page_status", 0.1), ("pad_status", 0.5))}
+    walk_and_turn = in_tick(parse(f"vel {vx:.2f} 3"), "phone page", arbiter)
+    for rt in runs.values():
+        rt.run(3.0)
+        walk_and_turn(rt)  # all three walk and turn alike: a turning tick costs more than a straight one
+        rt.run(1.0)
+
+    def asks(kind: str, k: int):
+        if kind == "page":  # its heartbeat repeats the vel already applied: the server sends the loop nothing
+            yield from [lambda rt: page_status(rt, arbiter)] if k % every["page_status"] == 0 else []
+        elif kind == "gamepad":
+            if k % every["vel"] == 0:  # a new position each time: the cadence searched, not remembered
+                yield in_tick(parse(f"vel {vx * (0.6 + 0.4 * ((k // every['vel']) % 40) / 40):.3f} 3"))
+            yield from [Link.status_in_tick] if k % every["pad_status"] == 0 else []
+
+    p50 = {kind: [] for kind in runs}
+    p99 = {kind: [] for kind in runs}
+    for _ in range(repeats):
+        samples = {kind: np.empty(ticks) for kind in runs}
+        for start in range(0, ticks, TICK_CHUNK):
+            for kind, rt in runs.items():
+                for k in range(start, min(start + TICK_CHUNK, ticks)):
+                    for ask in asks(kind, k):
+                        rt.submit_nowait(ask)
+                    t0 = time.perf_counter()
+                    rt.tick()
+                    samples[kind][k] = time.perf_counter() - t0
+        for kind in runs:
+            p50[kind].append(np.percentile(samples[kind], 50) * 1e6)
+            p99[kind].append(np.percentile(samples[kind], 99) * 1e6)
+    return {f"tick_us_{q}_{kind}": round(float(statistics.median(d[kind])), 2)
+            for kind in runs for q, d in (("p50", p50), ("p99", p99))}  # fmt: skip
+
+
 def bench_consoles(library: Path | None, repeats: int, seconds: float = 1.0, rate_hz: float = 100.0) -> dict:
     """``tick_compute_us_p50_KIND``/``p99``: the loop's own read -> write time per tick (the consoles' requests
     it applies included, the waits between ticks not), real time on the null backend, walking, with nothing

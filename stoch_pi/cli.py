@@ -336,9 +336,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
         result = run_soak(args.soak_hours, args.rate)
     elif args.consoles:
-        from stoch_pi.bench import bench_consoles
+        from stoch_pi.bench import bench_console_requests, bench_consoles
 
         result = {"machine": os.uname().machine, "repeats": args.repeats,
+                  **bench_console_requests(args.library, args.repeats, rate_hz=args.rate),
                   **bench_consoles(args.library, args.repeats, rate_hz=args.rate)}  # fmt: skip
     else:
         result = run_bench(

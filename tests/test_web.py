@@ -187,3 +187,24 @@ def test_a_dropped_socket_stands_the_robot_and_the_holder_wins(served):
 
     took = asyncio.run(go())
     assert took <= 0.3 and console.arbiter.holder is None
+
+
+def test_a_finger_held_still_is_a_heartbeat_only_and_does_not_undo_another_consoles_stop(served):
+    rt, serve = served
+    console, where = serve()
+    vx = rt.controller.fastest_mps() / 2
+    from stoch_pi.console.protocol import in_tick, parse
+
+    async def go():
+        async with connect(f"ws://{where}/ws", origin=f"http://{where}") as ws:
+            await ws.send(f"vel {vx:.2f} 0")
+            assert await asyncio.to_thread(_wait, lambda: rt.controller.mode is Mode.WALK, 1.0)
+            assert rt.submit(in_tick(parse("stop"), "tcp console", console.arbiter))["ok"]  # anyone may stop it
+            for _ in range(6):  # the finger still there, not moving: the heartbeat keeps the hold, moves nothing
+                await ws.send(f"vel {vx:.2f} 0")
+                await asyncio.sleep(0.05)
+            assert rt.controller.mode is Mode.STAND and console.arbiter.holder == "phone page"
+            await ws.send(f"vel {vx:.2f} 4")  # the finger moves: that is a command
+            assert await asyncio.to_thread(_wait, lambda: rt.controller.mode is Mode.WALK, 1.0)
+
+    asyncio.run(go())

@@ -189,9 +189,12 @@ class Link:
             self._status = None
         if self._status is None and now - self._status_at >= STATUS_EVERY_S:
             self._status_at = now
-            self._status = self.runtime.submit_nowait(
-                lambda rt: {**rt.controller.status(), "gaits": rt.controller.library.names()}
-            )
+            self._status = self.runtime.submit_nowait(self.status_in_tick)
+
+    @staticmethod
+    def status_in_tick(rt) -> dict:
+        """What the gamepad asks of the loop every ``STATUS_EVERY_S``: the gait, its speed range, the gaits."""
+        return {**rt.controller.status(), "gaits": rt.controller.library.names()}
 
 
 class Gamepad:

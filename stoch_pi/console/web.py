@@ -9,9 +9,10 @@
   within ``AUTH_TIMEOUT_S`` (compared in constant time), else the socket closes with code 4001. The Origin
   must be the page's own (a page elsewhere in the phone's browser cannot drive the robot).
 * The joystick is hold-to-move: the page sends ``vel VX WZ`` every ``HEARTBEAT_S`` while a finger is on it, and
-  the first one holds the robot for this page (``Arbiter``). When they stop coming for ``HOLD_S`` (the tab went to
-  the background, the phone locked, the finger lifted without a goodbye) or the socket drops, the page lets go:
-  the robot stands. Any other line lets go first.
+  the first one holds the robot for this page (``Arbiter``); one that repeats the last is a heartbeat only
+  (nothing goes to the loop: another console's ``stop`` is not undone by a finger held still). When they stop
+  coming for ``HOLD_S`` (the tab went to the background, the phone locked, the finger lifted without a
+  goodbye) or the socket drops, the page lets go: the robot stands. Any other line lets go first.
 """
 
 from __future__ import annotations
@@ -46,6 +47,11 @@ HEARTBEAT_S = 0.05  # the page's, while a finger is on the joystick (page.html's
 HOLD_S = 0.2  # no heartbeat for this long: let go (stand at the next tick: within the 0.3 s promised)
 AUTH_TIMEOUT_S = 5.0
 MAX_MESSAGE = 256
+
+
+def page_status(rt, arbiter: Arbiter) -> dict:
+    """What each page is sent every ``STATUS_EVERY_S``, made in the tick."""
+    return {**rt.status(), "holder": arbiter.holder, "gaits": rt.controller.library.names()}
 
 
 def _same_origin(request: Request) -> bool:
@@ -169,6 +175,7 @@ class _Page:
         self.console, self.ws = console, ws
         self.holding = False
         self.last_vel = 0.0
+        self.applied: str | None = None  # the joystick's last line, applied: its repeats are heartbeats only
 
     async def line(self, text: str) -> None:
         c = self.console
@@ -186,12 +193,15 @@ class _Page:
         joystick = request.command == "vel"
         if joystick:
             self.last_vel = time.monotonic()
+            if self.holding and text == self.applied:
+                return  # the heartbeat: the same stick position again asks nothing more of the loop
         elif self.holding and request.command not in ("status", "help", "ping"):
             await self.let_go(f"{request.command} from the page")
         step = in_tick(request, SOURCE, c.arbiter)
         if joystick and not self.holding:
             step = self._holding_then(step)
         reply = finish(await c.apply(step))
+        self.applied = text if joystick and reply.get("ok") else None
         if request.command in ("status", "help", "ping") or not joystick or not reply.get("ok"):
             await self._send({**reply, "line": text})  # the heartbeat's own replies are not sent back
 
@@ -209,7 +219,7 @@ class _Page:
         return run
 
     async def let_go(self, why: str) -> None:
-        self.holding = False
+        self.holding, self.applied = False, None
         stood = await self.console.apply(lambda rt: {"ok": True, "stood": self.console.arbiter.let_go(SOURCE, rt)})
         if stood.get("stood"):
             self.console.heartbeat_stops += 1
@@ -227,8 +237,7 @@ class _Page:
     async def push_status(self) -> None:
         c = self.console
         while True:
-            status = finish(await c.apply(lambda rt: {**rt.status(), "holder": c.arbiter.holder,
-                                                      "gaits": rt.controller.library.names()}))  # fmt: skip
+            status = finish(await c.apply(lambda rt: page_status(rt, c.arbiter)))
             await self._send({"status": status})
             await asyncio.sleep(STATUS_EVERY_S)
 
