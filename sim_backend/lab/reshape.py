@@ -136,6 +136,30 @@ TRACKING_CHARGE = 0.05  # m/s per deg beyond them: searched on nominal speed alo
 # tracking fault is 30 deg for 0.5 s): speed the simulator's servo model grants and a worn servo may not
 
 
+def leg_groups(offsets: dict[str, float]) -> list[list[int]]:
+    """The legs (indices) whose footfalls are within ``SHARED_WITHIN`` of each other: they share a synergy step,
+    so a symmetric gait stays symmetric."""
+    groups: list[list[int]] = []
+    for i, leg in enumerate(robot.LEGS):
+        for group in groups:
+            if abs((offsets[robot.LEGS[group[0]]] - offsets[leg] + 0.5) % 1.0 - 0.5) < SHARED_WITHIN:
+                group.append(i)
+                break
+        else:
+            groups.append([i])
+    return groups
+
+
+def spread_step(values: np.ndarray, groups: list[list[int]], components: int) -> np.ndarray:
+    """A step searched per group of legs, (hip, knee) each, as one per joint: rows ΔS (``components``), then ΔZ."""
+    step = np.zeros((components + 1, robot.N_JOINTS))
+    per_group = np.asarray(values).reshape(components + 1, len(groups), 2)
+    for k, legs in enumerate(groups):
+        for leg in legs:
+            step[:, 2 * leg : 2 * leg + 2] = per_group[:, k]
+    return step
+
+
 @dataclass
 class SynergyProblem:
     """The synergy searched from a reshaped gait's spec: the cadence (the shape search's range) and a step ΔS,
@@ -148,15 +172,7 @@ class SynergyProblem:
     span: float = STEP_SPAN_RAD  # each entry of the step within +-this
 
     def __post_init__(self):
-        offsets = self.base.phase_offsets
-        self.groups: list[list[int]] = []  # leg indices
-        for i, leg in enumerate(robot.LEGS):
-            for group in self.groups:
-                if abs((offsets[robot.LEGS[group[0]]] - offsets[leg] + 0.5) % 1.0 - 0.5) < SHARED_WITHIN:
-                    group.append(i)
-                    break
-            else:
-                self.groups.append([i])
+        self.groups = leg_groups(self.base.phase_offsets)
         self.components = self.shape.P.shape[1]
         n = 2 * len(self.groups) * (self.components + 1)
         lo, hi = self.shape.lower[0], self.shape.upper[0]
@@ -167,11 +183,7 @@ class SynergyProblem:
         return np.r_[self.base.frequency_scale, np.zeros(self.lower.size - 1)]
 
     def decode(self, x: np.ndarray) -> DeriveSpec:
-        step = np.zeros((self.components + 1, robot.N_JOINTS))
-        per_group = x[1:].reshape(self.components + 1, len(self.groups), 2)
-        for k, legs in enumerate(self.groups):
-            for leg in legs:
-                step[:, 2 * leg : 2 * leg + 2] = per_group[:, k]
+        step = spread_step(x[1:], self.groups, self.components)
         return replace(self.base, frequency_scale=float(x[0]), synergy_step=SynergyStep(step[:-1], step[-1]))
 
     def evaluate(self, x: np.ndarray) -> Scored:
