@@ -291,7 +291,9 @@ def cmd_doctor(args: argparse.Namespace) -> int:
     with lock_if_robot(args.backend):  # its chip probes are refused while a runtime drives the robot
         service = Path("/etc/stoch-pi/config.yaml")  # the service's, where there is one
         config = args.config or (service if args.backend == "hardware" and service.exists() else None)
-        checks = run_doctor(args.backend, calibration, robot_path=args.robot, config_path=config)
+        checks = run_doctor(
+            args.backend, calibration, robot_path=args.robot, config_path=config, library_path=args.library
+        )
     for check in checks:
         print(check.line())
     ok = all_passed(checks)
@@ -538,6 +540,7 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     )
     d.add_argument("--robot", type=Path, metavar="PROFILE", help="this robot's profile: are the gaits verified on "
                    "a robot like it (docs/robot-profile.md)")  # fmt: skip
+    _library_arg(d)
     d.add_argument("--config", type=Path, help="the run configuration whose gamepad and phone page to check "
                    "(default /etc/stoch-pi/config.yaml on hardware)")  # fmt: skip
     d.set_defaults(func=cmd_doctor)

@@ -192,18 +192,29 @@ def calibration_check(path: Path | None) -> tuple[list[Check], object | None]:
     return [Check("calibration", OK, f"{path} passes --check (channels {cal.channels.tolist()})")], cal
 
 
-def robot_check(path: Path) -> Check:
-    """Whether the gaits were verified on a robot like the profile's: inside the robots they were measured on."""
-    from stoch_pi.robot_profile import load_profile, outside_measured
+def robot_check(path: Path, library_path: Path | None = None) -> Check:
+    """Whether the gaits were verified on a robot like the profile's: inside the robots they were measured on, or
+    adapted to this very profile (``stoch-pi adapt``, which records the profile's digest)."""
+    from stoch_pi.data import default_gait_library
+    from stoch_pi.gait_file import load_library
+    from stoch_pi.robot_profile import load_profile, outside_measured, profile_digest
 
     try:
         outside = outside_measured(load_profile(path))
+        library = load_library(library_path or default_gait_library())
     except StochError as exc:
-        return Check("robot profile", FAIL, str(exc), "fix the profile (docs/robot-profile.md)")
+        return Check("robot profile", FAIL, str(exc), "fix the file named")
     if not outside:
         return Check("robot profile", OK, f"{path}: inside the robots every shipped gait was measured on")
-    return Check("robot profile", WARN, f"{path}: {'; '.join(outside)}: no shipped gait is verified on this robot",
-                 f"walk them on it in simulation first: stoch-pi bench-randomised --robot {path}")  # fmt: skip
+    digest = profile_digest(path)
+    adapted = [g.name for g in library if g.provenance.get("adapted", {}).get("robot_sha256") == digest]
+    rest = [n for n in library.names() if n not in adapted]
+    far = f"{path}: {'; '.join(outside)}"
+    if not rest:
+        return Check("robot profile", OK, f"{far}; every gait of the library is adapted to it")
+    which = "no gait" if not adapted else f"only {', '.join(adapted)} (adapted to it)"
+    return Check("robot profile", WARN, f"{far}: {which} verified on this robot; unverified: {', '.join(rest)}",
+                 f"adapt them to it: stoch-pi adapt --robot {path} --out my-gaits.yaml")  # fmt: skip
 
 
 def _addresses() -> list[str]:
@@ -269,7 +280,7 @@ def service() -> list[Check]:
 
 
 def run_doctor(backend: str, calibration_path: Path | None, rig=None, robot_path: Path | None = None,
-               config_path: Path | None = None) -> list[Check]:  # fmt: skip
+               config_path: Path | None = None, library_path: Path | None = None) -> list[Check]:  # fmt: skip
     """Every check, in order. ``rig``: an open emulated backend to probe instead of making one (tests)."""
     from stoch_pi.calibration import load_calibration
     from stoch_pi.data import shipped_dir
@@ -297,7 +308,7 @@ def run_doctor(backend: str, calibration_path: Path | None, rig=None, robot_path
             spi.close()
             smbus.close()
     if robot_path is not None:
-        checks.append(robot_check(robot_path))
+        checks.append(robot_check(robot_path, library_path))
     checks += consoles(config_path)
     checks += service()
     return checks

@@ -20,6 +20,7 @@ Loading validates every field against its range and names the file and the field
 
 from __future__ import annotations
 
+import hashlib
 import math
 import os
 from dataclasses import dataclass, field
@@ -147,3 +148,8 @@ def save_profile(profile: RobotProfile, path: str | os.PathLike) -> Path:
             "foot_friction": profile.foot_friction, "uncertainty": profile.uncertainty,
             "provenance": profile.provenance}  # fmt: skip
     return write_atomic(path, dump_yaml(data), header=f"# stoch-pi robot profile ({FORMAT})\n")
+
+
+def profile_digest(path: str | os.PathLike) -> str:
+    """The profile file's SHA-256: what an adapted gait records, so that doctor knows the robot it was fitted to."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()

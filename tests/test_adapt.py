@@ -63,6 +63,8 @@ def test_adapt_in_miniature_writes_a_library_over_the_same_kmps_that_names_the_r
     assert np.array_equal(mine["walk"].S, shipped["walk"].S)  # the gaits not asked for stay as they were
     walk = stoch_pi("run", "--backend", "sim", "--library", out, "--robot", robot, "--seconds", "2", "--json")
     assert walk.returncode == 0, walk.stderr
+    doctor = stoch_pi("doctor", "--backend", "emulated", "--robot", robot, "--library", out)
+    assert "only trot (adapted to it) verified on this robot; unverified: walk," in doctor.stdout
 
 
 def test_adapt_refuses_an_unknown_gait_before_searching(tmp_path):

@@ -32,7 +32,7 @@ def test_each_way_a_robot_lies_outside_the_measured_ones_is_named(tmp_path, data
 def test_doctor_says_whether_the_gaits_are_verified_on_this_robot(tmp_path):
     assert robot_check(_profile(tmp_path, payload_kg=0.3)).verdict == OK
     check = robot_check(_profile(tmp_path, payload_kg=0.6, servo={"latency_ms": 12}))
-    assert check.verdict == WARN and "no shipped gait is verified" in check.detail
-    assert "bench-randomised" in check.advice
+    assert check.verdict == WARN and "no gait verified on this robot; unverified: trot, walk" in check.detail
+    assert "stoch-pi adapt --robot" in check.advice
     broken = robot_check(_profile(tmp_path, servo={"kp": -1}))
     assert broken.verdict == FAIL and "servo.kp" in broken.detail

@@ -30,7 +30,7 @@ from stoch_pi.errors import InputError
 from stoch_pi.fileio import invoked_command, provenance
 from stoch_pi.gait import Gait, build_table, check_motion
 from stoch_pi.gait_file import load_library
-from stoch_pi.robot_profile import RobotProfile, load_profile
+from stoch_pi.robot_profile import RobotProfile, load_profile, profile_digest
 from stoch_pi.validate import flag_number
 
 CADENCE_SPAN = 0.3  # the frequency scale searched within 1 +- this
@@ -125,7 +125,8 @@ def main(argv: list[str] | None = None) -> int:
         kept = scored.score <= before.score
         adapted = problem.candidate(problem.start() if kept else x)
         adapted.provenance = {**gait.provenance, "adapted": {
-                "robot": str(args.robot), "score_before": round(before.score, 4),
+                "robot": str(args.robot), "robot_sha256": profile_digest(args.robot),
+                "score_before": round(before.score, 4),
                 "score_after": round(max(scored.score, before.score), 4), "kept_as_it_was": kept,
                 "summary": (before if kept else scored).summary}}  # fmt: skip
         library.add(adapted)
