@@ -192,6 +192,17 @@ def calibration_check(path: Path | None) -> tuple[list[Check], object | None]:
     return [Check("calibration", OK, f"{path} passes --check (channels {cal.channels.tolist()})")], cal
 
 
+def library_check(path: Path) -> Check:
+    """A gait library given is a library checked (it is what the robot would walk)."""
+    from stoch_pi.gait_file import load_library
+
+    try:
+        library = load_library(path)
+    except StochError as exc:
+        return Check("gait library", FAIL, str(exc), "fix or regenerate it (docs/building-the-library.md)")
+    return Check("gait library", OK, f"{path}: {len(library.names())} gaits over {library.kmps.components} kMPs")
+
+
 def robot_check(path: Path, library_path: Path | None = None) -> Check:
     """Whether the gaits were verified on a robot like the profile's: inside the robots they were measured on, or
     adapted to this very profile (``stoch-pi adapt``, which records the profile's digest)."""
@@ -307,6 +318,8 @@ def run_doctor(backend: str, calibration_path: Path | None, rig=None, robot_path
         finally:
             spi.close()
             smbus.close()
+    if library_path is not None:
+        checks.append(library_check(library_path))
     if robot_path is not None:
         checks.append(robot_check(robot_path, library_path))
     checks += consoles(config_path)

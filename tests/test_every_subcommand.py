@@ -112,7 +112,12 @@ def test_a_wrong_path_is_one_line(files, path, flag, kind_of_path, kind):
         base += [flag, wrong]
     proc = stoch_pi(*path, *base)
     if path == ("doctor",) and proc.returncode == 1:  # doctor reports a bad file as its FAIL verdict line
-        check = {"--calibration": "calibration", "--robot": "robot profile", "--config": "configuration"}[flag]
+        check = {
+            "--calibration": "calibration",
+            "--robot": "robot profile",
+            "--config": "configuration",
+            "--library": "gait library",
+        }[flag]
         assert "Traceback" not in proc.stderr and f"[FAIL] {check}" in proc.stdout
         return
     assert proc.returncode == 2 and _one_line(proc), (proc.returncode, proc.stderr, proc.stdout[-500:])

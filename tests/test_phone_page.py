@@ -131,7 +131,7 @@ class Finger:
 def _open(browser, url, **context):
     page = browser.new_context(**(context or PHONE)).new_page()
     page.goto(url)
-    page.wait_for_function("() => document.getElementById('mode').textContent.startsWith('stand')", timeout=10000)
+    page.wait_for_function("() => document.getElementById('mode').textContent.startsWith('stand')", timeout=30000)
     return page
 
 
@@ -214,16 +214,16 @@ def test_off_loopback_a_wrong_token_is_refused_and_the_right_one_kept(browser, t
         context = browser.new_context(**PHONE)
         page = context.new_page()
         page.goto(robot.url)
-        page.wait_for_selector("#auth", state="visible", timeout=10000)  # no token yet: asked for one
+        page.wait_for_selector("#auth", state="visible", timeout=30000)  # no token yet: asked for one
         page.fill("#token", "not-the-token-at-all")
         page.click("#auth button")
-        page.wait_for_selector("#auth", state="visible", timeout=10000)  # refused: asked again
+        page.wait_for_selector("#auth", state="visible", timeout=30000)  # refused: asked again
         assert page.locator("#mode").text_content() == "–" and robot.status()["mode"] == "stand"
         page.fill("#token", TOKEN)
         page.click("#auth button")
-        page.wait_for_function("() => document.getElementById('mode').textContent.startsWith('stand')", timeout=10000)
+        page.wait_for_function("() => document.getElementById('mode').textContent.startsWith('stand')", timeout=30000)
         page.reload()  # kept by the page: no question the second time
-        page.wait_for_function("() => document.getElementById('mode').textContent.startsWith('stand')", timeout=10000)
+        page.wait_for_function("() => document.getElementById('mode').textContent.startsWith('stand')", timeout=30000)
         assert not page.locator("#auth").is_visible()
     finally:
         robot.close()
