@@ -34,6 +34,8 @@ from stoch_pi.robot_profile import RobotProfile, load_profile, profile_digest
 from stoch_pi.validate import flag_number
 
 CADENCE_SPAN = 0.3  # the frequency scale searched within 1 +- this
+AS_PROFILED = ({"payload_kg": 0.0},)  # the profile's robot as it is (its payload): the robots drawn about it are
+# what the gait must also survive, not the shipped search's extra 300 g
 
 
 @dataclasses.dataclass
@@ -76,7 +78,7 @@ class AdaptProblem:
         except InputError as exc:
             return Scored(INFEASIBLE, None, [str(exc)])
         S, Z, frequency_hz = self.decode(x)
-        scored = judge(self.P, S, Z, frequency_hz, self.seconds, self.robots, 0.0, self.around)
+        scored = judge(self.P, S, Z, frequency_hz, self.seconds, self.robots, 0.0, self.around, AS_PROFILED)
         scored.score -= tracking_charge(scored.summary)
         scored.summary["frequency_hz"] = round(frequency_hz, 4)
         return scored
@@ -92,9 +94,9 @@ def parser() -> Parser:
     p.add_argument("--iterations", type=flag_number(1, 1000, integer=True), default=10)
     p.add_argument("--population", type=flag_number(2, 1000, integer=True), default=16)
     p.add_argument("--elites", type=flag_number(1, 1000, integer=True), default=4)
-    p.add_argument("--seconds", type=flag_number(1.0, 120.0), default=10.0, help="each walk (default 10 s)")
-    p.add_argument("--robots", type=lambda s: tuple(int(v) for v in s.split(",") if v), default=(100, 101),
-                   help="robots drawn about the profile, walked too (default 100,101; none: '')")  # fmt: skip
+    p.add_argument("--seconds", type=flag_number(1.0, 120.0), default=15.0, help="each walk (default 15 s)")
+    p.add_argument("--robots", type=lambda s: tuple(int(v) for v in s.split(",") if v), default=(100, 101, 102),
+                   help="robots drawn about the profile, walked too (default 100,101,102; none: '')")  # fmt: skip
     p.add_argument("--span", type=flag_number(0.0, 0.5), default=STEP_SPAN_RAD,
                    help=f"each entry of the synergy's step within +-RAD (default {STEP_SPAN_RAD})")  # fmt: skip
     p.add_argument("--turning", default="", metavar="FLAGS",
