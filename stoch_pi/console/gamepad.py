@@ -139,6 +139,7 @@ class Link:
         self._vel_next: str | None = None
         self._status = None
         self._status_at = -math.inf
+        self._said: list = []  # (request, what) of the buttons' commands, until their outcome is logged
         self.vel_max: tuple[float, float] | None = None  # the gait's fastest m/s and yaw rate, from its status
         self.gaits: list[str] = []
         self.gait: str | None = None
@@ -169,17 +170,19 @@ class Link:
         return {"ok": True}
 
     def _submit(self, apply, what: str) -> None:
-        def logged() -> None:  # in the loop's thread, once applied: one line, never blocking
-            reply = request.reply or {}
-            if not reply.get("ok"):
-                log.warning("gamepad: %s -> refused: %s", what, reply.get("error"))
-            else:
-                log.info("gamepad: %s -> ok", what)
-
-        request = self.runtime.submit_nowait(apply, on_done=logged)
+        self._said.append((self.runtime.submit_nowait(apply), what))
 
     def poll(self, now: float) -> None:
-        """The latest stick position once the one before is applied; the gait's range every STATUS_EVERY_S."""
+        """What came of the buttons (logged here, never in the loop's thread); the latest stick position once
+        the one before is applied; the gait's range every STATUS_EVERY_S."""
+        done = [r for r in self._said if r[0].done.is_set()]
+        for request, what in done:
+            reply = request.reply or {}
+            if reply.get("ok"):
+                log.info("gamepad: %s -> ok", what)
+            else:
+                log.warning("gamepad: %s -> refused: %s", what, reply.get("error"))
+        self._said = [r for r in self._said if r not in done]
         if self._vel_next is not None:
             self.send_vel(self._vel_next, now)
         if self._status is not None and self._status.done.is_set():

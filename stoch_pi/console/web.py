@@ -68,8 +68,6 @@ class WebConsole:
         self.arbiter = arbiter or Arbiter()
         self.address = listener.getsockname()[:2]
         self.page = PAGE.read_bytes()
-        self.connected = 0
-        self.heartbeat_stops = 0
         self._loop: asyncio.AbstractEventLoop | None = None
         self._stopped: asyncio.Event | None = None
         self._ready = threading.Event()
@@ -118,7 +116,6 @@ class WebConsole:
         peer = "{}:{}".format(*ws.remote_address[:2])
         if self.token is not None and not await self._authenticated(ws):
             return
-        self.connected += 1
         log.info("web console: %s connected", peer)
         page = _Page(self, ws)
         tasks = [asyncio.create_task(page.push_status()), asyncio.create_task(page.watch_heartbeat())]
@@ -130,7 +127,6 @@ class WebConsole:
         finally:
             for task in tasks:
                 task.cancel()
-            self.connected -= 1
             if page.holding:
                 await page.let_go("the page's socket closed")
             log.info("web console: %s gone", peer)
@@ -222,7 +218,6 @@ class _Page:
         self.holding, self.applied = False, None
         stood = await self.console.apply(lambda rt: {"ok": True, "stood": self.console.arbiter.let_go(SOURCE, rt)})
         if stood.get("stood"):
-            self.console.heartbeat_stops += 1
             log.info("web console: let go (%s): stand", why)
 
     async def watch_heartbeat(self) -> None:
