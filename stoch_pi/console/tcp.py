@@ -42,6 +42,7 @@ from pathlib import Path
 
 from stoch_pi.console.arbiter import Arbiter
 from stoch_pi.console.protocol import MAX_LINE, encode, finish, in_tick, parse
+from stoch_pi.control.loop import NOT_APPLIED
 from stoch_pi.errors import InputError
 from stoch_pi.fileio import read_text
 
@@ -296,8 +297,7 @@ class TcpConsole:
                 late = time.monotonic() - client.pending_since > LOOP_TIMEOUT_S  # the loop stopped, or is stuck
                 if late and client.pending.withdraw():
                     client.pending = None
-                    self._reply(client, {"ok": False, "error": "the control loop did not answer in time; "
-                                                               "the command was not applied"})  # fmt: skip
+                    self._reply(client, dict(NOT_APPLIED))
                 return
             reply = {**(client.pending.reply or {}), "applied_tick": client.pending.applied_tick}
             client.pending = None

@@ -37,6 +37,7 @@ from websockets.http11 import Request, Response
 from stoch_pi.console.arbiter import Arbiter
 from stoch_pi.console.protocol import finish, in_tick, parse
 from stoch_pi.console.tcp import LOOP_TIMEOUT_S
+from stoch_pi.control.loop import NOT_APPLIED
 from stoch_pi.errors import InputError
 
 log = logging.getLogger("stoch_pi.web")
@@ -159,7 +160,7 @@ class WebConsole:
             await asyncio.wait_for(asyncio.shield(ready), LOOP_TIMEOUT_S)
         except TimeoutError:
             if request.withdraw():
-                return {"ok": False, "error": "the control loop did not answer in time; the command was not applied"}
+                return dict(NOT_APPLIED)
             await ready
         return {**(request.reply or {}), "applied_tick": request.applied_tick}
 

@@ -38,9 +38,14 @@ from stoch_pi.gait import Gait, GaitLibrary, turn_weights
 from stoch_pi.hal.base import Command, State
 
 
+def floor_mps(v_max: float) -> float:
+    """A speed limit rounded down to the mm/s, so that no speed it refuses reads as inside it."""
+    return math.floor(v_max * 1000.0) / 1000.0
+
+
 def limit_mps(v_max: float) -> str:
-    """A speed limit as an error prints it: rounded down, so that no speed it refuses reads as inside it."""
-    return f"{math.floor(v_max * 1000.0) / 1000.0:.3f}"
+    """A speed limit as an error prints it (``floor_mps``)."""
+    return f"{floor_mps(v_max):.3f}"
 
 
 @dataclass
@@ -423,7 +428,7 @@ class Controller:
         gait = self.library[self.gait]
         if gait.turning is None or gait.speed_curve is None:
             return None
-        return (math.floor(self.fastest_mps() * 1000.0) / 1000.0, gait.turning.max_yaw_rate_deg_s)  # as limit_mps
+        return (floor_mps(self.fastest_mps()), gait.turning.max_yaw_rate_deg_s)
 
     def _expected_vx(self) -> float | None:
         gait = self.library[self.gait]  # the gait require_steering reads (a switch to it may be queued)

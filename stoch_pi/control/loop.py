@@ -58,6 +58,7 @@ class TickRecord:
 
 
 Observer = Callable[[TickRecord], None]
+NOT_APPLIED = {"ok": False, "error": "the control loop did not answer in time; the command was not applied"}
 
 
 @dataclass
@@ -197,7 +198,7 @@ class Runtime:
         """From another thread: run ``apply`` at the next tick and wait for its reply."""
         request = self.submit_nowait(apply)
         if not request.done.wait(timeout) and request.withdraw():
-            return {"ok": False, "error": "the control loop did not answer in time; the command was not applied"}
+            return dict(NOT_APPLIED)
         if not request.done.wait(timeout):  # taken by the loop just now: its reply is a moment away
             return {"ok": False, "error": "the control loop took the command but did not finish it"}
         return {**(request.reply or {}), "applied_tick": request.applied_tick}
