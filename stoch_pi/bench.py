@@ -210,6 +210,21 @@ def bench_tick(library: Path | None, repeats: int, ticks: int = 10_000, rate_hz:
     }
 
 
+def _timed_side_by_side(runs: dict, asks, ticks: int) -> dict:
+    """Each run's ``ticks`` whole ticks timed (s), ``TICK_CHUNK`` of one run's then the next's, so the machine's
+    mood of the moment hits all alike; ``asks(key, k)`` gives the requests put in that run's inbox before tick k."""
+    samples = {key: np.empty(ticks) for key in runs}
+    for start in range(0, ticks, TICK_CHUNK):
+        for key, rt in runs.items():
+            for k in range(start, min(start + TICK_CHUNK, ticks)):
+                for ask in asks(key, k):
+                    rt.submit_nowait(ask)
+                t0 = time.perf_counter()
+                rt.tick()
+                samples[key][k] = time.perf_counter() - t0
+    return samples
+
+
 def bench_switch_storm(library: Path | None, repeats: int, ticks: int = 2000, rate_hz: float = 100.0) -> dict:
     """``tick_switch_storm_us_p50``: the whole tick (null backend, lockstep, walking) while a console asks for a
     gait switch in 72 % of ticks (723 requests in 10 s, a client repeating ``gait X``), beside
@@ -219,20 +234,16 @@ def bench_switch_storm(library: Path | None, repeats: int, ticks: int = 2000, ra
     for rt in runs.values():
         rt.run(3.0)
     names = runs[True].controller.library.names()
-    asks = [lambda r, g=g: r.controller.request_gait(g) for g in names]  # what the console's `gait g` runs
+    switches = [lambda r, g=g: r.controller.request_gait(g) for g in names]  # what the console's `gait g` runs
+
+    def asks(storm: bool, k: int):
+        if storm and rng.random() < 0.723:
+            yield switches[int(rng.integers(len(switches)))]
+
     p50 = {True: [], False: []}
     for _ in range(repeats):
-        samples = {True: np.empty(ticks), False: np.empty(ticks)}
-        for start in range(0, ticks, TICK_CHUNK):
-            for storm, rt in runs.items():
-                for k in range(start, min(start + TICK_CHUNK, ticks)):
-                    if storm and rng.random() < 0.723:
-                        rt.submit_nowait(asks[int(rng.integers(len(asks)))])
-                    t0 = time.perf_counter()
-                    rt.tick()
-                    samples[storm][k] = time.perf_counter() - t0
-        for storm in runs:
-            p50[storm].append(np.median(samples[storm]) * 1e6)
+        for storm, samples in _timed_side_by_side(runs, asks, ticks).items():
+            p50[storm].append(np.median(samples) * 1e6)
     return {"tick_switch_storm_us_p50": round(float(statistics.median(p50[True])), 2),
             "tick_no_switch_us_p50": round(float(statistics.median(p50[False])), 2)}  # fmt: skip
 
@@ -443,18 +454,9 @@ def bench_console_requests(library: Path | None, repeats: int, ticks: int = 2000
     p50 = {kind: [] for kind in runs}
     p99 = {kind: [] for kind in runs}
     for _ in range(repeats):
-        samples = {kind: np.empty(ticks) for kind in runs}
-        for start in range(0, ticks, TICK_CHUNK):
-            for kind, rt in runs.items():
-                for k in range(start, min(start + TICK_CHUNK, ticks)):
-                    for ask in asks(kind, k):
-                        rt.submit_nowait(ask)
-                    t0 = time.perf_counter()
-                    rt.tick()
-                    samples[kind][k] = time.perf_counter() - t0
-        for kind in runs:
-            p50[kind].append(np.percentile(samples[kind], 50) * 1e6)
-            p99[kind].append(np.percentile(samples[kind], 99) * 1e6)
+        for kind, samples in _timed_side_by_side(runs, asks, ticks).items():
+            p50[kind].append(np.percentile(samples, 50) * 1e6)
+            p99[kind].append(np.percentile(samples, 99) * 1e6)
     return {f"tick_us_{q}_{kind}": round(float(statistics.median(d[kind])), 2)
             for kind in runs for q, d in (("p50", p50), ("p99", p99))}  # fmt: skip
 
