@@ -15,6 +15,7 @@ from websockets.asyncio.client import connect
 from websockets.exceptions import InvalidStatus
 
 from stoch_pi.console.arbiter import Arbiter
+from stoch_pi.console.protocol import in_tick, parse
 from stoch_pi.console.tcp import listen_socket
 from stoch_pi.console.web import HOLD_S, WebConsole
 from stoch_pi.control.controller import Controller, Mode
@@ -54,6 +55,21 @@ def _wait(predicate, timeout=3.0):
             return True
         time.sleep(0.005)
     return False
+
+
+def _mode_within(rt, mode, timeout: float):
+    """True once the robot is in ``mode``, waited for without holding up the page's event loop."""
+    return asyncio.to_thread(_wait, lambda: rt.controller.mode is mode, timeout)
+
+
+def _page(where: str):
+    """A WebSocket as the page opens it: to its own origin."""
+    return connect(f"ws://{where}/ws", origin=f"http://{where}")
+
+
+def _from_tcp(rt, console, line: str) -> dict:
+    """A line from the TCP console, under the page's arbiter, applied at the next tick."""
+    return rt.submit(in_tick(parse(line), "tcp console", console.arbiter))
 
 
 async def _replies(ws, n):
@@ -125,7 +141,7 @@ def test_refusals_come_back_with_their_reason_and_status_at_10_hz(served):
     _, where = serve()
 
     async def go():
-        async with connect(f"ws://{where}/ws", origin=f"http://{where}") as ws:
+        async with _page(where) as ws:
             await ws.send("gait moonwalk")
             await ws.send("vel 99 0")
             bad_gait, bad_vel = await _replies(ws, 2)
@@ -151,13 +167,13 @@ def test_the_joystick_holds_the_robot_and_its_heartbeat_stopping_stands_it_withi
     vx = rt.controller.fastest_mps() / 2
 
     async def go():
-        async with connect(f"ws://{where}/ws", origin=f"http://{where}") as ws:
+        async with _page(where) as ws:
             for _ in range(10):  # a finger on the joystick: 20 Hz
                 await ws.send(f"vel {vx:.2f} 5")
                 stopped = time.monotonic()  # after the last: the tab went to the background, with no goodbye
                 await asyncio.sleep(0.05)
             assert rt.controller.mode is Mode.WALK
-            assert await asyncio.to_thread(_wait, lambda: rt.controller.mode is Mode.STAND, 1.0)
+            assert await _mode_within(rt, Mode.STAND, 1.0)
             return time.monotonic() - stopped
 
     took = asyncio.run(go())
@@ -170,19 +186,17 @@ def test_a_dropped_socket_stands_the_robot_and_the_holder_wins(served):
     vx = rt.controller.fastest_mps() / 2
 
     async def go():
-        async with connect(f"ws://{where}/ws", origin=f"http://{where}") as ws:
+        async with _page(where) as ws:
             await ws.send(f"vel {vx:.2f} 0")
             await asyncio.sleep(0.05)
             assert console.arbiter.holder == "phone page"
-            from stoch_pi.console.protocol import in_tick, parse
-
-            refused = rt.submit(in_tick(parse("gait walk"), "tcp console", console.arbiter))
+            refused = _from_tcp(rt, console, "gait walk")
             assert not refused["ok"] and "phone page holds the robot" in refused["error"]
-            assert await asyncio.to_thread(_wait, lambda: rt.controller.mode is Mode.WALK, 0.15)
+            assert await _mode_within(rt, Mode.WALK, 0.15)
             await ws.send(f"vel {vx:.2f} 0")
             dropped = time.monotonic()
             ws.transport.abort()  # the phone's Wi-Fi went: no close frame
-        assert await asyncio.to_thread(_wait, lambda: rt.controller.mode is Mode.STAND, 1.0)
+        assert await _mode_within(rt, Mode.STAND, 1.0)
         return time.monotonic() - dropped
 
     took = asyncio.run(go())
@@ -193,18 +207,17 @@ def test_a_finger_held_still_is_a_heartbeat_only_and_does_not_undo_another_conso
     rt, serve = served
     console, where = serve()
     vx = rt.controller.fastest_mps() / 2
-    from stoch_pi.console.protocol import in_tick, parse
 
     async def go():
-        async with connect(f"ws://{where}/ws", origin=f"http://{where}") as ws:
+        async with _page(where) as ws:
             await ws.send(f"vel {vx:.2f} 0")
-            assert await asyncio.to_thread(_wait, lambda: rt.controller.mode is Mode.WALK, 1.0)
-            assert rt.submit(in_tick(parse("stop"), "tcp console", console.arbiter))["ok"]  # anyone may stop it
+            assert await _mode_within(rt, Mode.WALK, 1.0)
+            assert _from_tcp(rt, console, "stop")["ok"]  # anyone may stop it
             for _ in range(6):  # the finger still there, not moving: the heartbeat keeps the hold, moves nothing
                 await ws.send(f"vel {vx:.2f} 0")
                 await asyncio.sleep(0.05)
             assert rt.controller.mode is Mode.STAND and console.arbiter.holder == "phone page"
             await ws.send(f"vel {vx:.2f} 4")  # the finger moves: that is a command
-            assert await asyncio.to_thread(_wait, lambda: rt.controller.mode is Mode.WALK, 1.0)
+            assert await _mode_within(rt, Mode.WALK, 1.0)
 
     asyncio.run(go())
