@@ -15,6 +15,7 @@ COMMANDS = {
     "bench-stanford": ("sim_backend.lab.stanford_bench", "the whole tick beside StanfordQuadruped's controller"),
     "bench-identify": ("sim_backend.lab.identify_bench", "identification on robots that differ from the model"),
     "adapt": ("sim_backend.lab.adapt", "re-fit a library's gaits to the robot a profile describes"),
+    "bench-adapt": ("sim_backend.lab.adapt_bench", "adapted gaits on identified robots, beside the shipped"),
     "build-library": ("sim_backend.lab.build_library", "build the whole gait library from the simulator alone"),
     "check-library": ("sim_backend.lab.check_library", "which shipped gait files a rebuild would change"),
     "emulated-calibration": ("sim_backend.emulated", "write the emulated robot's own calibration file"),

@@ -42,6 +42,48 @@ def test_a_step_out_of_the_joint_limits_is_infeasible_and_never_walked(tmp_path)
     assert scored.summary is None and scored.problems and ("deg" in scored.problems[0])
 
 
+def test_the_turning_synergies_move_with_the_step_so_the_candidate_holds_its_heading(tmp_path):
+    lib, problem = _problem(tmp_path)
+    x = problem.start().copy()
+    x[1:] = 0.02
+    gait, shipped = problem.candidate(x), lib["bound"]
+    dS = gait.S - shipped.S
+    for side in ("left", "right"):
+        for new, old in zip(getattr(gait.turning, side).knots(), getattr(shipped.turning, side).knots(), strict=True):
+            assert np.allclose(new.S - old.S, dS) and new.frequency_scale == old.frequency_scale
+    assert gait.speed_curve is None and gait.measured is None  # the figures of the gait it was
+
+
+def test_the_robots_judged_are_the_profiles_own_then_draws_about_it_calibrated_as_it_found(tmp_path):
+    from sim_backend.lab.adapt import judged_robots
+    from sim_backend.lab.randomised import options
+    from stoch_pi.robot_profile import load_profile
+
+    (tmp_path / "robot.yaml").write_text(SOFT_LATE + "joints: {LF_hip: {offset_deg: 4.0}}\n")
+    profile = load_profile(tmp_path / "robot.yaml")
+    own, drawn = judged_robots(profile, (100,))
+    assert own["servo"].kp == profile.kp and own["payload_kg"] == 0.4 and own["latency_s"] == profile.latency_s
+    assert own["servo_offset_rad"][0] == pytest.approx(np.radians(4.0))
+    assert drawn["calibration_error_rad"] is None and options(100, profile)["calibration_error_rad"] is not None
+    assert drawn["servo"].kp != profile.kp  # drawn within the default stiffness spread
+
+
+def test_the_search_starts_from_the_gait_of_its_family_that_walks_best_on_this_robot(tmp_path, capsys):
+    import argparse
+
+    from sim_backend.lab.adapt import best_start
+
+    lib, problem = _problem(tmp_path)
+    args = argparse.Namespace(seconds=1.5, robots=(), span=0.1)
+    gaits = [lib[n] for n in lib.names()]
+    chosen, own, start = best_start(lib.kmps.P, lib["trot"], gaits, problem.around, args)
+    assert chosen.gait.name in ("trot", "trot-long", "trot-high") and start.score >= own.score
+    said = capsys.readouterr().out
+    assert "trot: trot-long scores" in said and "trot: trot-high scores" in said and "bound" not in said
+    alone, own, start = best_start(lib.kmps.P, lib["bound"], gaits, problem.around, args)
+    assert alone.gait.name == "bound" and start is own  # no other gait has the bound's footfalls
+
+
 @pytest.mark.slow
 def test_adapt_in_miniature_writes_a_library_over_the_same_kmps_that_names_the_robot_and_walks(tmp_path):
     from stoch_pi.data import default_gait_library
@@ -71,3 +113,24 @@ def test_adapt_refuses_an_unknown_gait_before_searching(tmp_path):
     (tmp_path / "robot.yaml").write_text(SOFT_LATE)
     proc = stoch_pi("adapt", "--robot", tmp_path / "robot.yaml", "--out", tmp_path / "o.yaml", "--gaits", "moonwalk")
     assert proc.returncode == 2 and "moonwalk" in proc.stderr and not (tmp_path / "o.yaml").exists()
+
+
+@pytest.mark.slow
+def test_bench_adapt_walks_each_robots_adapted_gaits_beside_the_shipped_and_another_robots(tmp_path):
+    folder = tmp_path / "identification"
+    folder.mkdir()
+    stiffer = SOFT_LATE.replace("kp: 12.0", "kp: 20.0")
+    for k, text in enumerate((SOFT_LATE, stiffer)):
+        for which in ("true", "fitted"):
+            (folder / f"robot-{k}-{which}.yaml").write_text(text)
+    adapt_flags = ("--iterations 1 --population 2 --elites 1 --seconds 1 --robots= --turning '--iterations 1 "
+                   "--population 2 --elites 1 --seconds 2.6 --measure-seconds 2.6 --robots= --workers 1'")  # fmt: skip
+    proc = stoch_pi("bench-adapt", folder, "--out", tmp_path, "--gaits", "trot", "--seconds", "2", "--workers", "1",
+                    "--adapt", adapt_flags)  # fmt: skip
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    page = (tmp_path / "adaptation.md").read_text()
+    rows = [line for line in page.splitlines() if line.startswith("| 0 ") or line.startswith("| 1 ")]
+    assert len(rows) == 2 and all(len(r.split("|")) == 8 for r in rows)  # robot, 3 speeds, turns, marks
+    assert (tmp_path / "adaptation" / "robot-0.yaml").exists() and (tmp_path / "adaptation" / "robot-1.yaml").exists()
+    again = stoch_pi("bench-adapt", folder, "--out", tmp_path, "--gaits", "trot", "--seconds", "2", "--workers", "1")
+    assert again.returncode == 0 and "its synergy and cadence" not in again.stdout  # resumed: walked, not searched

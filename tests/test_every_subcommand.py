@@ -77,6 +77,7 @@ BASE = {  # a valid call of each subcommand, from which one argument at a time i
     ("bench",): ["--repeats", "1", "--jitter-seconds", "0.2"],
     ("identify",): ["{tel}", "--out", "{out}/robot.yaml"],
     ("bench-identify",): ["--robots", "1", "--out", "{out}/identify"],
+    ("bench-adapt",): ["{dir}", "--out", "{out}/adapted"],
     ("adapt",): ["--robot", "{missing}", "--out", "{out}/mine.yaml", "--gaits", "nosuchgait"],
 }
 

@@ -110,12 +110,14 @@ def test_the_fit_refuses_telemetry_that_is_not_the_routines(tmp_path):
 @needs_pybullet
 @needs_scipy
 @pytest.mark.slow
-def test_the_fit_recovers_a_soft_late_offset_servo_from_a_short_routine(tmp_path):
+def test_the_whole_chain_in_miniature_identifies_a_soft_late_offset_servo_and_adapts_the_trot_to_it(tmp_path):
     """The whole chain in miniature: one joint's short routine on the emulated robot (the real drivers) made
-    to be a robot that differs from the model, then the fit, the profile written and loadable."""
+    to be a robot that differs from the model, then the fit, the profile written and loadable, and the trot
+    adapted to it for an iteration."""
     import argparse
 
     from sim_backend.lab.identify_fit import fit_main
+    from stoch_pi.gait_file import load_library
     from stoch_pi.identify import record_routine
     from stoch_pi.robot_profile import load_profile
 
@@ -134,3 +136,10 @@ def test_the_fit_recovers_a_soft_late_offset_servo_from_a_short_routine(tmp_path
     assert abs(math.degrees(fitted.offset_rad[0]) - 3.0) <= 0.5
     assert fitted.provenance["command"].startswith("stoch-pi identify")
     assert (tmp_path / "report" / "identify.png").stat().st_size > 10_000
+    mine = tmp_path / "mine.yaml"
+    proc = stoch_pi("adapt", "--robot", tmp_path / "robot.yaml", "--out", mine, "--gaits", "trot", "--iterations",
+                    "1", "--population", "2", "--elites", "1", "--seconds", "1", "--robots", "", "--workers", "1",
+                    "--turning", "--iterations 1 --population 2 --elites 1 --seconds 2.6 --measure-seconds 2.6 "
+                    "--robots= --workers 1")  # fmt: skip
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert load_library(mine)["trot"].provenance["adapted"]["robot"] == str(tmp_path / "robot.yaml")

@@ -140,8 +140,11 @@ def _evaluate(job) -> Scored:
     return problem.evaluate(x)
 
 
-def cross_entropy(problem, iterations: int, population: int, elites: int, seed: int, workers: int, log=print):
-    """Maximise problem.evaluate(x).score over the box [problem.lower, problem.upper]."""
+def cross_entropy(
+    problem, iterations: int, population: int, elites: int, seed: int, workers: int, log=print, keep_best=False
+):
+    """Maximise problem.evaluate(x).score over the box [problem.lower, problem.upper]. ``keep_best``: the best
+    point so far stays among the elites (a search refining a good start does not wander off it)."""
     rng = np.random.default_rng(seed)
     lower, upper = problem.lower, problem.upper
     mean = np.clip(problem.start(), lower, upper)
@@ -156,6 +159,8 @@ def cross_entropy(problem, iterations: int, population: int, elites: int, seed: 
             scores = np.array([s.score for s in scored])
             order = np.argsort(scores)[::-1]
             elite = xs[order[:elites]]
+            if keep_best and best is not None and best[0] > scores[order[elites - 1]]:
+                elite = np.vstack([best[1], elite[:-1]])
             mean = elite.mean(axis=0)
             std = np.maximum(elite.std(axis=0), (upper - lower) * 0.01)
             if best is None or scores[order[0]] > best[0]:

@@ -103,7 +103,9 @@ def nudged(k: int) -> SimBackend:
 
 def backend_for(which, around: RobotProfile | None = None) -> SimBackend:
     """None: the nominal robot (or the profile's); k: randomised robot k (around it); ("nudged", k): the nominal
-    one nudged (``nudged``)."""
+    one nudged (``nudged``); a dict: the robot those SimBackend options make."""
+    if isinstance(which, dict):
+        return SimBackend(**which)
     if which is None:
         return SimBackend(rate_hz=100.0, **({} if around is None else profile_options(around)))
     if isinstance(which, tuple):
