@@ -18,6 +18,7 @@ import argparse
 import dataclasses
 import math
 import multiprocessing as mp
+import os
 import tempfile
 from pathlib import Path
 
@@ -74,6 +75,9 @@ def identify_one(job: tuple[int, str, dict, Path, int]) -> dict:
     from stoch_pi.identify import record_routine
 
     k, name, data, work, seed = job
+    lock = work / f"lock-{k}"  # each emulated robot is a robot of its own: the workers' runtimes do not share one
+    lock.mkdir()
+    os.environ["STOCH_PI_LOCK_DIR"] = str(lock)
     truth_path = work / f"robot-{k}.yaml"
     truth_path.write_text(yaml.safe_dump({"format": "stoch-robot/1", **data}))
     summaries, tels = [], []
