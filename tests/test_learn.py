@@ -228,7 +228,10 @@ def test_ctrl_c_in_a_two_worker_learn_is_one_line_that_says_how_to_resume(tmp_pa
 
     long = [a if a != "2" or TINY[i - 1] != "--iterations" else "200" for i, a in enumerate(TINY)]
     cmd = [sys.executable, "-m", "stoch_pi", "learn", *long, "--workers", "2", "--out", str(tmp_path / "run")]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    # started as from a shell, Ctrl-C at its default: an ignored SIGINT is inherited across exec, and a Python
+    # started with it ignored keeps ignoring it (whatever this test process was left with)
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # fmt: skip
     try:
         while "1/200" not in (line := proc.stderr.readline()):  # an iteration is done: the pool is busy
             assert line, "learn never got going"
