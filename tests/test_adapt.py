@@ -115,6 +115,24 @@ def test_adapt_refuses_an_unknown_gait_before_searching(tmp_path):
     assert proc.returncode == 2 and "moonwalk" in proc.stderr and not (tmp_path / "o.yaml").exists()
 
 
+def test_bench_adapts_marks_are_the_issues_speed_gain_fall_and_turning_marks():
+    from sim_backend.lab.adapt_bench import row
+
+    speeds = {
+        ("trot", "shipped"): (0.5, False),
+        ("trot", "adapted"): (0.8, False),
+        ("trot", "wrong"): (0.3, True),
+        ("bound", "shipped"): (0.2, False),
+        ("bound", "adapted"): (0.25, False),
+        ("bound", "wrong"): (0.1, False),
+    }
+    line, ok, n = row(3, ["trot", "bound"], speeds, (9.0, -7.0))
+    # trot: >= 0.75 without a fall, and 1.3x a shipped trot under 0.6; bound 0.25 < 1.3 x 0.2; turns 10 % and 30 % off
+    assert (ok, n) == (3, 5) and line.startswith("| 3 | 0.50 | 0.80 | 0.30 fell | 0.20 | 0.25 | 0.10 | +9.0 / -7.0")
+    speeds["trot", "adapted"] = (0.8, True)
+    assert row(3, ["trot"], speeds, None)[1:] == (1, 2)  # a fall fails the floor, not the gain
+
+
 @pytest.mark.slow
 def test_bench_adapt_walks_each_robots_adapted_gaits_beside_the_shipped_and_another_robots(tmp_path):
     folder = tmp_path / "identification"
