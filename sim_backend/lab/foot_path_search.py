@@ -84,24 +84,21 @@ def judge(
     robots: tuple[int, ...] = (),
     wander_weight: float = 0.0,
     around=None,
-    conditions: tuple[dict, ...] = CONDITIONS,
 ) -> Scored:
-    """Walk the ``conditions``, and the randomised ``robots`` (sim_backend.lab.randomised's numbers) if any; the
-    score is the mean, or with robots the mean of the mean and the worst (a gait is judged by the robot it fails).
+    """Walk the CONDITIONS, and the randomised ``robots`` (sim_backend.lab.randomised's numbers) if any; the score is
+    the mean, or with robots the mean of the mean and the worst (a gait is judged by the robot it fails).
     ``around``: a robot profile, whose robot walks the conditions (its payload and theirs) and the robots are drawn
     about."""
     from sim_backend.backend import profile_options
     from sim_backend.lab.randomised import options
 
     base = {} if around is None else profile_options(around)
-    conditions = [base | {"payload_kg": base.get("payload_kg", 0.0) + c["payload_kg"]} for c in conditions]
+    conditions = [base | {"payload_kg": base.get("payload_kg", 0.0) + c["payload_kg"]} for c in CONDITIONS]
     runs = [walk_gait(P, S, Z, frequency_hz, seconds, **c) for c in conditions]
     others = [walk_gait(P, S, Z, frequency_hz, seconds, **options(k, around)) for k in robots]
     scores = [score_summary(r, wander_weight) for r in runs + others]
     score = float(np.mean(scores)) if not robots else 0.5 * (float(np.mean(scores)) + min(scores))
-    summary = runs[0].as_dict()
-    if len(runs) > 1:
-        summary |= {"payload_speed_mps": round(runs[1].speed_mps, 4), "payload_fell": runs[1].fell}
+    summary = runs[0].as_dict() | {"payload_speed_mps": round(runs[1].speed_mps, 4), "payload_fell": runs[1].fell}
     if robots:
         summary |= {"robots": list(robots), "robots_speed_mps": [round(r.speed_mps, 4) for r in others],
                     "robots_fell": [r.fell for r in others]}  # fmt: skip
