@@ -151,10 +151,14 @@ class SimBackend(Backend):
         """The servos: their model, latency and offset per joint (identification re-simulates one robot with
         many)."""
         self.servo = servo
-        # per joint: substeps between a pulse and the servo answering it (a profile's latency; 0: at once)
-        delays = [round(s / self.dt) for s in latency_s] if latency_s is not None else []
+        # per joint: substeps between a pulse and the servo answering it (a profile's latency; 0: at once), a
+        # fraction between two substeps' pulses (identification fits the latency as a smooth parameter)
+        delays = [max(0.0, round(float(s) / self.dt, 9)) for s in latency_s] if latency_s is not None else []
         self._delays = delays if any(delays) else []
-        self._sent: collections.deque[list[float]] = collections.deque(maxlen=1 + max(self._delays, default=0))
+        self._split = [(math.floor(d), d - math.floor(d)) for d in self._delays]
+        self._sent: collections.deque[list[float]] = collections.deque(
+            maxlen=2 + math.floor(max(self._delays, default=0.0))
+        )
         # a servo that goes δ from where its pulse says (a profile's offset): the encoder reads where it went
         self.servo_offset = None if servo_offset_rad is None or not np.any(servo_offset_rad) else np.asarray(
             servo_offset_rad, dtype=float)  # fmt: skip
@@ -244,11 +248,15 @@ class SimBackend(Backend):
 
     def _answered(self, target: list[float]) -> list[float]:
         """The pulse each servo is answering this substep: the one sent its latency ago (the oldest kept, at
-        first)."""
+        first); a latency between two substeps answers between their pulses."""
         sent = self._sent
         sent.append(target)
-        n = len(sent)
-        return [sent[max(0, n - 1 - d)][j] for j, d in enumerate(self._delays)]
+        last = len(sent) - 1
+        out = []
+        for j, (d, a) in enumerate(self._split):
+            newer = sent[max(0, last - d)][j]
+            out.append(newer + a * (sent[max(0, last - d - 1)][j] - newer) if a else newer)
+        return out
 
     def after_tick(self) -> None:
         """Outside the loop's timed part: a frame for the recording (rendering is not what the robot pays)."""

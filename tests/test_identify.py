@@ -143,3 +143,22 @@ def test_the_whole_chain_in_miniature_identifies_a_soft_late_offset_servo_and_ad
                     "--robots= --workers 1")  # fmt: skip
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert load_library(mine)["trot"].provenance["adapted"]["robot"] == str(tmp_path / "robot.yaml")
+
+
+def test_the_benchs_robots_are_files_a_profile_loads_the_drawn_ones_within_the_issues_ranges(tmp_path):
+    import yaml
+
+    from sim_backend.lab.identify_bench import robots
+    from stoch_pi.robot_profile import NOMINAL_KP, load_profile
+
+    made = robots(12, 0)
+    assert [name for name, _ in made[:6]][1:] == ["stiffness x0.5", "no-load speed x0.7", "latency 20 ms",
+                                                   "offsets to 5 deg", "payload 0.6 kg"]  # fmt: skip
+    for k, (_, data) in enumerate(made):
+        path = tmp_path / f"robot-{k}.yaml"
+        path.write_text(yaml.safe_dump({"format": "stoch-robot/1", **data}))
+        profile = load_profile(path)
+        assert all(0.45 * NOMINAL_KP <= kp <= 1.55 * NOMINAL_KP for kp in profile.kp)
+        assert max(profile.latency_s) <= 0.020 and max(abs(math.degrees(o)) for o in profile.offset_rad) <= 5.0
+        assert 0.0 <= profile.payload_kg <= 0.6
+    assert robots(12, 0) == made and robots(12, 1)[6:] != made[6:]  # seeded

@@ -58,13 +58,13 @@ def robots(n: int, seed: int) -> list[tuple[str, dict]]:
     out = fixed[:n]
     rng = np.random.default_rng(seed)
     for k in range(len(out), n):
-        kp, kd = NOMINAL_KP * rng.uniform(0.5, 1.4), NOMINAL_KD * rng.uniform(0.6, 1.4)
-        speed, latency = NOMINAL_SPEED_DEG_S * rng.uniform(0.7, 1.0), rng.uniform(0.0, 20.0)
-        spread, offsets = rng.uniform(0.9, 1.1, 8), rng.uniform(-5.0, 5.0, 8)
-        joints = {j: {"kp": round(kp * spread[i], 3), "offset_deg": round(float(offsets[i]), 3)}
+        kp, kd = NOMINAL_KP * float(rng.uniform(0.5, 1.4)), NOMINAL_KD * float(rng.uniform(0.6, 1.4))
+        speed, latency = NOMINAL_SPEED_DEG_S * float(rng.uniform(0.7, 1.0)), float(rng.uniform(0.0, 20.0))
+        spread, offsets = rng.uniform(0.9, 1.1, 8).tolist(), rng.uniform(-5.0, 5.0, 8).tolist()
+        joints = {j: {"kp": round(kp * spread[i], 3), "offset_deg": round(offsets[i], 3)}
                   for i, j in enumerate(robot.JOINTS)}  # fmt: skip
         data = {"servo": {"kd": round(kd, 4), "no_load_speed_deg_s": round(speed, 1), "latency_ms": round(latency, 1)},
-                "joints": joints, "payload_kg": round(rng.uniform(0.0, 0.6), 3)}  # fmt: skip
+                "joints": joints, "payload_kg": round(float(rng.uniform(0.0, 0.6)), 3)}  # fmt: skip
         out.append((f"drawn {k}", data))
     return out
 

@@ -4,10 +4,11 @@ stand as the robot was) and matching the measured joints.
 
 Per excited joint, over its span of the routine: stiffness ``kp`` and damping ``kd`` (the steps' ringing and the
 chirp's gain and phase), no-load speed (the double steps, where the servo runs at its torque-speed line), offset
-(where it settles: the reading minus the command, gravity's sag allowed for) by least squares (scipy), for each
-latency in whole physics substeps from the start's lag, keeping the best. Uncertainties are one standard
-deviation from the fit's curvature, with the residuals' correlation in time counted (a residual that wanders
-slowly is fewer independent samples than rows), and for the latency from its cost's curvature over substeps.
+(where it settles: the reading minus the command, gravity's sag allowed for) and latency (the start's lag; the
+simulated servo answers between two substeps' pulses, so it is a smooth parameter too) by least squares
+(scipy), from the best of a coarse look over stiffness and latency. Uncertainties are one standard deviation
+from the fit's curvature, with the residuals' correlation in time counted (a residual that wanders slowly is
+fewer independent samples than rows).
 A joint the telemetry did not excite keeps the model's values, with no uncertainty stated.
 """
 
@@ -31,11 +32,12 @@ from stoch_pi.identify import Excitation
 from stoch_pi.robot_profile import NOMINAL_KD, NOMINAL_KP, RobotProfile, save_profile
 
 SETTLE_ROWS = 30  # rows kept either side of a joint's moves: the start's rest, the last step's settling
-MAX_DELAY_SUBSTEPS = 25  # 50 ms at the simulator's 500 Hz
+MAX_DELAY_SUBSTEPS = 25.0  # 50 ms at the simulator's 500 Hz
 COARSE_KP = (8.0, 13.0, 21.0, 34.0, 55.0, 90.0)  # N·m/rad: the first look's stiffnesses
-STARTS = 3  # fits started from the first look's best
-SOLVE_EVALUATIONS = 25  # least-squares iterations (each: 1 + 4 replays for the Jacobian)
-NEIGHBOUR_EVALUATIONS = 10  # from a fit next door (the latency's profile, the steps and the chirp apart)
+COARSE_DELAY_SUBSTEPS = 3  # the first look's latencies: every 6 ms
+STARTS = 3  # short fits started from the first look's best
+SOLVE_EVALUATIONS = 25  # least-squares iterations (each: 1 + 5 replays for the Jacobian)
+NEIGHBOUR_EVALUATIONS = 8  # a short fit: from the first look, or from the whole's fit (the steps, the chirp apart)
 
 
 @dataclass
@@ -147,7 +149,7 @@ class Replay:
         steps = np.arange(len(self.c) - 1) < span.split - 1  # residual rows (one fewer than the span's)
         self.parts = (steps, ~steps)
 
-    def run(self, kp: float, kd: float, no_load: float, offset: float, delay: int) -> np.ndarray:
+    def run(self, kp: float, kd: float, no_load: float, offset: float, delay: float) -> np.ndarray:
         """The excited joint's simulated angle at each row after the first."""
         j, sim, o = self.j, self.sim, self.others
         alike = o is None
@@ -165,9 +167,10 @@ class Replay:
             out[k] = sim.true_joint_angles()[j]
         return out
 
-    def residual(self, x: np.ndarray, delay: int) -> np.ndarray:
+    def residual(self, x: np.ndarray) -> np.ndarray:
+        """x: log kp, log kd, log no-load speed, offset, latency in physics substeps."""
         kp, kd, no_load = np.exp(x[:3])
-        return self.run(kp, kd, no_load, x[3], delay) - self.q[1:, self.j]
+        return self.run(kp, kd, no_load, x[3], x[4]) - self.q[1:, self.j]
 
     def close(self) -> None:
         self.sim.close()
@@ -181,87 +184,60 @@ def _effective_rows(r: np.ndarray) -> float:
     return len(r) * (1.0 - rho) / (1.0 + rho)
 
 
-def fit_joint(replay: Replay, start: dict | None = None) -> dict:
+def fit_joint(replay: Replay, starts: list[dict] = ()) -> dict:
     """The excited joint's servo: values and one-sigma uncertainties (kp, kd: N·m/rad, N·m·s/rad; no_load: rad/s;
-    offset: rad; latency: s), and the replays before (the model's servo) and after the fit. ``start``: an
-    earlier fit of the joint to go on from (else a coarse look first)."""
+    offset: rad; latency: s), and the replays before (the model's servo) and after the fit. ``starts``: servos
+    to go on from (an earlier fit of the joint, the robot's typical servo); none: a coarse look first."""
     from scipy.optimize import least_squares
 
     x0 = np.array([math.log(NOMINAL_KP), math.log(NOMINAL_KD), math.log(robot.MAX_JOINT_SPEED_RAD_S),
-                   float(np.median(replay.q[:, replay.j] - replay.c[:, replay.j]))])  # fmt: skip
-    lo = np.array([math.log(1.0), math.log(1e-3), math.log(math.radians(30.0)), -math.radians(20.0)])
-    hi = np.array([math.log(300.0), math.log(5.0), math.log(math.radians(2000.0)), math.radians(20.0)])
+                   float(np.median(replay.q[:, replay.j] - replay.c[:, replay.j])), 0.0])  # fmt: skip
+    lo = np.array([math.log(1.0), math.log(1e-3), math.log(math.radians(30.0)), -math.radians(20.0), 0.0])
+    hi = np.array([math.log(300.0), math.log(5.0), math.log(math.radians(2000.0)), math.radians(20.0),
+                   MAX_DELAY_SUBSTEPS])  # fmt: skip
 
-    def cost(x, delay: int) -> float:
-        return 0.5 * float(np.sum(replay.residual(x, delay) ** 2))
+    def solve(x, rows=None, evaluations: int = SOLVE_EVALUATIONS):
+        fun = replay.residual if rows is None else (lambda x: replay.residual(x)[rows])
+        return least_squares(fun, np.clip(x, lo, hi), bounds=(lo, hi), max_nfev=evaluations, diff_step=1e-3,
+                             x_scale=np.array([0.1, 0.1, 0.1, 0.002, 1.0]))  # fmt: skip
 
-    def solve(x, delay: int, rows=None, evaluations: int = SOLVE_EVALUATIONS):
-        fun = replay.residual if rows is None else (lambda x, d: replay.residual(x, d)[rows])
-        return least_squares(fun, x, bounds=(lo, hi), args=(delay,), max_nfev=evaluations,
-                             x_scale=np.array([0.1, 0.1, 0.1, 0.002]), diff_step=1e-3)  # fmt: skip
-
-    # a coarse look over latency and stiffness (damping kept in proportion to the model's damping ratio: a softer
-    # servo that answers later can look alike near one of them), the servo fitted from the best, then the
-    # latency again about it
-    grid = [(d, np.array([math.log(kp), x0[1] + 0.5 * (math.log(kp) - x0[0]), x0[2], x0[3]]))
-            for d in range(0, MAX_DELAY_SUBSTEPS + 1, 2) for kp in COARSE_KP]  # fmt: skip
-    ranked = sorted(grid, key=lambda g: cost(g[1], g[0]))
-    starts = []
-    for d, x in ranked:  # the best of a few latencies: the look is coarse, and its valleys long
-        if d not in (s for s, _ in starts):
-            starts.append((d, x))
-        if len(starts) == (STARTS if start is None else 2):
-            break
-    if start is not None:  # an earlier fit too (made with the leg's other joint assumed alike)
-        starts.append((round(start["latency"][0] / replay.substep_s),
-                       np.array([math.log(start["kp"][0]), math.log(start["kd"][0]),
-                                 math.log(start["no_load_speed"][0]), start["offset"][0]])))  # fmt: skip
-    delay, best = min(((d, solve(x, d)) for d, x in starts), key=lambda f: f[1].cost)
-    # the latency's profile: the servo fitted again at each whole substep, walking downhill from the best (a
-    # later answer and a stiffer servo trade off, so the servo must move with the latency)
-    fits, first = {delay: best}, delay
-    for step in (-1, 1):
-        d = delay + step
-        while 0 <= d <= MAX_DELAY_SUBSTEPS:
-            fits[d] = solve(fits[d - step].x, d, evaluations=NEIGHBOUR_EVALUATIONS)
-            if fits[d].cost >= fits[d - step].cost:
-                break
-            d += step
-    delay = min(fits, key=lambda d: fits[d].cost)
-    if delay != first:  # found on the latency's walk: fitted there briefly, now in full
-        fits[delay] = solve(fits[delay].x, delay)
-    best = fits[delay]
-    for d in (delay - 1, delay + 1):  # both neighbours of the best, for its curvature
-        if 0 <= d <= MAX_DELAY_SUBSTEPS and d not in fits:
-            fits[d] = solve(best.x, d, evaluations=NEIGHBOUR_EVALUATIONS)
+    if starts:  # a softer servo that answers later looks alike a stiffer one: the valley's other end, maybe
+        xs = [np.array([math.log(f["kp"][0]), math.log(f["kd"][0]), math.log(f["no_load_speed"][0]),
+                        f["offset"][0] if "offset" in f else x0[3], f["latency"][0] / replay.substep_s])
+              for f in starts]  # fmt: skip
+    else:
+        # a coarse look over latency and stiffness (damping kept in proportion to the model's damping ratio),
+        # the best few latencies kept (the look is coarse, and its valleys long)
+        grid = [np.array([math.log(kp), x0[1] + 0.5 * (math.log(kp) - x0[0]), x0[2], x0[3], d])
+                for d in range(0, int(MAX_DELAY_SUBSTEPS) + 1, COARSE_DELAY_SUBSTEPS) for kp in COARSE_KP]  # fmt: skip
+        ranked = sorted(grid, key=lambda x: float(np.sum(replay.residual(x) ** 2)))
+        xs = [x for i, x in enumerate(ranked) if x[4] not in [y[4] for y in ranked[:i]]][:STARTS]
+    # short fits from each start, the best of them in full
+    best = solve(min((solve(x, evaluations=NEIGHBOUR_EVALUATIONS) for x in xs), key=lambda f: f.cost).x)
     r = best.fun
-    per_row = 2.0 * best.cost / max(len(r) - 4, 1)  # the residual's variance
+    per_row = 2.0 * best.cost / max(len(r) - best.x.size, 1)  # the residual's variance
     inflate = len(r) / _effective_rows(r)  # correlated rows count as fewer
     cov = np.linalg.pinv(best.jac.T @ best.jac) * per_row * inflate
     # what the curvature cannot see: a servo the model does not quite describe. The steps alone and the chirp
     # alone, each fitted from the whole's fit: their disagreement, as a second, systematic, part of the sigma
-    steps, chirp = (solve(best.x, delay, rows, evaluations=NEIGHBOUR_EVALUATIONS).x for rows in replay.parts)
+    steps, chirp = (solve(best.x, rows, evaluations=NEIGHBOUR_EVALUATIONS).x for rows in replay.parts)
     sd = np.sqrt(np.maximum(np.diag(cov), 0.0) + (steps - chirp) ** 2 / 2.0)
     kp, kd, no_load = np.exp(best.x[:3])
-    # latency: the profile's chi² over whole substeps (delta chi² = 1 is one sigma), mirrored at zero
-    chi2 = {d: 2.0 * fits[d].cost / (per_row * inflate) for d in (delay - 1, delay, delay + 1) if d in fits}
-    below, above = chi2.get(delay - 1), chi2.get(delay + 1)
-    below, above = below if below is not None else above, above if above is not None else below
-    curvature = below - 2.0 * chi2[delay] + above
-    latency_sd = replay.substep_s * (math.sqrt(2.0 / curvature) if curvature > 0 else MAX_DELAY_SUBSTEPS)
+    offset, delay = float(best.x[3]), float(best.x[4])
     return {
         "kp": (kp, kp * sd[0]), "kd": (kd, kd * sd[1]), "no_load_speed": (no_load, no_load * sd[2]),
-        "offset": (float(best.x[3]), float(sd[3])), "latency": (delay * replay.substep_s, latency_sd),
-        "before": replay.run(NOMINAL_KP, NOMINAL_KD, robot.MAX_JOINT_SPEED_RAD_S, x0[3], 0),
-        "after": replay.run(kp, kd, no_load, float(best.x[3]), delay),
+        "offset": (offset, float(sd[3])), "latency": (delay * replay.substep_s, float(sd[4]) * replay.substep_s),
+        "before": replay.run(NOMINAL_KP, NOMINAL_KD, robot.MAX_JOINT_SPEED_RAD_S, x0[3], 0.0),
+        "after": replay.run(kp, kd, no_load, offset, delay),
         "rms_deg": math.degrees(math.sqrt(2.0 * best.cost / len(r))),
     }  # fmt: skip
 
 
 def fit_profile(paths: list[Path]) -> tuple[RobotProfile, list[dict]]:
     """The profile from the routine's telemetry. The stand part's (each joint from the last file that excited
-    it): every joint fitted with the others' servos like its own, then again with the others' as first fitted.
-    Then the ground part's, if given: the payload, with those servos."""
+    it): every joint fitted with the others' servos like its own, then again with the others' as first fitted,
+    from its first fit and from the robot's typical servo (the joints' median). Then the ground part's, if
+    given: the payload, with those servos."""
     from stoch_pi.control.telemetry import read_telemetry
 
     found, ground = {}, []  # joint -> (telemetry, span, source); (telemetry, rows, source)
@@ -277,13 +253,14 @@ def fit_profile(paths: list[Path]) -> tuple[RobotProfile, list[dict]]:
     fitted: dict[int, dict] = {}
     for others in (None, "first"):
         held = None if others is None else _servos(fitted)
+        typical = None if others is None else {k: (float(np.median(v)),) for k, v in held.items()}
         for j, (data, span, source) in sorted(found.items()):
             if others is not None and _alike(fitted, j):
                 continue  # the first fit's assumption held: its leg's other joint has a servo like its own
             replay = Replay(data, span, held)
             try:
-                fitted[j] = {**fit_joint(replay, fitted.get(j)), "t": data["t"][span.rows][1:],
-                             "measured": replay.q[1:, j], "source": source}  # fmt: skip
+                fitted[j] = {**fit_joint(replay, [fitted[j], typical] if typical else []),
+                             "t": data["t"][span.rows][1:], "measured": replay.q[1:, j], "source": source}  # fmt: skip
             finally:
                 replay.close()
     servos = _servos(fitted)
