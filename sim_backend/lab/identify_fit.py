@@ -37,6 +37,8 @@ COARSE_KP = (8.0, 13.0, 21.0, 34.0, 55.0, 90.0)  # N·m/rad: the first look's st
 COARSE_DELAY_SUBSTEPS = 3  # the first look's latencies: every 6 ms
 STARTS = 3  # short fits started from the first look's best
 SOLVE_EVALUATIONS = 25  # least-squares iterations (each: 1 + 5 replays for the Jacobian)
+AT_BOUND_STEP = np.array([0.1, 0.1, 0.1, math.radians(0.5), 1.0])  # log kp, log kd, log speed, offset, substeps
+PAYLOAD_MAX_KG, PAYLOAD_STEP_KG, PAYLOAD_WINDOW_KG = 1.5, 0.05, 0.3  # the payloads replayed; the parabola's span
 NEIGHBOUR_EVALUATIONS = 8  # a short fit: from the first look, or from the whole's fit (the steps, the chirp apart)
 
 
@@ -92,10 +94,8 @@ def ground_rows(data: dict, source: str) -> tuple[slice, int]:
 
 def fit_payload(data: dict, rows: tuple[slice, int], servos: RobotProfile) -> tuple[float, float, float]:
     """The payload (kg) whose robot, with the servos fitted on the stand, sags under the squat as the robot did:
-    a bounded search of one value over the whole replay; one sigma from chi²'s curvature. Also the fit's rms
-    (deg)."""
-    from scipy.optimize import minimize_scalar
-
+    the least of a parabola fitted to the replay's cost over a grid of payloads; one sigma from its curvature
+    (chi²'s) and from the cost's scatter about it. Also the fit's rms (deg)."""
     from sim_backend.backend import profile_options
 
     span, judged = rows
@@ -116,18 +116,21 @@ def fit_payload(data: dict, rows: tuple[slice, int], servos: RobotProfile) -> tu
             sim.close()
         return (out - q[1:])[first:].ravel()
 
-    def cost(p: float) -> float:
-        return float(np.sum(residual(p) ** 2))
-
-    best = minimize_scalar(cost, bounds=(0.0, 3.0), method="bounded", options={"xatol": 0.005})
-    p, r = float(best.x), residual(float(best.x))
+    # the cost over payloads is rough (four feet's contacts come and go with it): a grid, and a parabola about
+    # its least; the noise about the parabola moves its vertex too
+    grid = np.arange(0.0, PAYLOAD_MAX_KG + 1e-9, PAYLOAD_STEP_KG)
+    costs = np.array([float(np.sum(residual(p) ** 2)) for p in grid])
+    near = np.abs(grid - grid[int(np.argmin(costs))]) <= PAYLOAD_WINDOW_KG
+    parabola = np.polyfit(grid[near], costs[near], 2)
+    a, b, fitted = parabola[0], parabola[1], grid[int(np.argmin(costs))]
+    p = float(np.clip(-b / (2.0 * a), 0.0, PAYLOAD_MAX_KG)) if a > 0 else float(fitted)
+    r = residual(p)
     per_row = float(np.mean(r**2))
     inflate = len(r) / _effective_rows(r)
-    h = 0.05  # kg: chi²'s curvature from its values h either side (both above the best at the lower bound)
-    lower, upper = (p - h, p + h) if p >= h else (p + 2.0 * h, p + h)
-    curvature = (cost(upper) - 2.0 * best.fun + cost(lower)) / h**2 if p >= h else \
-        (cost(lower) - 2.0 * cost(upper) + best.fun) / h**2  # fmt: skip
-    sd = math.sqrt(2.0 * per_row * inflate / curvature) if curvature > 0 else 3.0
+    if a <= 0:
+        return p, PAYLOAD_MAX_KG, math.degrees(math.sqrt(per_row))
+    scatter = float(np.std(costs[near] - np.polyval(parabola, grid[near])))
+    sd = math.hypot(math.sqrt(per_row * inflate / a), math.sqrt(scatter / a))
     return p, sd, math.degrees(math.sqrt(per_row))
 
 
@@ -222,6 +225,11 @@ def fit_joint(replay: Replay, starts: list[dict] = ()) -> dict:
     # alone, each fitted from the whole's fit: their disagreement, as a second, systematic, part of the sigma
     steps, chirp = (solve(best.x, rows, evaluations=NEIGHBOUR_EVALUATIONS).x for rows in replay.parts)
     sd = np.sqrt(np.maximum(np.diag(cov), 0.0) + (steps - chirp) ** 2 / 2.0)
+    for i in np.flatnonzero(best.active_mask):  # at a bound (no latency): how far in chi² rises by one
+        x = best.x.copy()
+        x[i] -= best.active_mask[i] * AT_BOUND_STEP[i]
+        rise = (float(np.sum(replay.residual(x) ** 2)) - 2.0 * best.cost) / (per_row * inflate)
+        sd[i] = max(sd[i], AT_BOUND_STEP[i] / math.sqrt(max(rise, 1e-6)))
     kp, kd, no_load = np.exp(best.x[:3])
     offset, delay = float(best.x[3]), float(best.x[4])
     return {
