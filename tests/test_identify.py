@@ -162,3 +162,37 @@ def test_the_benchs_robots_are_files_a_profile_loads_the_drawn_ones_within_the_i
         assert max(profile.latency_s) <= 0.020 and max(abs(math.degrees(o)) for o in profile.offset_rad) <= 5.0
         assert 0.0 <= profile.payload_kg <= 0.6
     assert robots(12, 0) == made and robots(12, 1)[6:] != made[6:]  # seeded
+
+
+@needs_pybullet
+@needs_scipy
+@pytest.mark.slow
+def test_the_payload_is_found_from_the_squat_with_the_servos_known_and_a_latency_of_none_is_not_certain(tmp_path):
+    """The ground part's payload (its cost over payloads is rough: the fit must not take a noise minimum for
+    it), and a servo with no latency: fitted at the bound, its stated sigma still says how well it is known."""
+    import argparse
+
+    from sim_backend.lab.identify_fit import Replay, fit_joint, fit_payload, ground_rows, spans
+    from stoch_pi.control.telemetry import read_telemetry
+    from stoch_pi.identify import record_routine
+    from stoch_pi.robot_profile import load_profile
+
+    truth = tmp_path / "truth.yaml"
+    truth.write_text("format: stoch-robot/1\npayload_kg: 0.4\n")
+    runs = {}
+    for part, excitation in (("ground", None), ("stand", Excitation(joints=(0,), hold_s=0.3, chirp_s=2.0))):
+        runs[part] = tmp_path / f"{part}.npz"
+        args = argparse.Namespace(joints=None, backend="sim", gait="trot", record=runs[part], calibration=None,
+                                  robot=truth, library=None, seed=0, realtime=False,
+                                  ground=part == "ground")  # fmt: skip
+        assert "routine_stopped" not in record_routine(args, excitation)
+    ground = read_telemetry(runs["ground"])
+    payload, sd, _ = fit_payload(ground, ground_rows(ground, "ground"), load_profile(truth))
+    assert abs(payload - 0.4) <= 0.1 and abs(payload - 0.4) <= 2.0 * sd and sd < 0.3
+    stand = read_telemetry(runs["stand"])
+    replay = Replay(stand, spans(stand, "stand")[0])
+    try:
+        latency, latency_sd = fit_joint(replay)["latency"]
+    finally:
+        replay.close()
+    assert latency <= 0.002 and 0.0 < latency_sd < 0.005
