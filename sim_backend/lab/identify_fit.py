@@ -127,8 +127,8 @@ def fit_payload(data: dict, rows: tuple[slice, int], servos: RobotProfile) -> tu
     r = residual(p)
     per_row = float(np.mean(r**2))
     inflate = len(r) / _effective_rows(r)
-    if a <= 0:
-        return p, PAYLOAD_MAX_KG, math.degrees(math.sqrt(per_row))
+    if a <= 0:  # no parabola opening up about the best: known no better than the span it was fitted over
+        return p, PAYLOAD_WINDOW_KG, math.degrees(math.sqrt(per_row))
     scatter = float(np.std(costs[near] - np.polyval(parabola, grid[near])))
     sd = math.hypot(math.sqrt(per_row * inflate / a), math.sqrt(scatter / a))
     return p, sd, math.degrees(math.sqrt(per_row))
