@@ -38,6 +38,8 @@ SERVO_RANGES = {"kp": (1.0, 300.0), "kd": (0.0, 5.0), "no_load_speed_deg_s": (30
                 "latency_ms": (0.0, 100.0)}  # fmt: skip
 JOINT_RANGES = {**SERVO_RANGES, "offset_deg": (-20.0, 20.0)}
 BODY_RANGES = {"payload_kg": (0.0, 3.0), "foot_friction": (0.05, 3.0)}
+# a standard deviation wider than its field's whole range says nothing more: the most a profile states
+UNCERTAINTY_LIMITS = {k: hi - lo for k, (lo, hi) in {**JOINT_RANGES, **BODY_RANGES}.items()}
 NOMINAL_KP, NOMINAL_KD = 30.0, 0.12  # the model's servo (sim_backend.servo.ServoModel's defaults)
 NOMINAL_FOOT_FRICTION = 0.8  # the model's feet (sim_backend.model.StochSpec)
 # The robots every shipped gait is measured on (stoch-pi bench-randomised draws them, within these): servo
@@ -91,12 +93,13 @@ def load_profile(path: str | os.PathLike) -> RobotProfile:
         return tuple(j[key] * scale if key in j else default for j in per_joint)
 
     body = {k: number(src, k, data[k], *BODY_RANGES[k]) for k in BODY_RANGES if k in data}
-    widths = ("kp", "kd", "no_load_speed_deg_s", "latency_ms", "offset_deg", *BODY_RANGES)
     uncertainty_raw = data.get("uncertainty") or {}
     if not isinstance(uncertainty_raw, dict):
         raise field_error(src, "uncertainty", "expected a mapping of field to its standard deviation")
-    known_keys(src, "uncertainty", uncertainty_raw, widths)
-    uncertainty = {k: number(src, f"uncertainty.{k}", v, 0.0, 1e3) for k, v in uncertainty_raw.items()}
+    known_keys(src, "uncertainty", uncertainty_raw, tuple(UNCERTAINTY_LIMITS))
+    uncertainty = {
+        k: number(src, f"uncertainty.{k}", v, 0.0, UNCERTAINTY_LIMITS[k]) for k, v in uncertainty_raw.items()
+    }
     provenance = data.get("provenance") if isinstance(data.get("provenance"), dict) else {}
     return RobotProfile(
         kp=column("kp", NOMINAL_KP),

@@ -74,7 +74,8 @@ def test_a_profiles_offset_is_the_servos_the_encoder_reads_where_the_servo_went(
     ("data", "says"),
     [({"servo": {"kp": 0}}, "servo.kp: must be"), ({"servo": {"kpp": 3}}, "did you mean 'kp'"),
      ({"joints": {"LF_hipp": {}}}, "joints.LF_hipp: unknown key"), ({"payload_kg": "nan"}, "payload_kg"),
-     ({"joints": {"RH_knee": {"offset_deg": 45}}}, "joints.RH_knee.offset_deg"), ({"uncertainty": {"x": 1}}, "x")],
+     ({"joints": {"RH_knee": {"offset_deg": 45}}}, "joints.RH_knee.offset_deg"), ({"uncertainty": {"x": 1}}, "x"),
+     ({"uncertainty": {"payload_kg": 3.5}}, "uncertainty.payload_kg: must be a number in 0..3")],
 )  # fmt: skip
 def test_a_bad_profile_is_one_line_naming_the_field(tmp_path, data, says):
     proc = stoch_pi("run", "--backend", "sim", "--seconds", "1", "--robot", _profile(tmp_path, **data))
@@ -149,3 +150,12 @@ def test_the_reshape_and_turning_searches_walk_the_profiles_robot(tmp_path):
 
     turning = load_library(out)["trot"].turning
     assert turning.provenance["response"]["robot"] == f"the robot of {heavy}"
+
+
+def test_a_fitted_profile_that_could_not_pin_a_servos_speed_loads_its_sigma_as_wide_as_the_fields_range(tmp_path):
+    """A servo whose steps never reached its torque-speed line: the fit states a no-load sigma wider than any
+    other field's, and the profile it writes loads (adapt refused bench-identify's robot 4 for it)."""
+    from stoch_pi.robot_profile import load_profile
+
+    wide = load_profile(_profile(tmp_path, "wide.yaml", uncertainty={"no_load_speed_deg_s": 1381.35, "kp": 8.4}))
+    assert wide.uncertainty["no_load_speed_deg_s"] == 1381.35

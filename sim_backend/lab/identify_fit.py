@@ -29,7 +29,7 @@ from stoch_pi.errors import InputError
 from stoch_pi.fileio import provenance
 from stoch_pi.hal.base import Command
 from stoch_pi.identify import Excitation
-from stoch_pi.robot_profile import NOMINAL_KD, NOMINAL_KP, RobotProfile, save_profile
+from stoch_pi.robot_profile import NOMINAL_KD, NOMINAL_KP, UNCERTAINTY_LIMITS, RobotProfile, save_profile
 
 SETTLE_ROWS = 30  # rows kept either side of a joint's moves: the start's rest, the last step's settling
 MAX_DELAY_SUBSTEPS = 25.0  # 50 ms at the simulator's 500 Hz
@@ -283,6 +283,7 @@ def fit_profile(paths: list[Path]) -> tuple[RobotProfile, list[dict]]:
         rel = float(np.median([f["kp"][1] / f["kp"][0] for f in fitted.values()]))
         stiffer = dataclasses.replace(profile, kp=tuple(k * (1.0 + rel) for k in profile.kp))
         sd = math.hypot(sd, fit_payload(data, rows, stiffer)[0] - payload)
+        sd = min(sd, UNCERTAINTY_LIMITS["payload_kg"])
         profile = dataclasses.replace(profile, payload_kg=round(payload, 4),
                                       uncertainty={**profile.uncertainty, "payload_kg": round(sd, 4)})  # fmt: skip
         print(f"payload {payload:.3f} ±{sd:.2f} kg (the squat's replay: {rms:.3f} deg rms)")
@@ -319,7 +320,8 @@ def _uncertainty(fitted: dict[int, dict]) -> dict[str, float]:
     """The profile's uncertainty of each field: the largest joint's one sigma (a profile states one per field)."""
     if not fitted:
         return {}
-    return {PROFILE_FIELD[k]: round(float(max(f[k][1] for f in fitted.values())) * UNITS[k], 6) for k in UNITS}
+    widest = {PROFILE_FIELD[k]: float(max(f[k][1] for f in fitted.values())) * UNITS[k] for k in UNITS}
+    return {k: round(min(v, UNCERTAINTY_LIMITS[k]), 6) for k, v in widest.items()}
 
 
 def joint_table(fits: list[dict]) -> list[str]:
