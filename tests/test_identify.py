@@ -143,6 +143,7 @@ def test_the_whole_chain_in_miniature_identifies_a_soft_late_offset_servo_and_ad
                     "--robots= --workers 1")  # fmt: skip
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert load_library(mine)["trot"].provenance["adapted"]["robot"] == str(tmp_path / "robot.yaml")
+    assert load_library(mine).provenance["adapted_from"] == "gaits/stoch.yaml"  # no machine's path in it
 
 
 def test_the_benchs_robots_are_files_a_profile_loads_the_drawn_ones_within_the_issues_ranges(tmp_path):
