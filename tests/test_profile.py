@@ -154,7 +154,7 @@ def test_the_reshape_and_turning_searches_walk_the_profiles_robot(tmp_path):
 
 def test_a_fitted_profile_that_could_not_pin_a_servos_speed_loads_its_sigma_as_wide_as_the_fields_range(tmp_path):
     """A servo whose steps never reached its torque-speed line: the fit states a no-load sigma wider than any
-    other field's, and the profile it writes loads (adapt refused bench-identify's robot 4 for it)."""
+    other field's, and the profile it writes loads (adapt reads it)."""
     from stoch_pi.robot_profile import load_profile
 
     wide = load_profile(_profile(tmp_path, "wide.yaml", uncertainty={"no_load_speed_deg_s": 1381.35, "kp": 8.4}))

@@ -176,8 +176,8 @@ def main(argv: list[str] | None = None) -> int:
         library.add(adapted)
         print(f"{name}: score {before.score:.3f} -> {max(scored.score, start.score):.3f} (from {problem.gait.name}"
               f"{', kept as it was' if kept else ''})", flush=True)  # fmt: skip
-    shipped_name = "gaits/stoch.yaml"  # the shipped library, named as the project names it (not this machine's path)
-    library.provenance = provenance(invoked_command(), args.seed, adapted_from=str(args.library or shipped_name),
+    # the shipped library as the project names it, not by this machine's path to it
+    library.provenance = provenance(invoked_command(), args.seed, adapted_from=str(args.library or "gaits/stoch.yaml"),
                                     robot=str(args.robot),
                                     robot_provenance=profile.provenance, adapt_wall_s=round(time.monotonic() - t0, 1),
                                     library_provenance=library.provenance)  # fmt: skip

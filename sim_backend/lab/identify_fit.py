@@ -32,7 +32,7 @@ from stoch_pi.identify import Excitation
 from stoch_pi.robot_profile import NOMINAL_KD, NOMINAL_KP, UNCERTAINTY_LIMITS, RobotProfile, save_profile
 
 SETTLE_ROWS = 30  # rows kept either side of a joint's moves: the start's rest, the last step's settling
-MAX_DELAY_SUBSTEPS = 25.0  # 50 ms at the simulator's 500 Hz
+MAX_DELAY_SUBSTEPS = 25  # 50 ms at the simulator's 500 Hz
 COARSE_KP = (8.0, 13.0, 21.0, 34.0, 55.0, 90.0)  # N·m/rad: the first look's stiffnesses
 COARSE_DELAY_SUBSTEPS = 3  # the first look's latencies: every 6 ms
 STARTS = 3  # short fits started from the first look's best
@@ -120,10 +120,11 @@ def fit_payload(data: dict, rows: tuple[slice, int], servos: RobotProfile) -> tu
     # its least; the noise about the parabola moves its vertex too
     grid = np.arange(0.0, PAYLOAD_MAX_KG + 1e-9, PAYLOAD_STEP_KG)
     costs = np.array([float(np.sum(residual(p) ** 2)) for p in grid])
-    near = np.abs(grid - grid[int(np.argmin(costs))]) <= PAYLOAD_WINDOW_KG
+    least = float(grid[int(np.argmin(costs))])
+    near = np.abs(grid - least) <= PAYLOAD_WINDOW_KG
     parabola = np.polyfit(grid[near], costs[near], 2)
-    a, b, fitted = parabola[0], parabola[1], grid[int(np.argmin(costs))]
-    p = float(np.clip(-b / (2.0 * a), 0.0, PAYLOAD_MAX_KG)) if a > 0 else float(fitted)
+    a, b = parabola[0], parabola[1]
+    p = float(np.clip(-b / (2.0 * a), 0.0, PAYLOAD_MAX_KG)) if a > 0 else least
     r = residual(p)
     per_row = float(np.mean(r**2))
     inflate = len(r) / _effective_rows(r)
@@ -187,7 +188,7 @@ def _effective_rows(r: np.ndarray) -> float:
     return len(r) * (1.0 - rho) / (1.0 + rho)
 
 
-def fit_joint(replay: Replay, starts: list[dict] = ()) -> dict:
+def fit_joint(replay: Replay, starts: tuple[dict, ...] = ()) -> dict:
     """The excited joint's servo: values and one-sigma uncertainties (kp, kd: N·m/rad, N·m·s/rad; no_load: rad/s;
     offset: rad; latency: s), and the replays before (the model's servo) and after the fit. ``starts``: servos
     to go on from (an earlier fit of the joint, the robot's typical servo); none: a coarse look first."""
@@ -212,7 +213,7 @@ def fit_joint(replay: Replay, starts: list[dict] = ()) -> dict:
         # a coarse look over latency and stiffness (damping kept in proportion to the model's damping ratio),
         # the best few latencies kept (the look is coarse, and its valleys long)
         grid = [np.array([math.log(kp), x0[1] + 0.5 * (math.log(kp) - x0[0]), x0[2], x0[3], d])
-                for d in range(0, int(MAX_DELAY_SUBSTEPS) + 1, COARSE_DELAY_SUBSTEPS) for kp in COARSE_KP]  # fmt: skip
+                for d in range(0, MAX_DELAY_SUBSTEPS + 1, COARSE_DELAY_SUBSTEPS) for kp in COARSE_KP]  # fmt: skip
         ranked = sorted(grid, key=lambda x: float(np.sum(replay.residual(x) ** 2)))
         xs = [x for i, x in enumerate(ranked) if x[4] not in [y[4] for y in ranked[:i]]][:STARTS]
     # short fits from each start, the best of them in full
@@ -267,7 +268,7 @@ def fit_profile(paths: list[Path]) -> tuple[RobotProfile, list[dict]]:
                 continue  # the first fit's assumption held: its leg's other joint has a servo like its own
             replay = Replay(data, span, held)
             try:
-                fitted[j] = {**fit_joint(replay, [fitted[j], typical] if typical else []),
+                fitted[j] = {**fit_joint(replay, (fitted[j], typical) if typical else ()),
                              "t": data["t"][span.rows][1:], "measured": replay.q[1:, j], "source": source}  # fmt: skip
             finally:
                 replay.close()
